@@ -1,0 +1,58 @@
+cmake_minimum_required(VERSION 3.21)
+project(hype
+  VERSION 0.1.0
+  DESCRIPTION "Header-only C++20 toolkit for hybrid motion planning with ego proposal-conditioned predictions"
+  LANGUAGES CXX)
+
+include(GNUInstallDirs)
+
+option(HYPE_BUILD_TESTS "Build hype's tests" ${PROJECT_IS_TOP_LEVEL})
+option(HYPE_BUILD_EXAMPLES "Build hype's examples" ${PROJECT_IS_TOP_LEVEL})
+option(HYPE_BUILD_BENCHMARKS "Build hype's benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(HYPE_INSTALL "Generate hype's install rules" ${PROJECT_IS_TOP_LEVEL})
+option(HYPE_WERROR "Treat warnings as errors in hype's own targets" OFF)
+set(HYPE_SANITIZE "" CACHE STRING "Sanitizers for hype's own targets, e.g. address,undefined")
+
+# Eigen 3.4 only when the parent project has not provided it.
+if(NOT TARGET Eigen3::Eigen)
+  find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+endif()
+
+add_library(hype INTERFACE)
+add_library(hype::hype ALIAS hype)
+target_include_directories(hype INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(hype INTERFACE cxx_std_20)
+target_link_libraries(hype INTERFACE Eigen3::Eigen)
+
+include(cmake/hype_targets.cmake)
+
+if(HYPE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(HYPE_BUILD_EXAMPLES)
+  if(NOT HYPE_BUILD_TESTS)
+    enable_testing()
+  endif()
+  add_subdirectory(examples)
+endif()
+if(HYPE_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+
+if(HYPE_INSTALL)
+  include(CMakePackageConfigHelpers)
+  set(HYPE_CMAKE_DIR ${CMAKE_INSTALL_DATADIR}/cmake/hype)
+  install(TARGETS hype EXPORT hypeTargets)
+  install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(EXPORT hypeTargets NAMESPACE hype:: DESTINATION ${HYPE_CMAKE_DIR})
+  configure_package_config_file(cmake/hypeConfig.cmake.in ${PROJECT_BINARY_DIR}/hypeConfig.cmake
+    INSTALL_DESTINATION ${HYPE_CMAKE_DIR})
+  write_basic_package_version_file(${PROJECT_BINARY_DIR}/hypeConfigVersion.cmake
+    COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+  install(FILES ${PROJECT_BINARY_DIR}/hypeConfig.cmake ${PROJECT_BINARY_DIR}/hypeConfigVersion.cmake
+    DESTINATION ${HYPE_CMAKE_DIR})
+  install(FILES LICENSE README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+endif()

@@ -1,0 +1,8 @@
+find_package(benchmark REQUIRED)
+file(GLOB hype_bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+add_executable(hype_bench ${hype_bench_sources})
+target_link_libraries(hype_bench PRIVATE hype::hype benchmark::benchmark benchmark::benchmark_main)
+if(TARGET hype::io)
+  target_link_libraries(hype_bench PRIVATE hype::io)
+endif()
+hype_target_defaults(hype_bench)

@@ -1,0 +1,18 @@
+# Settings for hype's own targets (tests, examples, benchmarks): warnings and sanitizers.
+# They are PRIVATE to those targets and never leak to consumers of hype::hype.
+
+function(hype_target_defaults target)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
+    if(HYPE_WERROR)
+      target_compile_options(${target} PRIVATE -Werror)
+    endif()
+    if(HYPE_SANITIZE)
+      target_compile_options(${target} PRIVATE -fsanitize=${HYPE_SANITIZE} -fno-omit-frame-pointer
+                                               -fno-sanitize-recover=all)
+      target_link_options(${target} PRIVATE -fsanitize=${HYPE_SANITIZE})
+    endif()
+  elseif(MSVC)
+    target_compile_options(${target} PRIVATE /W4)
+  endif()
+endfunction()

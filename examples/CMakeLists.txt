@@ -1,0 +1,13 @@
+# Every examples/NN_name.cpp is a tutorial program; each is built and run as a test.
+file(GLOB hype_examples CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/[0-9][0-9]_*.cpp)
+foreach(src IN LISTS hype_examples)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(example_${name} ${src})
+  set_target_properties(example_${name} PROPERTIES OUTPUT_NAME ${name})
+  target_link_libraries(example_${name} PRIVATE hype::hype)
+  if(TARGET hype::io)
+    target_link_libraries(example_${name} PRIVATE hype::io)
+  endif()
+  hype_target_defaults(example_${name})
+  add_test(NAME example.${name} COMMAND example_${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endforeach()

@@ -1,0 +1,68 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Test data bundled with the project, and the optional shared data set (present for developers and CI,
+# absent for users: tests that need it skip with a message).
+set(HYPE_TEST_DATA_DIR ${PROJECT_SOURCE_DIR}/tests/data)
+get_filename_component(HYPE_SHARED_DIR_DEFAULT ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
+set(HYPE_SHARED_DIR ${HYPE_SHARED_DIR_DEFAULT} CACHE PATH "Optional shared data directory (../shared)")
+
+# One test executable per module folder tests/<module>/, made of its *_test.cpp files.
+file(GLOB hype_test_modules LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(module IN LISTS hype_test_modules)
+  if(NOT IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${module})
+    continue()
+  endif()
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
+  if(NOT sources)
+    continue()
+  endif()
+  set(target hype_test_${module})
+  add_executable(${target} ${sources})
+  target_link_libraries(${target} PRIVATE hype::hype GTest::gtest GTest::gtest_main GTest::gmock)
+  if(TARGET hype::io)
+    target_link_libraries(${target} PRIVATE hype::io)
+  endif()
+  target_compile_definitions(${target} PRIVATE
+    HYPE_TEST_DATA_DIR="${HYPE_TEST_DATA_DIR}" HYPE_SHARED_DIR="${HYPE_SHARED_DIR}")
+  hype_target_defaults(${target})
+  gtest_discover_tests(${target} TEST_PREFIX "${module}." DISCOVERY_TIMEOUT 60)
+endforeach()
+
+# Every public header compiles on its own.
+file(GLOB_RECURSE hype_headers RELATIVE ${PROJECT_SOURCE_DIR}/include CONFIGURE_DEPENDS
+  ${PROJECT_SOURCE_DIR}/include/hype/*.hpp)
+set(header_check_sources)
+foreach(header IN LISTS hype_headers)
+  string(MAKE_C_IDENTIFIER ${header} name)
+  set(src ${CMAKE_CURRENT_BINARY_DIR}/header_check/${name}.cpp)
+  file(CONFIGURE OUTPUT ${src} CONTENT "#include <${header}>\n#include <${header}>\n")
+  list(APPEND header_check_sources ${src})
+endforeach()
+add_library(hype_header_check OBJECT ${header_check_sources})
+target_link_libraries(hype_header_check PRIVATE hype::hype)
+if(TARGET hype::io)
+  target_link_libraries(hype_header_check PRIVATE hype::io)
+endif()
+hype_target_defaults(hype_header_check)
+
+# A tiny consumer project, built through add_subdirectory and through find_package on a staged install.
+set(consumer_src ${CMAKE_CURRENT_SOURCE_DIR}/consumer_project)
+set(consumer_common_options -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER} -DCMAKE_BUILD_TYPE=Release)
+add_test(NAME consumer.add_subdirectory
+  COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test ${consumer_src} ${CMAKE_CURRENT_BINARY_DIR}/consumer-subdir
+          --build-generator ${CMAKE_GENERATOR}
+          --build-options ${consumer_common_options} -DCONSUMER_USE_SUBDIRECTORY=ON
+                          -DHYPE_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+          --test-command ${CMAKE_CURRENT_BINARY_DIR}/consumer-subdir/consumer)
+set(stage ${CMAKE_CURRENT_BINARY_DIR}/consumer-stage)
+add_test(NAME consumer.stage_install
+  COMMAND ${CMAKE_COMMAND} -E env --unset=DESTDIR ${CMAKE_COMMAND} --install ${PROJECT_BINARY_DIR} --prefix ${stage})
+set_tests_properties(consumer.stage_install PROPERTIES FIXTURES_SETUP hype_stage)
+add_test(NAME consumer.find_package
+  COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test ${consumer_src} ${CMAKE_CURRENT_BINARY_DIR}/consumer-installed
+          --build-generator ${CMAKE_GENERATOR}
+          --build-options ${consumer_common_options} -DCONSUMER_USE_SUBDIRECTORY=OFF
+                          -DCMAKE_PREFIX_PATH=${stage} -DCMAKE_FIND_PACKAGE_NO_PACKAGE_REGISTRY=ON
+          --test-command ${CMAKE_CURRENT_BINARY_DIR}/consumer-installed/consumer)
+set_tests_properties(consumer.find_package PROPERTIES FIXTURES_REQUIRED hype_stage)
