@@ -79,3 +79,28 @@ TEST(Rng, SatisfiesUniformRandomBitGenerator) {
     EXPECT_GE(v, 1);
     EXPECT_LE(v, 3);
 }
+
+TEST(Rng, NormalTailProbabilitiesMatchTheGaussian) {
+    // Exercises the ziggurat's wedges and its tail beyond r = 3.654.
+    hype::rng g(13);
+    const int n = 2'000'000;
+    int beyond1 = 0, beyond2 = 0, beyond3 = 0, beyond_r = 0, negative = 0;
+    for (int i = 0; i < n; ++i) {
+        const double x = g.normal();
+        const double a = std::abs(x);
+        beyond1 += a > 1.0;
+        beyond2 += a > 2.0;
+        beyond3 += a > 3.0;
+        beyond_r += a > 3.6541528853610088;
+        negative += x < 0.0;
+    }
+    auto expect_fraction = [&](int count, double p, const char* what) {
+        const double sd = std::sqrt(p * (1 - p) / n);
+        EXPECT_NEAR(static_cast<double>(count) / n, p, 5 * sd) << what;
+    };
+    expect_fraction(beyond1, 0.31731050786291415, "|x| > 1");
+    expect_fraction(beyond2, 0.04550026389635842, "|x| > 2");
+    expect_fraction(beyond3, 0.0026997960632601866, "|x| > 3");
+    expect_fraction(beyond_r, 0.00025803248765, "|x| > r");
+    expect_fraction(negative, 0.5, "x < 0");
+}

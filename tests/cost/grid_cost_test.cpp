@@ -1,6 +1,7 @@
 // The footprint cell set, the two cost policies and their agreement.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -98,35 +99,84 @@ scene random_scene(std::uint64_t seed, std::size_t steps = 5) {
 }
 
 TEST(GridCost, FastAgreesWithExactOnRandomGridsAndPoses) {
-    // Stated tolerance: |fast - exact| <= 1e-5 * (1 + exact), from the float prefix sums.
+    // The fast policy quantizes the pose (centre to a quarter cell, heading to 1.4 degree bins), which
+    // moves cells on the footprint's boundary. Stated tolerance, on white-noise grids (the worst case)
+    // and on grids of random blobs, for poses inside, across the edge of and outside the grid:
+    //   occupancy term: |fast - exact| <= 0.08 alpha for every pose, <= 0.02 alpha for 99% of poses;
+    //   deviation term: relative difference <= 8% for every pose, <= 3% for 99% of poses.
     hype::grid_cost_params p;
     p.alpha = 3.0;
     p.beta = 0.2;
     p.footprint.center_offset = 1.3;
     p.outside_occupancy = 0.25f;
-    for (std::uint64_t seed : {1u, 2u, 3u}) {
-        scene s = random_scene(seed);
-        hype::exact_grid_cost exact(p);
-        hype::fast_grid_cost fast(p);
-        exact.set_occupancy(s.occ.view());
-        fast.set_occupancy(s.occ.view());
-        exact.set_reference(std::span<const hype::ego_state>(s.reference));
-        fast.set_reference(std::span<const hype::ego_state>(s.reference));
-        hype::rng rg(seed + 100);
-        for (int i = 0; i < 3000; ++i) {
-            // Poses inside, across the edge of, and outside the grid.
-            const pose2 q{rg.uniform(-30, 30), rg.uniform(-25, 25), rg.uniform(-4, 4)};
-            const std::size_t t = 1 + rg.below(5);
-            const auto e = exact.footprint_terms(q, t);
-            const auto f = fast.footprint_terms(q, t);
-            ASSERT_NEAR(f.occupancy, e.occupancy, 1e-5 * (1.0 + e.occupancy));
-            ASSERT_NEAR(f.deviation, e.deviation, 1e-5 * (1.0 + e.deviation));
+    for (std::uint64_t seed : {1u, 2u, 3u})
+        for (bool blobs : {false, true}) {
+            scene s = random_scene(seed);
+            if (blobs) {
+                hype::rng rb(seed + 7);
+                for (std::size_t t = 1; t <= 5; ++t) {
+                    for (float& v : s.occ.step(t)) v = 0.0f;
+                    for (int k = 0; k < 30; ++k)
+                        s.occ.add_disk(t, rb.uniform(-20, 20), rb.uniform(-15, 15), rb.uniform(0.5, 3.0),
+                                       static_cast<float>(rb.uniform()));
+                }
+            }
+            hype::exact_grid_cost exact(p);
+            hype::fast_grid_cost fast(p);
+            exact.set_occupancy(s.occ.view());
+            fast.set_occupancy(s.occ.view());
+            exact.set_reference(std::span<const hype::ego_state>(s.reference));
+            fast.set_reference(std::span<const hype::ego_state>(s.reference));
+            hype::rng rg(seed + 100);
+            std::vector<double> occ_err, dev_err;
+            for (int i = 0; i < 5000; ++i) {
+                const pose2 q{rg.uniform(-30, 30), rg.uniform(-25, 25), rg.uniform(-4, 4)};
+                const std::size_t t = 1 + rg.below(5);
+                const auto e = exact.footprint_terms(q, t);
+                const auto f = fast.footprint_terms(q, t);
+                occ_err.push_back(std::abs(f.occupancy - e.occupancy) / p.alpha);
+                dev_err.push_back(std::abs(f.deviation - e.deviation) / e.deviation);
+            }
+            std::sort(occ_err.begin(), occ_err.end());
+            std::sort(dev_err.begin(), dev_err.end());
+            const std::size_t p99 = occ_err.size() * 99 / 100;
+            EXPECT_LE(occ_err.back(), 0.08) << "seed " << seed << " blobs " << blobs;
+            EXPECT_LE(occ_err[p99], 0.02) << "seed " << seed << " blobs " << blobs;
+            EXPECT_LE(dev_err.back(), 0.08) << "seed " << seed << " blobs " << blobs;
+            EXPECT_LE(dev_err[p99], 0.03) << "seed " << seed << " blobs " << blobs;
+            EXPECT_GT(fast.blocks_built(), 0u);
         }
-        EXPECT_GT(fast.rows_built(), 0u);
+}
+
+TEST(GridCost, FastEqualsExactWhenThePoseIsOnTheQuantizationLattice) {
+    // Centre on a quarter-cell lattice point and heading on a bin centre: same cells, so the two
+    // policies agree to float rounding (both terms).
+    scene s = random_scene(4);
+    hype::grid_cost_params p;
+    p.beta = 0.3;
+    hype::exact_grid_cost exact(p);
+    hype::fast_grid_cost fast(p);
+    exact.set_occupancy(s.occ.view());
+    fast.set_occupancy(s.occ.view());
+    exact.set_reference(std::span<const hype::ego_state>(s.reference));
+    fast.set_reference(std::span<const hype::ego_state>(s.reference));
+    hype::rng rg(8);
+    const double res = s.grid.resolution;
+    for (int i = 0; i < 500; ++i) {
+        const int col = 20 + static_cast<int>(rg.below(120)), row = 20 + static_cast<int>(rg.below(80));
+        const int sx = static_cast<int>(rg.below(4)), sy = static_cast<int>(rg.below(4));
+        const int bin = static_cast<int>(rg.below(256));
+        const pose2 q{s.grid.x_min + (col + (sx + 0.5) / 4.0) * res, s.grid.y_min + (row + (sy + 0.5) / 4.0) * res,
+                      bin * (2.0 * std::numbers::pi / 256.0)};
+        const std::size_t t = 1 + rg.below(5);
+        const auto e = exact.footprint_terms(q, t);
+        const auto f = fast.footprint_terms(q, t);
+        ASSERT_NEAR(f.occupancy, e.occupancy, 1e-5 * (1.0 + e.occupancy));
+        ASSERT_NEAR(f.deviation, e.deviation, 1e-9 * (1.0 + e.deviation));
     }
 }
 
-TEST(GridCost, FullOccupancyGivesAlphaTimesTheCoveredFraction) {
+TEST(GridCost, FullOccupancyCostsAlphaAndTheOutsideRuleAppliesOffGrid) {
     grid_spec g;
     hype::occupancy_volume occ(g, 3);
     for (std::size_t t = 1; t <= 3; ++t)
@@ -134,16 +184,25 @@ TEST(GridCost, FullOccupancyGivesAlphaTimesTheCoveredFraction) {
     hype::grid_cost_params p;
     p.alpha = 2.0;
     p.beta = 0.0;
+    p.outside_occupancy = 0.5f;
     hype::exact_grid_cost exact(p);
+    hype::fast_grid_cost fast(p);
     exact.set_occupancy(occ.view());
+    fast.set_occupancy(occ.view());
     const std::vector<hype::ego_state> ref(4);
     exact.set_reference(std::span<const hype::ego_state>(ref));
-    // An axis-aligned 4.5 x 1.8 box centred on a cell corner covers the centres at |x| <= 2.25
-    // (18 columns) and |y| <= 0.9 (8 rows: +-0.125 .. +-0.875).
-    const double expected = 2.0 * (18 * 8) * g.cell_area() / (4.5 * 1.8);
-    EXPECT_NEAR(exact.footprint_cost({0.0, 0.0, 0.0}, 1), expected, 1e-12);
-    // Off the grid the rule applies: outside_occupancy = 0 by default.
-    EXPECT_DOUBLE_EQ(exact.footprint_cost({500.0, 0.0, 0.3}, 2), 0.0);
+    fast.set_reference(std::span<const hype::ego_state>(ref));
+    // W_ego sums to one: a fully occupied footprint costs alpha wherever it is and however it is turned.
+    for (double h : {0.0, 0.3, 1.2, -2.0}) {
+        EXPECT_NEAR(exact.footprint_cost({3.1, -7.4, h}, 1), 2.0, 1e-12);
+        EXPECT_NEAR(fast.footprint_cost({3.1, -7.4, h}, 1), 2.0, 1e-6);
+    }
+    // Entirely off the grid every cell has the outside value; straddling the edge, a blend.
+    EXPECT_NEAR(exact.footprint_cost({500.0, 0.0, 0.3}, 2), 2.0 * 0.5, 1e-12);
+    EXPECT_NEAR(fast.footprint_cost({500.0, 0.0, 0.3}, 2), 2.0 * 0.5, 1e-6);
+    const double edge = exact.footprint_cost({50.0, 0.0, 0.0}, 3);  // half the box beyond x_max = 50
+    EXPECT_NEAR(edge, 2.0 * 0.75, 1e-12);
+    EXPECT_NEAR(fast.footprint_cost({50.0, 0.0, 0.0}, 3), edge, 0.02);
 }
 
 TEST(GridCost, DeviationTermIsZeroOffsetSecondMomentPlusSquaredOffset) {
@@ -236,6 +295,83 @@ TEST(OccupancyVolume, DiskAndMass) {
     occ.add_disk(1, 1000.0, 0.0, 2.0, 1.0f);  // entirely off the grid: ignored
     EXPECT_DOUBLE_EQ(occ.mass(1), 0.0);
     EXPECT_THROW((void)occ.step(3), hype::invalid_argument);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(GridCost, RebindingAnOccupancyVolumeInvalidatesTheFastCaches) {
+    grid_spec g;
+    hype::occupancy_volume a(g, 2), b(g, 2);
+    a.add_disk(1, 5.0, 0.0, 3.0, 1.0f);  // occupied where b is empty, and the other way round
+    b.add_disk(1, -5.0, 0.0, 3.0, 1.0f);
+    const std::vector<hype::ego_state> ref(3);
+    hype::fast_grid_cost fast;
+    hype::exact_grid_cost exact;
+    fast.set_reference(std::span<const hype::ego_state>(ref));
+    exact.set_reference(std::span<const hype::ego_state>(ref));
+    const pose2 left{-5.0, 0.0, 0.0}, right{5.0, 0.0, 0.0};
+    for (int round = 0; round < 3; ++round) {
+        fast.set_occupancy(a.view());
+        exact.set_occupancy(a.view());
+        EXPECT_NEAR(fast.footprint_terms(right, 1).occupancy, exact.footprint_terms(right, 1).occupancy, 1e-5);
+        EXPECT_EQ(fast.footprint_terms(left, 1).occupancy, 0.0);
+        fast.set_occupancy(b.view());
+        exact.set_occupancy(b.view());
+        EXPECT_EQ(fast.footprint_terms(right, 1).occupancy, 0.0);
+        EXPECT_NEAR(fast.footprint_terms(left, 1).occupancy, exact.footprint_terms(left, 1).occupancy, 1e-5);
+        EXPECT_GT(fast.footprint_terms(left, 1).occupancy, 50.0);
+    }
+    // Writing into a bound volume and re-binding it is seen, too.
+    fast.set_occupancy(a.view());
+    EXPECT_EQ(fast.footprint_terms(left, 2).occupancy, 0.0);
+    a.add_disk(2, -5.0, 0.0, 3.0, 1.0f);
+    fast.set_occupancy(a.view());
+    EXPECT_GT(fast.footprint_terms(left, 2).occupancy, 50.0);
+}
+
+TEST(GridCost, RejectsNanAndFarAwayPosesAndTooSmallFootprints) {
+    scene s = random_scene(2, 2);
+    hype::exact_grid_cost exact;
+    hype::fast_grid_cost fast;
+    exact.set_occupancy(s.occ.view());
+    fast.set_occupancy(s.occ.view());
+    exact.set_reference(std::span<const hype::ego_state>(s.reference));
+    fast.set_reference(std::span<const hype::ego_state>(s.reference));
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    for (const pose2& bad : {pose2{nan, 0, 0}, pose2{0, 0, nan}, pose2{1e9, 0, 0}, pose2{0, -1e9, 0}}) {
+        EXPECT_THROW((void)exact.footprint_cost(bad, 1), hype::invalid_argument);
+        EXPECT_THROW((void)fast.footprint_cost(bad, 1), hype::invalid_argument);
+    }
+    hype::grid_cost_params tiny;
+    tiny.footprint = {0.3, 0.3, 0.0};  // less than 1.5 cells of 0.25 m
+    hype::fast_grid_cost f2(tiny);
+    EXPECT_THROW(f2.set_occupancy(s.occ.view()), hype::invalid_argument);
+    EXPECT_THROW((hype::fast_grid_cost{{}, 100, 4}), hype::invalid_argument);  // bins not a power of two
+    EXPECT_THROW((hype::footprint_table{4.5, 1.8, 0.25, 256, 0}), hype::invalid_argument);
+}
+
+TEST(FootprintTable, PatternsMatchTheExactCellSetAtTheirOwnPoses) {
+    const hype::footprint_table table(4.5, 1.8, 0.25, 64, 2);
+    grid_spec g;
+    hype::rng rg(3);
+    for (int i = 0; i < 300; ++i) {
+        const int col = static_cast<int>(rg.below(300)) + 50, row = static_cast<int>(rg.below(300)) + 50;
+        const int sx = static_cast<int>(rg.below(2)), sy = static_cast<int>(rg.below(2)), h = static_cast<int>(rg.below(64));
+        const pose2 c{g.x_min + (col + (sx + 0.5) / 2) * 0.25, g.y_min + (row + (sy + 0.5) / 2) * 0.25,
+                      h * 2 * std::numbers::pi / 64};
+        const auto lk = table.find(g, c);
+        EXPECT_EQ(lk.row, row);
+        EXPECT_EQ(lk.col, col);
+        std::set<std::pair<int, int>> from_table;
+        for (std::uint32_t k = 0; k < lk.pat->count; ++k) {
+            const auto& sp = table.spans()[lk.pat->first + k];
+            for (int cc = sp.c0; cc < sp.c1; ++cc) from_table.insert({row + sp.dr, col + cc});
+        }
+        EXPECT_EQ(from_table, spans_as_cells(g, c, 4.5, 1.8));
+        EXPECT_EQ(lk.pat->n, static_cast<double>(from_table.size()));
+    }
 }
 
 }  // namespace

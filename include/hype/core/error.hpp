@@ -23,25 +23,27 @@ public:
 
 namespace detail {
 
-/// Throws hype::invalid_argument with `what` unless `ok`.
-inline void require(bool ok, const std::string& what) {
-    if (!ok) throw invalid_argument(what);
+/// Throws hype::invalid_argument with `what` unless `ok` (a literal: nothing is built when `ok`).
+inline void require(bool ok, const char* what) {
+    if (!ok) [[unlikely]]
+        throw invalid_argument(what);
 }
 
 /// Throws unless `v` is finite; `name` is used in the message.
 inline void require_finite(double v, const char* name) {
-    if (!std::isfinite(v)) throw invalid_argument(std::string(name) + " must be finite, got " + std::to_string(v));
+    if (!std::isfinite(v)) [[unlikely]]
+        throw invalid_argument(std::string(name) + " must be finite, got " + std::to_string(v));
 }
 
 /// Throws unless `v > 0` and finite.
 inline void require_positive(double v, const char* name) {
-    if (!(std::isfinite(v) && v > 0.0))
+    if (!(std::isfinite(v) && v > 0.0)) [[unlikely]]
         throw invalid_argument(std::string(name) + " must be positive and finite, got " + std::to_string(v));
 }
 
 /// Throws unless `v >= 0` and finite.
 inline void require_non_negative(double v, const char* name) {
-    if (!(std::isfinite(v) && v >= 0.0))
+    if (!(std::isfinite(v) && v >= 0.0)) [[unlikely]]
         throw invalid_argument(std::string(name) + " must be non-negative and finite, got " + std::to_string(v));
 }
 

@@ -25,8 +25,9 @@ struct grid_spec {
 
     /// Throws hype::invalid_argument unless the spec is usable.
     void validate() const {
-        detail::require(rows > 0 && cols > 0, "grid_spec: rows and cols must be positive, got " +
-                                                  std::to_string(rows) + " x " + std::to_string(cols));
+        if (rows <= 0 || cols <= 0)
+            throw invalid_argument("grid_spec: rows and cols must be positive, got " + std::to_string(rows) + " x " +
+                                   std::to_string(cols));
         detail::require_positive(resolution, "grid_spec.resolution");
         detail::require_finite(x_min, "grid_spec.x_min");
         detail::require_finite(y_min, "grid_spec.y_min");

@@ -3,15 +3,47 @@
 /// An explicit, seedable random number generator. hype never uses global random state: every
 /// stochastic component takes an `rng&` (or a seed) so that the same seed gives the same result.
 ///
-/// The engine is xoshiro256++ (Blackman and Vigna), seeded through splitmix64. Normal variates use
-/// the Marsaglia polar method implemented here, so the stream of draws does not depend on the
-/// standard library's distribution implementations.
+/// The engine is xoshiro256++ (Blackman and Vigna), seeded through splitmix64. Normal variates use a
+/// 256-layer ziggurat (Marsaglia and Tsang, 2000) implemented here, so the stream of draws does not
+/// depend on the standard library's distribution implementations; 99% of draws cost one 64-bit word,
+/// a multiply and a compare.
 
 #include <cmath>
 #include <cstdint>
 #include <limits>
 
 namespace hype {
+namespace detail {
+
+/// Tables of the 256-layer ziggurat for the standard normal (right half, f(x) = exp(-x^2 / 2)).
+/// Layer i spans [0, x[i]) horizontally (x[0] is the base strip's equivalent width) and
+/// [f(x[i]), f(x[i+1])) vertically; all layers have the same area v.
+struct ziggurat_tables {
+    static constexpr int layers = 256;
+    static constexpr double r = 3.6541528853610088;  // start of the tail
+    static constexpr double v = 0.00492867323399;     // area of each layer
+    double x[layers + 1];
+    double f[layers + 1];
+    double ratio[layers];  // x[i+1] / x[i]: inside this fraction of a layer the point is under the curve
+
+    ziggurat_tables() noexcept {
+        const double fr = std::exp(-0.5 * r * r);
+        x[0] = v / fr;
+        x[1] = r;
+        for (int i = 2; i < layers; ++i) x[i] = std::sqrt(-2.0 * std::log(v / x[i - 1] + std::exp(-0.5 * x[i - 1] * x[i - 1])));
+        x[layers] = 0.0;
+        for (int i = 0; i <= layers; ++i) f[i] = std::exp(-0.5 * x[i] * x[i]);
+        for (int i = 0; i < layers; ++i) ratio[i] = x[i + 1] / x[i];
+    }
+};
+
+/// The tables, built on first use (a function-local static: safe during static initialization).
+inline const ziggurat_tables& zig() noexcept {
+    static const ziggurat_tables tables;
+    return tables;
+}
+
+}  // namespace detail
 
 class rng {
 public:
@@ -23,7 +55,6 @@ public:
     void reseed(std::uint64_t seed) noexcept {
         std::uint64_t z = seed;
         for (auto& w : s_) w = splitmix64(z);
-        has_spare_ = false;
     }
 
     static constexpr result_type min() noexcept { return 0; }
@@ -54,22 +85,28 @@ public:
         return static_cast<std::uint64_t>((static_cast<u128>((*this)()) * n) >> 64);
     }
 
-    /// Standard normal variate (mean 0, standard deviation 1).
+    /// Standard normal variate (mean 0, standard deviation 1), by the ziggurat method.
     double normal() noexcept {
-        if (has_spare_) {
-            has_spare_ = false;
-            return spare_;
+        const auto& z = detail::zig();
+        while (true) {
+            const std::uint64_t bits = (*this)();
+            const int i = static_cast<int>(bits & 0xff);
+            // A uniform in (-1, 1) from the upper 53 bits (never exactly 0 or +-1).
+            const double u = (static_cast<double>(bits >> 11) + 0.5) * 0x1.0p-52 - 1.0;
+            const double x = u * z.x[i];
+            if (std::abs(u) < z.ratio[i]) return x;  // inside the layer's rectangle under the curve
+            if (i == 0) {                             // the tail beyond r (Marsaglia's method)
+                double tx, ty;
+                do {
+                    tx = -std::log(1.0 - uniform()) / detail::ziggurat_tables::r;
+                    ty = -std::log(1.0 - uniform());
+                } while (2.0 * ty < tx * tx);
+                return u < 0.0 ? -(detail::ziggurat_tables::r + tx) : detail::ziggurat_tables::r + tx;
+            }
+            // The wedge between the rectangle and the curve.
+            const double y = z.f[i] + uniform() * (z.f[i + 1] - z.f[i]);
+            if (y < std::exp(-0.5 * x * x)) return x;
         }
-        double u, v, q;
-        do {
-            u = 2.0 * uniform() - 1.0;
-            v = 2.0 * uniform() - 1.0;
-            q = u * u + v * v;
-        } while (q >= 1.0 || q == 0.0);
-        const double f = std::sqrt(-2.0 * std::log(q) / q);
-        spare_ = v * f;
-        has_spare_ = true;
-        return u * f;
     }
 
     /// Normal variate with the given mean and standard deviation.
@@ -92,8 +129,6 @@ private:
     }
 
     std::uint64_t s_[4]{};
-    double spare_ = 0.0;
-    bool has_spare_ = false;
 };
 
 }  // namespace hype

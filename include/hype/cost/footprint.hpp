@@ -5,7 +5,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
+#include <numbers>
+#include <string>
+#include <vector>
 
 #include "hype/core/error.hpp"
 #include "hype/core/grid.hpp"
@@ -29,11 +33,30 @@ struct vehicle_footprint {
 
     /// Pose of the box centre for a reference pose.
     [[nodiscard]] pose2 center(const pose2& reference) const noexcept {
+        if (center_offset == 0.0) return reference;
         return {reference.x + center_offset * std::cos(reference.heading),
                 reference.y + center_offset * std::sin(reference.heading), reference.heading};
     }
     [[nodiscard]] double area() const noexcept { return length * width; }
 };
+
+namespace detail {
+
+/// floor / ceil for |x| < 2^31 without a libm call (std::floor is a call on baseline x86-64).
+[[nodiscard]] inline int floor_to_int(double x) noexcept {
+    const int i = static_cast<int>(x);
+    return i - (static_cast<double>(i) > x);
+}
+[[nodiscard]] inline int ceil_to_int(double x) noexcept {
+    const int i = static_cast<int>(x);
+    return i + (static_cast<double>(i) < x);
+}
+
+}  // namespace detail
+
+/// Largest distance (m) between a box centre and the grid origin that the footprint functions accept;
+/// farther poses (or NaN) are rejected with hype::invalid_argument instead of overflowing cell indices.
+inline constexpr double max_footprint_distance = 1e7;
 
 /// Calls `fn(row, col_begin, col_end)` (half-open column range, never empty) for every grid row that
 /// has cell centres inside the closed oriented box of size `length` x `width` centred at `c`.
@@ -42,47 +65,187 @@ struct vehicle_footprint {
 /// |v| <= width/2} where (u, v) are the centre's coordinates in the box frame, up to floating-point
 /// rounding for centres lying exactly on an edge. Rows and columns are *not* clipped to the grid:
 /// they may be negative or beyond rows/cols, so that the caller decides how off-grid cells count.
+/// Throws hype::invalid_argument if the centre is NaN or farther than max_footprint_distance.
+///
+/// Implementation: in column units, each of the box's two slab constraints bounds a row's span by two
+/// lines in the row index, so a row costs a few multiply-adds, a min, a max and two roundings.
 template <class Fn>
 void for_each_box_row(const grid_spec& g, const pose2& c, double length, double width, Fn&& fn) {
+    const double rel_x = c.x - g.x_min, rel_y = c.y - g.y_min;
+    if (!(std::abs(rel_x) < max_footprint_distance && std::abs(rel_y) < max_footprint_distance &&
+          std::isfinite(c.heading)))
+        throw invalid_argument("footprint: pose (" + std::to_string(c.x) + ", " + std::to_string(c.y) + ", " +
+                               std::to_string(c.heading) + ") is NaN or too far from the grid");
     const double hl = 0.5 * length, hw = 0.5 * width;
     const double cs = std::cos(c.heading), sn = std::sin(c.heading);
     const double acs = std::abs(cs), asn = std::abs(sn);
     const double ey = hl * asn + hw * acs;  // half extent of the box along y
     const double inv_res = 1.0 / g.resolution;
     // Rows whose centre y_r = y_min + (r + 0.5) res lies in [c.y - ey, c.y + ey].
-    const int r0 = static_cast<int>(std::ceil((c.y - ey - g.y_min) * inv_res - 0.5));
-    const int r1 = static_cast<int>(std::floor((c.y + ey - g.y_min) * inv_res - 0.5));
+    const int r0 = detail::ceil_to_int((rel_y - ey) * inv_res - 0.5);
+    const int r1 = detail::floor_to_int((rel_y + ey) * inv_res - 0.5);
+    if (r1 < r0) return;
+    // dy(k) = dy0 + k res for row r0 + k. Column position of x: (x - x_min) / res - 0.5.
+    const double dy0 = g.row_center(r0) - c.y;
+    const double col0 = rel_x * inv_res - 0.5;
     constexpr double tiny = 1e-12;
-    const double inv_cs = acs > tiny ? 1.0 / cs : 0.0;
-    const double inv_sn = asn > tiny ? 1.0 / sn : 0.0;
-    const double x_rel0 = c.x - g.x_min;
+    constexpr double big = 1e9;  // "unbounded" in column units, still convertible to int
+    // Constraint 1: |dx cs + dy sn| <= hl  ->  dx in [(-hl - dy sn) / cs, (hl - dy sn) / cs] (ordered by sign).
+    // Constraint 2: |-dx sn + dy cs| <= hw ->  dx in [(dy cs - hw) / sn, (dy cs + hw) / sn].
+    double lo1 = -big, hi1 = big, s1 = 0.0, lo2 = -big, hi2 = big, s2 = 0.0;
+    const bool use1 = acs > tiny, use2 = asn > tiny;
+    if (use1) {
+        const double a = (-hl - dy0 * sn) / cs * inv_res, b = (hl - dy0 * sn) / cs * inv_res;
+        lo1 = col0 + std::min(a, b);
+        hi1 = col0 + std::max(a, b);
+        s1 = -sn / cs;  // d(dx)/d(dy) in cells per cell
+    }
+    if (use2) {
+        const double a = (dy0 * cs - hw) / sn * inv_res, b = (dy0 * cs + hw) / sn * inv_res;
+        lo2 = col0 + std::min(a, b);
+        hi2 = col0 + std::max(a, b);
+        s2 = cs / sn;
+    }
     for (int r = r0; r <= r1; ++r) {
-        const double dy = g.row_center(r) - c.y;
-        // |dx cs + dy sn| <= hl  and  |-dx sn + dy cs| <= hw, solved for dx.
-        double lo = -std::numeric_limits<double>::infinity();
-        double hi = std::numeric_limits<double>::infinity();
-        if (acs > tiny) {
-            double a = (-hl - dy * sn) * inv_cs, b = (hl - dy * sn) * inv_cs;
-            if (a > b) std::swap(a, b);
-            lo = a;
-            hi = b;
-        } else if (std::abs(dy * sn) > hl) {
-            continue;
-        }
-        if (asn > tiny) {
-            double a = (dy * cs - hw) * inv_sn, b = (dy * cs + hw) * inv_sn;
-            if (a > b) std::swap(a, b);
-            lo = std::max(lo, a);
-            hi = std::min(hi, b);
-        } else if (std::abs(dy * cs) > hw) {
-            continue;
-        }
+        const double k = static_cast<double>(r - r0);
+        if (!use1 && std::abs((dy0 + k * g.resolution) * sn) > hl) continue;
+        if (!use2 && std::abs((dy0 + k * g.resolution) * cs) > hw) continue;
+        const double lo = std::max(lo1 + k * s1, lo2 + k * s2);
+        const double hi = std::min(hi1 + k * s1, hi2 + k * s2);
         if (lo > hi) continue;
-        // Columns whose centre x_c = x_min + (c + 0.5) res lies in [c.x + lo, c.x + hi].
-        const int c0 = static_cast<int>(std::ceil((x_rel0 + lo) * inv_res - 0.5));
-        const int c1 = static_cast<int>(std::floor((x_rel0 + hi) * inv_res - 0.5));
+        const int c0 = detail::ceil_to_int(std::max(lo, -big));
+        const int c1 = detail::floor_to_int(std::min(hi, big));
         if (c1 >= c0) fn(r, c0, c1 + 1);
     }
 }
+
+/// Precomputed footprint patterns: the cell set of the box for quantized poses.
+///
+/// The box centre is quantized to 1/`subcells` of a cell in x and y and the heading to one of
+/// `heading_bins` bins; for each combination the table stores the row spans of the covered cells
+/// relative to the cell containing the centre (the anchor), and the moments of those cells about the
+/// quantized centre (count, first and second moments), which give quadratic terms in closed form.
+/// `heading_bins` must be a power of two. Defaults: 256 heading bins (1.4 degrees) and 4 x 4 sub-cell offsets (a quarter cell), i.e. the
+/// pattern's centre is within res / 8 of the true one in x and y and its heading within 0.7 degrees.
+class footprint_table {
+public:
+    struct span {
+        std::int16_t dr;      ///< row relative to the anchor
+        std::int16_t c0, c1;  ///< half-open column range relative to the anchor
+    };
+    struct pattern {
+        std::uint32_t first = 0;  ///< index of the first span
+        std::uint32_t count = 0;  ///< number of spans
+        double n = 0.0;           ///< number of cells
+        double sx = 0.0, sy = 0.0;  ///< sum of (cell centre - quantized centre), m
+        double s2 = 0.0;            ///< sum of |cell centre - quantized centre|^2, m^2
+        int dr_min = 0, dr_max = -1;  ///< rows covered, relative to the anchor (inclusive)
+        int dc_min = 0, dc_max = -1;  ///< columns covered, relative to the anchor (inclusive)
+    };
+    /// A pose resolved against the table: the anchor cell, the pattern and the quantized centre (m).
+    struct lookup {
+        int row, col;
+        const pattern* pat;
+        double qx, qy;
+    };
+
+    footprint_table() = default;
+    footprint_table(double length, double width, double resolution, int heading_bins = 256, int subcells = 4) {
+        detail::require_positive(length, "footprint_table: length");
+        detail::require_positive(width, "footprint_table: width");
+        detail::require_positive(resolution, "footprint_table: resolution");
+        detail::require(std::hypot(length, width) / resolution < 16000.0,
+                        "footprint_table: the footprint spans too many cells");
+        detail::require(heading_bins >= 4 && heading_bins <= 4096 && (heading_bins & (heading_bins - 1)) == 0,
+                        "footprint_table: heading_bins must be a power of two in [4, 4096]");
+        detail::require(subcells >= 1 && subcells <= 16, "footprint_table: subcells must be in [1, 16]");
+        res_ = resolution;
+        inv_res_ = 1.0 / resolution;
+        max_cells_ = max_footprint_distance / resolution;
+        bins_ = heading_bins;
+        bins_per_radian_ = heading_bins / (2.0 * std::numbers::pi);
+        sub_ = subcells;
+        length_ = length;
+        width_ = width;
+        grid_spec unit;  // anchor cell (0, 0) has its lower-left corner at the origin
+        unit.resolution = resolution;
+        unit.x_min = 0.0;
+        unit.y_min = 0.0;
+        patterns_.resize(static_cast<std::size_t>(bins_) * sub_ * sub_);
+        for (int h = 0; h < bins_; ++h)
+            for (int sy = 0; sy < sub_; ++sy)
+                for (int sx = 0; sx < sub_; ++sx) {
+                    pattern& p = patterns_[index(h, sx, sy)];
+                    p.first = static_cast<std::uint32_t>(spans_.size());
+                    const double qx = (sx + 0.5) / sub_ * res_, qy = (sy + 0.5) / sub_ * res_;
+                    for_each_box_row(unit, {qx, qy, h * (2.0 * std::numbers::pi / bins_)}, length, width,
+                                     [&](int r, int c0, int c1) {
+                                         if (p.dr_max < p.dr_min) {
+                                             p.dr_min = p.dr_max = r;
+                                             p.dc_min = c0;
+                                             p.dc_max = c1 - 1;
+                                         }
+                                         p.dr_min = std::min(p.dr_min, r);
+                                         p.dr_max = std::max(p.dr_max, r);
+                                         p.dc_min = std::min(p.dc_min, c0);
+                                         p.dc_max = std::max(p.dc_max, c1 - 1);
+                                         spans_.push_back({static_cast<std::int16_t>(r), static_cast<std::int16_t>(c0),
+                                                           static_cast<std::int16_t>(c1)});
+                                         const double dy = unit.row_center(r) - qy;
+                                         for (int c = c0; c < c1; ++c) {
+                                             const double dx = unit.col_center(c) - qx;
+                                             p.n += 1.0;
+                                             p.sx += dx;
+                                             p.sy += dy;
+                                             p.s2 += dx * dx + dy * dy;
+                                         }
+                                     });
+                    p.count = static_cast<std::uint32_t>(spans_.size()) - p.first;
+                }
+    }
+
+    [[nodiscard]] bool empty() const noexcept { return patterns_.empty(); }
+    [[nodiscard]] double resolution() const noexcept { return res_; }
+    [[nodiscard]] double length() const noexcept { return length_; }
+    [[nodiscard]] double width() const noexcept { return width_; }
+    [[nodiscard]] int heading_bins() const noexcept { return bins_; }
+    [[nodiscard]] int subcells() const noexcept { return sub_; }
+    [[nodiscard]] const span* spans() const noexcept { return spans_.data(); }
+
+    /// Resolves the box centre `c` on grid `g` (whose resolution must equal the table's). Throws
+    /// hype::invalid_argument for NaN or poses farther than max_footprint_distance.
+    [[nodiscard]] lookup find(const grid_spec& g, const pose2& c) const {
+        const double fx = (c.x - g.x_min) * inv_res_, fy = (c.y - g.y_min) * inv_res_;
+        const double hb = c.heading * bins_per_radian_;
+        if (!(std::abs(fx) < max_cells_ && std::abs(fy) < max_cells_ && std::abs(hb) < 1e9)) [[unlikely]]
+            bad_pose(c);
+        const int col = detail::floor_to_int(fx), row = detail::floor_to_int(fy);
+        const int sx = std::min(sub_ - 1, static_cast<int>((fx - col) * sub_));
+        const int sy = std::min(sub_ - 1, static_cast<int>((fy - row) * sub_));
+        const int h = detail::floor_to_int(hb + 0.5) & (bins_ - 1);  // bins_ is a power of two
+        lookup out;
+        out.row = row;
+        out.col = col;
+        out.pat = &patterns_[index(h, sx, sy)];
+        out.qx = g.x_min + (col + (sx + 0.5) / sub_) * res_;
+        out.qy = g.y_min + (row + (sy + 0.5) / sub_) * res_;
+        return out;
+    }
+
+private:
+    [[noreturn, gnu::noinline, gnu::cold]] static void bad_pose(const pose2& c) {
+        throw invalid_argument("footprint_table: pose (" + std::to_string(c.x) + ", " + std::to_string(c.y) + ", " +
+                               std::to_string(c.heading) + ") is NaN or too far from the grid");
+    }
+
+    [[nodiscard]] std::size_t index(int h, int sx, int sy) const noexcept {
+        return (static_cast<std::size_t>(h) * sub_ + static_cast<std::size_t>(sy)) * sub_ + static_cast<std::size_t>(sx);
+    }
+
+    double res_ = 0.0, inv_res_ = 0.0, max_cells_ = 0.0, bins_per_radian_ = 0.0, length_ = 0.0, width_ = 0.0;
+    int bins_ = 0, sub_ = 0;
+    std::vector<pattern> patterns_;
+    std::vector<span> spans_;
+};
 
 }  // namespace hype

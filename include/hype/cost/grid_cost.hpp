@@ -7,9 +7,11 @@
 /// with the ego-shaped kernel W_ego placed at the ego's pose and heading at step t.
 ///
 /// Definitions used here (all policies compute the same quantity):
-///  - W_ego has weight w = res^2 / (length * width) on every cell whose centre lies inside the ego's
-///    oriented box (hype::for_each_box_row) and 0 elsewhere; it sums to about 1, so the occupancy term
-///    is the mean occupancy under the vehicle and does not depend on the grid resolution.
+///  - W_ego has weight 1/N on each of the N cells whose centres lie inside the ego's oriented box
+///    (hype::for_each_box_row) and 0 elsewhere: it sums to 1, so the occupancy term is the mean
+///    occupancy under the vehicle, independent of the grid resolution and of where the box sits within
+///    a cell (a fixed weight res^2 / area would make a uniform field's cost jitter by several percent
+///    as the cell count changes with the sub-cell position). Cells off the grid count in N.
 ///  - O^t is the occupancy probability at future step t (t = 1..T) from an occupancy_view.
 ///  - D^t(x, y) = (x - p_t.x)^2 + (y - p_t.y)^2, in m^2, where p_t is the box centre of the guiding
 ///    proposal at step t (the "deviation map"). Its kernel sum is the squared distance between the
@@ -19,17 +21,20 @@
 ///    has no prediction there); D is analytic and defined everywhere. No policy reads outside the grid.
 ///
 /// Policies (both satisfy CostVolume<P, ego_state>; any type with .x, .y, .heading works as a state):
-///  - exact_grid_cost: sums alpha O + beta D cell by cell over the footprint, in double.
-///  - fast_grid_cost: per footprint row, the occupancy sum from row prefix sums (built lazily, per step
-///    and row, the first time a row is touched) and the deviation sum in closed form; cost O(rows of the
-///    footprint) instead of O(cells). Agrees with exact_grid_cost to float rounding of the prefix sums
-///    (tests pin |difference| <= 1e-5 * (1 + cost)). Not safe for concurrent calls on one object (the
-///    lazy cache is mutable); use one cost volume per search thread.
+///  - exact_grid_cost: sums O and D cell by cell over the footprint (O in float partial sums of one
+///    row, everything else in double).
+///  - fast_grid_cost: the footprint's cells from precomputed patterns (heading bins x sub-cell
+///    offsets), the occupancy sum per row from blocked prefix sums built lazily, the deviation sum in
+///    closed form from the pattern's moments; cost O(rows of the footprint), no trigonometry. The pose
+///    quantization moves boundary cells, so it agrees with exact_grid_cost within a stated tolerance
+///    (see the tests). Not safe for concurrent calls on one object (the lazy cache is mutable); use
+///    one cost volume per search thread.
 
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -59,7 +64,7 @@ struct occupancy_view {
 
 /// Weights and geometry of the HYPE grid cost.
 struct grid_cost_params {
-    double alpha = 10.0;           ///< weight of the occupancy term (mean occupancy under the ego)
+    double alpha = 100.0;          ///< weight of the occupancy term (mean occupancy under the ego)
     double beta = 0.1;             ///< weight of the deviation term, 1/m^2
     vehicle_footprint footprint{};  ///< the ego's box
     float outside_occupancy = 0.0f; ///< occupancy of cells outside the grid, in [0, 1]
@@ -120,14 +125,18 @@ protected:
     void set_occupancy_base(const occupancy_view& occ) {
         occ.grid.validate();
         detail::require(occ.data != nullptr || occ.steps == 0, "grid cost: occupancy data is null");
+        // A box at least 1.5 cells wide always covers a cell centre, whatever its pose.
+        detail::require(std::min(p_.footprint.length, p_.footprint.width) >= 1.5 * occ.grid.resolution,
+                        "grid cost: the footprint must be at least 1.5 cells long and wide");
         occ_ = occ;
-        kernel_weight_ = occ.grid.cell_area() / p_.footprint.area();
     }
 
     void check_step(std::size_t t) const {
-        if (t < 1 || t > steps())
-            throw invalid_argument("grid cost: step " + std::to_string(t) + " outside [1, " + std::to_string(steps()) +
-                                   "]");
+        if (t < 1 || t > steps()) [[unlikely]]
+            bad_step(t);
+    }
+    [[noreturn, gnu::noinline, gnu::cold]] void bad_step(std::size_t t) const {
+        throw invalid_argument("grid cost: step " + std::to_string(t) + " outside [1, " + std::to_string(steps()) + "]");
     }
 
     struct point {
@@ -136,7 +145,6 @@ protected:
     grid_cost_params p_;
     occupancy_view occ_{};
     std::vector<point> ref_;
-    double kernel_weight_ = 0.0;
     double second_moment_ = 0.0;
 };
 
@@ -158,17 +166,48 @@ public:
         const point ref = ref_[t];
         const float* slab = occ_.data + (t - 1) * g.cells();
         double occ_sum = 0.0, dev_sum = 0.0;
+        int cells = 0;
         const double outside = p_.outside_occupancy;
+        const double res = g.resolution;
         for_each_box_row(g, c, p_.footprint.length, p_.footprint.width, [&](int r, int c0, int c1) {
+            cells += c1 - c0;
+            // Deviation, cell by cell: sum of (x_c - ref.x)^2 + (y_r - ref.y)^2 (four partial sums).
             const double dy = g.row_center(r) - ref.y;
-            const double dy2 = dy * dy;
-            for (int col = c0; col < c1; ++col) {
-                const double dx = g.col_center(col) - ref.x;
-                dev_sum += dx * dx + dy2;
-                occ_sum += g.contains_cell(r, col) ? static_cast<double>(slab[g.index(r, col)]) : outside;
+            const double a = g.col_center(c0) - ref.x;
+            const int n = c1 - c0;
+            double d[4] = {0.0, 0.0, 0.0, 0.0};
+            int k = 0;
+            for (; k + 4 <= n; k += 4)
+                for (int l = 0; l < 4; ++l) {
+                    const double dx = a + (k + l) * res;
+                    d[l] += dx * dx;
+                }
+            for (; k < n; ++k) {
+                const double dx = a + k * res;
+                d[0] += dx * dx;
+            }
+            dev_sum += (d[0] + d[1]) + (d[2] + d[3]) + n * dy * dy;
+            // Occupancy, cell by cell over the in-grid part; off-grid cells count as `outside`.
+            if (r < 0 || r >= g.rows) {
+                occ_sum += n * outside;
+                return;
+            }
+            const int lo = std::max(c0, 0), hi = std::min(c1, g.cols);
+            if (hi > lo) {
+                const float* row = slab + g.index(r, lo);
+                const int m = hi - lo;
+                float o[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+                int j = 0;
+                for (; j + 4 <= m; j += 4)
+                    for (int l = 0; l < 4; ++l) o[l] += row[j + l];
+                for (; j < m; ++j) o[0] += row[j];
+                occ_sum += static_cast<double>((o[0] + o[1]) + (o[2] + o[3])) + (n - m) * outside;
+            } else {
+                occ_sum += n * outside;
             }
         });
-        return {p_.alpha * kernel_weight_ * occ_sum, p_.beta * kernel_weight_ * dev_sum};
+        const double w = 1.0 / std::max(cells, 1);
+        return {p_.alpha * w * occ_sum, p_.beta * w * dev_sum};
     }
 
     [[nodiscard]] double footprint_cost(const pose2& pose, std::size_t t) const { return footprint_terms(pose, t).total(); }
@@ -180,50 +219,115 @@ public:
     }
 };
 
-/// Fast policy: row prefix sums for the occupancy, closed form for the deviation.
+/// Fast policy: precomputed footprint patterns, blocked row prefix sums and a closed-form deviation.
+///
+///  - The footprint's cell set comes from a footprint_table (heading bins x sub-cell offsets), so a pose
+///    costs no trigonometry and no per-row geometry; the table is built when the first occupancy volume
+///    is bound (a few ms) and shared by copies of the object.
+///  - Each grid row of each step is cut into blocks of `block` = 64 columns; a block's inclusive prefix
+///    sums are built the first time a footprint touches it (64 additions), so a search pays only for the
+///    part of the volume it explores. Validity is tagged with an epoch that set_occupancy advances, so
+///    re-binding a volume costs nothing per cell.
+///  - Tiles of 8 x 8 cells remember (lazily, per step) whether they hold any occupancy; a footprint inside the grid whose bounding box touches only empty tiles
+///    skips the row sums (exactly: its occupancy term is 0). Most of a road scene is empty, so most
+///    evaluations take this path.
+///  - The deviation sum follows from the pattern's moments about its centre: with the pattern's cells
+///    moved rigidly to the true box centre b, sum |c - p|^2 = s2 + 2 (b - p) . (sx, sy) + n |b - p|^2,
+///    which is continuous in the pose (no jumps at quantization boundaries).
+/// The only approximation is the pose quantization (centre within res / 8, heading within 0.7 degrees
+/// by default), which can move cells on the footprint's boundary in or out.
 class fast_grid_cost : public detail::grid_cost_base {
 public:
-    explicit fast_grid_cost(const grid_cost_params& p = {}) : grid_cost_base(p) {}
+    static constexpr int block = 64;
+    static constexpr int log2_block = 6;
+    static constexpr int tile = 8;  ///< side of the occupancy-emptiness tiles, cells
+    static constexpr int log2_tile = 3;
+
+    explicit fast_grid_cost(const grid_cost_params& p = {}, int heading_bins = 256, int subcells = 4)
+        : grid_cost_base(p), heading_bins_(heading_bins), subcells_(subcells) {
+        detail::require(heading_bins >= 4 && heading_bins <= 4096 && (heading_bins & (heading_bins - 1)) == 0,
+                        "fast_grid_cost: heading_bins must be a power of two in [4, 4096]");
+        detail::require(subcells >= 1 && subcells <= 16, "fast_grid_cost: subcells must be in [1, 16]");
+    }
 
     /// Binds an occupancy volume (not copied) and invalidates the prefix cache. The cache buffers are
-    /// (re)allocated only when the volume is larger than any seen before.
+    /// (re)allocated only when the volume is larger than any seen before, and the footprint table only
+    /// when the resolution changes.
     void set_occupancy(const occupancy_view& occ) {
         set_occupancy_base(occ);
-        const std::size_t rows_total = occ.steps * static_cast<std::size_t>(occ.grid.rows);
-        prefix_.resize(rows_total * (static_cast<std::size_t>(occ.grid.cols) + 1));
-        ready_.assign(rows_total, 0);
+        if (!table_ || table_->resolution() != occ.grid.resolution)
+            table_ = std::make_shared<const footprint_table>(p_.footprint.length, p_.footprint.width,
+                                                             occ.grid.resolution, heading_bins_, subcells_);
+        blocks_per_row_ = (occ.grid.cols + block - 1) / block;
+        const std::size_t nblocks =
+            occ.steps * static_cast<std::size_t>(occ.grid.rows) * static_cast<std::size_t>(blocks_per_row_);
+        if (prefix_.size() < nblocks * block) prefix_.resize(nblocks * block);
+        if (epoch_of_.size() < nblocks) epoch_of_.resize(nblocks, 0);
+        tiles_x_ = (occ.grid.cols + tile - 1) / tile;
+        tiles_y_ = (occ.grid.rows + tile - 1) / tile;
+        const std::size_t ntiles = occ.steps * static_cast<std::size_t>(tiles_x_) * static_cast<std::size_t>(tiles_y_);
+        if (tile_tag_.size() < ntiles) tile_tag_.resize(ntiles, 0);
+        if (++epoch_ >= (1u << 31)) {  // wrapped around: really clear the tags once every 2^31 bindings
+            std::fill(epoch_of_.begin(), epoch_of_.end(), 0u);
+            std::fill(tile_tag_.begin(), tile_tag_.end(), 0u);
+            epoch_ = 1;
+        }
     }
 
     [[nodiscard]] cost_terms footprint_terms(const pose2& pose, std::size_t t) const {
         check_step(t);
         const grid_spec& g = occ_.grid;
-        const pose2 c = p_.footprint.center(pose);
+        const pose2 centre = p_.footprint.center(pose);
+        const footprint_table::lookup lk = table_->find(g, centre);
+        const footprint_table::pattern& pat = *lk.pat;
         const point ref = ref_[t];
-        const double res = g.resolution;
         const double outside = p_.outside_occupancy;
-        double occ_sum = 0.0, dev_sum = 0.0;
-        for_each_box_row(g, c, p_.footprint.length, p_.footprint.width, [&](int r, int c0, int c1) {
-            const double n = c1 - c0;
-            // Deviation: sum over k = 0..n-1 of (a + k res)^2 + dy^2, a = x_{c0} - ref.x.
-            const double a = g.col_center(c0) - ref.x;
-            const double dy = g.row_center(r) - ref.y;
-            dev_sum += n * (a * a + dy * dy) + a * res * n * (n - 1.0) +
-                       res * res * (n - 1.0) * n * (2.0 * n - 1.0) / 6.0;
-            // Occupancy: in-grid part from the prefix sums, the rest at the outside value.
-            if (r < 0 || r >= g.rows) {
-                occ_sum += n * outside;
-                return;
+        // The centre's pattern, moved rigidly from the quantized centre to the true one: continuous in the pose.
+        const double dx = centre.x - ref.x, dy = centre.y - ref.y;
+        const double dev_sum = pat.s2 + 2.0 * (dx * pat.sx + dy * pat.sy) + pat.n * (dx * dx + dy * dy);
+        const double w = 1.0 / std::max(pat.n, 1.0);
+        // Fast path: a footprint that lies inside the grid over tiles without any occupancy has no occupancy term.
+        if (inside_and_empty(t, lk.row + pat.dr_min, lk.row + pat.dr_max, lk.col + pat.dc_min, lk.col + pat.dc_max))
+            return {0.0, p_.beta * w * dev_sum};
+        // Locals, so that the compiler need not reload members after the cache writes below.
+        const int rows = g.rows, cols = g.cols;
+        const std::size_t bpr = static_cast<std::size_t>(blocks_per_row_);
+        const std::size_t row_key0 = (t - 1) * static_cast<std::size_t>(rows);
+        const std::uint32_t epoch = epoch_;
+        const float* const prefix = prefix_.data();
+        const std::uint32_t* const tags = epoch_of_.data();
+        const int arow = lk.row, acol = lk.col;
+        float occ_sum = 0.0f;
+        int off_grid = 0;
+        const footprint_table::span* sp = table_->spans() + pat.first;
+        const footprint_table::span* const sp_end = sp + pat.count;
+        for (; sp != sp_end; ++sp) {
+            const int r = arow + sp->dr;
+            const int c0 = acol + sp->c0, c1 = acol + sp->c1;
+            if (static_cast<unsigned>(r) >= static_cast<unsigned>(rows)) {
+                off_grid += c1 - c0;
+                continue;
             }
-            const int lo = std::max(c0, 0), hi = std::min(c1, g.cols);
-            if (hi > lo) {
-                const float* row = row_prefix(t, r);
-                occ_sum += static_cast<double>(row[hi] - row[lo]);
-                occ_sum += (n - (hi - lo)) * outside;
-            } else {
-                occ_sum += n * outside;
+            const int lo = std::max(c0, 0), hi = std::min(c1, cols);
+            if (hi <= lo) {
+                off_grid += c1 - c0;
+                continue;
             }
-        });
-        return {p_.alpha * kernel_weight_ * occ_sum, p_.beta * kernel_weight_ * dev_sum};
+            off_grid += (c1 - c0) - (hi - lo);
+            const int last = hi - 1;
+            const int b0 = lo >> log2_block;
+            const std::size_t key = (row_key0 + static_cast<std::size_t>(r)) * bpr + static_cast<std::size_t>(b0);
+            if (tags[key] != epoch) build_block(key);
+            const float* p = prefix + key * block;
+            const int from = lo & (block - 1);
+            const float head = from > 0 ? p[from - 1] : 0.0f;
+            if ((last >> log2_block) == b0)  // the usual case: a footprint row lies within one block
+                occ_sum += p[last & (block - 1)] - head;
+            else
+                occ_sum += multi_block_sum(key, p, head, b0, last);
+        }
+        const double occ_total = static_cast<double>(occ_sum) + off_grid * outside;
+        return {p_.alpha * w * occ_total, p_.beta * w * dev_sum};
     }
 
     [[nodiscard]] double footprint_cost(const pose2& pose, std::size_t t) const { return footprint_terms(pose, t).total(); }
@@ -233,31 +337,89 @@ public:
         return footprint_cost({s.x, s.y, s.heading}, t);
     }
 
-    /// Number of (step, row) prefix rows built since the last set_occupancy (for diagnostics).
-    [[nodiscard]] std::size_t rows_built() const noexcept {
-        return static_cast<std::size_t>(std::count(ready_.begin(), ready_.end(), std::uint8_t{1}));
+    /// Number of prefix blocks built since the last set_occupancy (for diagnostics).
+    [[nodiscard]] std::size_t blocks_built() const noexcept {
+        return static_cast<std::size_t>(std::count(epoch_of_.begin(), epoch_of_.end(), epoch_));
     }
 
 private:
-    const float* row_prefix(std::size_t t, int r) const {
-        const grid_spec& g = occ_.grid;
-        const std::size_t key = (t - 1) * static_cast<std::size_t>(g.rows) + static_cast<std::size_t>(r);
-        float* p = prefix_.data() + key * (static_cast<std::size_t>(g.cols) + 1);
-        if (!ready_[key]) {
-            const float* src = occ_.data + (t - 1) * g.cells() + g.index(r, 0);
-            float acc = 0.0f;
-            p[0] = 0.0f;
-            for (int k = 0; k < g.cols; ++k) {
-                acc += src[k];
-                p[k + 1] = acc;
-            }
-            ready_[key] = 1;
+    // Sum of the occupancy of (global) row `row` over columns [lo, hi), 0 <= lo < hi <= cols.
+    // Sum over a row range that crosses blocks: from the first block's `head` offset to column `last`.
+    [[gnu::noinline]] float multi_block_sum(std::size_t key0, const float* p0, float head, int b0, int last) const {
+        float sum = p0[block - 1] - head;
+        const int b1 = last >> log2_block;
+        for (int b = b0 + 1; b <= b1; ++b) {
+            const std::size_t key = key0 + static_cast<std::size_t>(b - b0);
+            if (epoch_of_[key] != epoch_) build_block(key);
+            const float* p = prefix_.data() + key * block;
+            sum += (b == b1) ? p[last & (block - 1)] : p[block - 1];
         }
-        return p;
+        return sum;
     }
 
+    // True if rows r0..r1 and columns c0..c1 (inclusive) lie inside the grid and every tile they touch
+    // has zero occupancy at step t. Tile emptiness is computed lazily and tagged with the epoch:
+    // tag == 2 * epoch means empty, 2 * epoch + 1 means occupied.
+    bool inside_and_empty(std::size_t t, int r0, int r1, int c0, int c1) const {
+        const grid_spec& g = occ_.grid;
+        if (r0 < 0 || c0 < 0 || r1 >= g.rows || c1 >= g.cols) return false;
+        const std::size_t tx_n = static_cast<std::size_t>(tiles_x_);
+        const std::size_t base = (t - 1) * static_cast<std::size_t>(tiles_y_) * tx_n;
+        const std::uint32_t empty = 2u * epoch_;
+        const std::uint32_t* tags = tile_tag_.data();
+        const int tx0 = c0 >> log2_tile, tx1 = c1 >> log2_tile;
+        for (int ty = r0 >> log2_tile; ty <= (r1 >> log2_tile); ++ty) {
+            const std::size_t row_key = base + static_cast<std::size_t>(ty) * tx_n;
+            for (int tx = tx0; tx <= tx1; ++tx) {
+                const std::size_t key = row_key + static_cast<std::size_t>(tx);
+                std::uint32_t tag = tags[key];
+                if ((tag >> 1) != epoch_) tag = scan_tile(key, t, ty, tx);
+                if (tag != empty) return false;
+            }
+        }
+        return true;
+    }
+
+    [[gnu::noinline]] std::uint32_t scan_tile(std::size_t key, std::size_t t, int ty, int tx) const {
+        const grid_spec& g = occ_.grid;
+        const float* slab = occ_.data + (t - 1) * g.cells();
+        const int r_end = std::min(g.rows, (ty + 1) * tile), c_end = std::min(g.cols, (tx + 1) * tile);
+        float total = 0.0f;  // occupancies are >= 0: the sum is 0 only if all of them are 0
+        for (int r = ty * tile; r < r_end; ++r) {
+            const float* row = slab + g.index(r, 0);
+            for (int c = tx * tile; c < c_end; ++c) total += row[c];
+        }
+        const std::uint32_t tag = 2u * epoch_ + (total != 0.0f ? 1u : 0u);
+        tile_tag_[key] = tag;
+        return tag;
+    }
+
+    // Builds the inclusive prefix sums of cache block `key` (= global row * blocks_per_row + block).
+    [[gnu::noinline]] void build_block(std::size_t key) const {
+        const grid_spec& g = occ_.grid;
+        const std::size_t bpr = static_cast<std::size_t>(blocks_per_row_);
+        const std::size_t row = key / bpr;
+        const int c0 = static_cast<int>(key % bpr) * block;
+        const int n = std::min(block, g.cols - c0);
+        const float* src = occ_.data + row * static_cast<std::size_t>(g.cols) + static_cast<std::size_t>(c0);
+        float* p = prefix_.data() + key * block;
+        float acc = 0.0f;
+        for (int k = 0; k < n; ++k) {
+            acc += src[k];
+            p[k] = acc;
+        }
+        epoch_of_[key] = epoch_;
+    }
+
+    int heading_bins_ = 256;
+    int subcells_ = 4;
+    std::shared_ptr<const footprint_table> table_;
+    int blocks_per_row_ = 0;
+    int tiles_x_ = 0, tiles_y_ = 0;
+    std::uint32_t epoch_ = 0;  // < 2^31 so that tile tags 2 * epoch + bit fit in 32 bits
     mutable std::vector<float> prefix_;
-    mutable std::vector<std::uint8_t> ready_;
+    mutable std::vector<std::uint32_t> epoch_of_;
+    mutable std::vector<std::uint32_t> tile_tag_;
 };
 
 }  // namespace hype

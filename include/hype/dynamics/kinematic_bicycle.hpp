@@ -156,8 +156,13 @@ public:
         return std::atan(p_.rear_to_reference * std::tan(delta) / p_.wheelbase);
     }
 
+    /// sin(h) / h; a Taylor polynomial for |h| < 0.3 (truncation error below 2e-13), which covers the
+    /// half turn of almost every step.
     [[nodiscard]] static double sinc(double h) noexcept {
-        if (std::abs(h) < 1e-4) return 1.0 - h * h / 6.0;
+        if (std::abs(h) < 0.3) {
+            const double h2 = h * h;
+            return 1.0 + h2 * (-1.0 / 6.0 + h2 * (1.0 / 120.0 + h2 * (-1.0 / 5040.0 + h2 * (1.0 / 362880.0))));
+        }
         return std::sin(h) / h;
     }
 

@@ -71,14 +71,15 @@ struct mcts_config {
 
     /// Throws hype::invalid_argument naming the first bad field.
     void validate() const {
-        detail::require(iterations >= 1 && iterations <= 10'000'000,
-                        "mcts_config.iterations must be in [1, 1e7], got " + std::to_string(iterations));
+        if (iterations < 1 || iterations > 10'000'000)
+            throw invalid_argument("mcts_config.iterations must be in [1, 1e7], got " + std::to_string(iterations));
         detail::require_non_negative(time_budget_s, "mcts_config.time_budget_s");
-        detail::require(horizon >= 1 && horizon <= 100'000,
-                        "mcts_config.horizon must be in [1, 1e5], got " + std::to_string(horizon));
+        if (horizon < 1 || horizon > 100'000)
+            throw invalid_argument("mcts_config.horizon must be in [1, 1e5], got " + std::to_string(horizon));
         detail::require_positive(dt, "mcts_config.dt");
-        detail::require(steps_per_level >= 1 && steps_per_level <= horizon,
-                        "mcts_config.steps_per_level must be in [1, horizon], got " + std::to_string(steps_per_level));
+        if (steps_per_level < 1 || steps_per_level > horizon)
+            throw invalid_argument("mcts_config.steps_per_level must be in [1, horizon], got " +
+                                   std::to_string(steps_per_level));
         detail::require_non_negative(exploration, "mcts_config.exploration");
         detail::require_positive(widening_k, "mcts_config.widening_k");
         detail::require(std::isfinite(widening_gamma) && widening_gamma >= 0.0 && widening_gamma <= 1.0,
@@ -136,6 +137,8 @@ public:
         state_type state{};        ///< state at the end of this node's level (root: the initial state)
         double prefix_cost = 0.0;  ///< max step cost over steps 1 .. end of this node's level
         double total_reward = 0.0; ///< Q: sum of backed-up rewards
+        double mean_reward = 0.0;  ///< Q / V, kept up to date by the backup
+        double inv_sqrt_visits = 0.0;  ///< 1 / sqrt(V), kept up to date by the backup
         std::uint32_t visits = 0;  ///< V
         std::uint32_t parent = npos;
         std::uint32_t first_child = npos;
@@ -243,8 +246,12 @@ public:
             // 4. Backup.
             const double reward = cfg_.cost_scale / (cfg_.cost_scale + total);
             for (std::uint32_t k = cur; k != npos; k = nodes_[k].parent) {
-                nodes_[k].visits += 1;
-                nodes_[k].total_reward += reward;
+                node& n = nodes_[k];
+                n.visits += 1;
+                n.total_reward += reward;
+                const double v = static_cast<double>(n.visits);
+                n.mean_reward = n.total_reward / v;
+                n.inv_sqrt_visits = 1.0 / std::sqrt(v);
             }
             if (total < out.cost) {
                 record_best(cur, start, heuristic, out);
@@ -276,14 +283,14 @@ private:
         }
     }
 
+    // UCB: argmax Q/V + c sqrt(ln V_parent / V) = mean + (c sqrt(ln V_parent)) / sqrt(V).
     std::uint32_t select(const node& n, double c) const {
-        const double log_parent = std::log(static_cast<double>(n.visits));
+        const double explore = c * std::sqrt(std::log(static_cast<double>(n.visits)));
         std::uint32_t best = n.first_child;
         double best_score = -std::numeric_limits<double>::infinity();
         for (std::uint32_t k = n.first_child; k != npos; k = nodes_[k].next_sibling) {
             const node& ch = nodes_[k];
-            const double v = static_cast<double>(ch.visits);
-            const double score = ch.total_reward / v + c * std::sqrt(log_parent / v);
+            const double score = ch.mean_reward + explore * ch.inv_sqrt_visits;
             if (score > best_score) {
                 best_score = score;
                 best = k;

@@ -1,0 +1,287 @@
+// Behaviour of the HYPE search on synthetic scenes with known answers, and its invariants.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <hype/hype.hpp>
+
+namespace {
+
+using hype::control;
+using hype::ego_state;
+using heuristic_t = hype::perturbation_heuristic<control>;
+using rollout_t = hype::structured_rollout<heuristic_t, hype::gaussian_control_noise>;
+template <class Cost>
+using search_t = hype::mcts<hype::kinematic_bicycle, heuristic_t, Cost, rollout_t>;
+
+// A straight proposal at 10 m/s from (-15, 0) and optionally a static blob of occupancy on it.
+struct blob_scene {
+    hype::kinematic_bicycle bicycle;
+    hype::mcts_config cfg;
+    ego_state start{-15.0, 0.0, 0.0, 10.0, 0.0, 0.0};
+    std::vector<control> nominal;
+    std::vector<ego_state> proposal;
+    hype::occupancy_volume occ;
+    heuristic_t heuristic;
+
+    explicit blob_scene(bool with_blob, double steer = 0.0) {
+        nominal.assign(cfg.horizon, control{0.0, steer});
+        proposal = hype::simulate(bicycle, start, std::span<const control>(nominal), cfg.dt);
+        occ.reset(hype::grid_spec{}, cfg.horizon);
+        if (with_blob)
+            for (std::size_t t = 1; t <= cfg.horizon; ++t) occ.add_disk(t, 0.0, 0.0, 1.5, 1.0f);
+        const auto offsets = hype::control_perturbations();
+        heuristic = heuristic_t(offsets, nominal);
+    }
+
+    template <class Cost>
+    Cost make_cost() const {
+        Cost c;
+        c.set_occupancy(occ.view());
+        c.set_reference(std::span<const ego_state>(proposal));
+        return c;
+    }
+};
+
+template <class Cost>
+class MctsBothPolicies : public ::testing::Test {};
+using policies = ::testing::Types<hype::exact_grid_cost, hype::fast_grid_cost>;
+TYPED_TEST_SUITE(MctsBothPolicies, policies);
+
+TYPED_TEST(MctsBothPolicies, RefinementAvoidsABlobOnTheProposal) {
+    blob_scene s(true);
+    const auto cost = s.template make_cost<TypeParam>();
+    search_t<TypeParam> search(s.bicycle, s.cfg);
+    const rollout_t rollout(s.heuristic, {});
+    hype::rng g(7);
+    const auto r = search.search(s.start, s.heuristic, cost, rollout, g);
+
+    // The proposal drives through the blob: at least half its footprint is occupied at some step.
+    double proposal_occ = 0.0;
+    for (std::size_t t = 1; t <= s.cfg.horizon; ++t)
+        proposal_occ = std::max(proposal_occ, cost.footprint_terms(s.proposal[t].pose(), t).occupancy);
+    const double alpha = cost.params().alpha;
+    EXPECT_GT(proposal_occ, 0.5 * alpha);
+    EXPECT_GT(r.nominal_cost, proposal_occ);
+
+    // The refined trajectory costs far less, and at no step does more than 1% of its footprint (about
+    // one cell of 130) overlap the blob.
+    EXPECT_LT(r.cost, 0.05 * r.nominal_cost);
+    for (std::size_t t = 1; t <= s.cfg.horizon; ++t)
+        EXPECT_LT(cost.footprint_terms(r.states[t].pose(), t).occupancy, 0.01 * alpha) << "step " << t;
+    // It passes beside the blob: about 2.4 m (blob radius + half the ego's width) off the proposal.
+    EXPECT_GT(std::abs(r.states[15].y), 2.0);
+    // It is what its controls produce, and its reported cost is the max of its step costs.
+    const auto replay = hype::simulate(s.bicycle, s.start, std::span<const control>(r.controls), s.cfg.dt);
+    double c = 0.0;
+    for (std::size_t t = 1; t <= s.cfg.horizon; ++t) {
+        EXPECT_NEAR(replay[t].x, r.states[t].x, 1e-12);
+        EXPECT_NEAR(replay[t].y, r.states[t].y, 1e-12);
+        c = std::max(c, cost.step_cost(r.states[t], t));
+    }
+    EXPECT_DOUBLE_EQ(c, r.cost);
+    // The controls respect the actuation limits.
+    const auto& p = s.bicycle.parameters();
+    for (std::size_t t = 0; t < r.controls.size(); ++t) {
+        EXPECT_LE(std::abs(r.controls[t].steer), p.max_steer + 1e-12);
+        const double prev_a = t == 0 ? s.start.accel : r.controls[t - 1].accel;
+        EXPECT_LE(std::abs(r.controls[t].accel - prev_a), p.max_jerk * s.cfg.dt + 1e-12);
+    }
+    EXPECT_EQ(r.stats.iterations, 200u);
+}
+
+TYPED_TEST(MctsBothPolicies, OnAFreeRoadTheRefinementStaysOnTheProposal) {
+    for (double steer : {0.0, 0.05}) {
+        blob_scene s(false, steer);
+        const auto cost = s.template make_cost<TypeParam>();
+        search_t<TypeParam> search(s.bicycle, s.cfg);
+        const rollout_t rollout(s.heuristic, {});
+        hype::rng g(11);
+        const auto r = search.search(s.start, s.heuristic, cost, rollout, g);
+        // Nothing beats following the proposal on a free road: the refined trajectory is the proposal.
+        EXPECT_LE(r.cost, r.nominal_cost);
+        double worst = 0.0;
+        for (std::size_t t = 0; t <= s.cfg.horizon; ++t)
+            worst = std::max(worst, std::hypot(r.states[t].x - s.proposal[t].x, r.states[t].y - s.proposal[t].y));
+        EXPECT_LT(worst, 0.05);
+        EXPECT_NEAR(r.cost, cost.minimum_deviation_term(), 0.03);
+    }
+}
+
+TEST(Mcts, ProgressiveWideningNeverExceedsItsBound) {
+    for (double k : {1.0, 2.0, 3.0})
+        for (double gamma : {0.3, 0.5, 0.8}) {
+            blob_scene s(true);
+            s.cfg.widening_k = k;
+            s.cfg.widening_gamma = gamma;
+            s.cfg.iterations = 400;
+            const auto cost = s.make_cost<hype::fast_grid_cost>();
+            search_t<hype::fast_grid_cost> search(s.bicycle, s.cfg);
+            const rollout_t rollout(s.heuristic, {});
+            hype::rng g(3);
+            (void)search.search(s.start, s.heuristic, cost, rollout, g);
+            std::size_t widened = 0;
+            for (const auto& n : search.tree()) {
+                const std::size_t bound =
+                    std::min<std::size_t>(9, std::max<std::size_t>(1, static_cast<std::size_t>(
+                                                                          std::floor(k * std::pow(n.visits, gamma)))));
+                ASSERT_LE(n.num_children, bound) << "k=" << k << " gamma=" << gamma;
+                widened += n.num_children > 1;
+            }
+            EXPECT_GT(widened, 0u);
+        }
+}
+
+TEST(Mcts, TreeStatisticsAreConsistent) {
+    blob_scene s(true);
+    const auto cost = s.make_cost<hype::fast_grid_cost>();
+    search_t<hype::fast_grid_cost> search(s.bicycle, s.cfg);
+    const rollout_t rollout(s.heuristic, {});
+    hype::rng g(5);
+    const auto r = search.search(s.start, s.heuristic, cost, rollout, g);
+    const auto& tree = search.tree();
+    EXPECT_EQ(tree.size(), r.stats.nodes);
+    EXPECT_EQ(tree[0].visits, r.stats.iterations);
+    for (std::size_t i = 0; i < tree.size(); ++i) {
+        std::uint32_t child_visits = 0, count = 0;
+        for (auto k = tree[i].first_child; k != search_t<hype::fast_grid_cost>::npos; k = tree[k].next_sibling) {
+            child_visits += tree[k].visits;
+            EXPECT_EQ(tree[k].parent, i);
+            EXPECT_EQ(tree[k].depth, tree[i].depth + 1);
+            EXPECT_EQ(tree[k].candidate, count);  // expanded in heuristic order
+            ++count;
+        }
+        EXPECT_EQ(count, tree[i].num_children);
+        // Every visit of a node passes to one child, except the rollout made when it was created.
+        if (tree[i].num_children > 0) {
+            EXPECT_EQ(tree[i].visits, child_visits + (i == 0 ? 0u : 1u));
+        }
+        EXPECT_GE(tree[i].total_reward, 0.0);
+        EXPECT_LE(tree[i].total_reward, tree[i].visits);
+    }
+    EXPECT_EQ(r.stats.root_children, 9u);
+    EXPECT_GE(r.stats.max_depth, 2u);
+    EXPECT_LE(r.stats.max_depth, s.cfg.levels());
+    EXPECT_GE(r.stats.improvements, 1u);
+}
+
+TEST(Mcts, SameSeedSameResultDifferentSeedDifferentSearch) {
+    blob_scene s(true);
+    const auto cost = s.make_cost<hype::exact_grid_cost>();
+    const rollout_t rollout(s.heuristic, {});
+    auto run = [&](std::uint64_t seed) {
+        search_t<hype::exact_grid_cost> search(s.bicycle, s.cfg);
+        hype::rng g(seed);
+        return search.search(s.start, s.heuristic, cost, rollout, g);
+    };
+    const auto a = run(42), b = run(42), c = run(43);
+    EXPECT_EQ(a.cost, b.cost);
+    EXPECT_EQ(a.states, b.states);
+    EXPECT_EQ(a.controls, b.controls);
+    EXPECT_EQ(a.stats.nodes, b.stats.nodes);
+    EXPECT_NE(a.states, c.states);
+    // Reusing one search object gives the same answer as a fresh one.
+    search_t<hype::exact_grid_cost> reused(s.bicycle, s.cfg);
+    hype::rng g1(42);
+    (void)reused.search(s.start, s.heuristic, cost, rollout, g1);
+    hype::rng g2(42);
+    EXPECT_EQ(reused.search(s.start, s.heuristic, cost, rollout, g2).states, a.states);
+}
+
+TEST(Mcts, TimeBudgetMakesTheSearchAnytime) {
+    blob_scene s(true);
+    s.cfg.iterations = 5'000'000;
+    s.cfg.time_budget_s = 0.02;
+    const auto cost = s.make_cost<hype::fast_grid_cost>();
+    search_t<hype::fast_grid_cost> search(s.bicycle, s.cfg);
+    const rollout_t rollout(s.heuristic, {});
+    hype::rng g(1);
+    const auto r = search.search(s.start, s.heuristic, cost, rollout, g);
+    EXPECT_TRUE(r.stats.time_limited);
+    EXPECT_LT(r.stats.iterations, s.cfg.iterations);
+    EXPECT_GE(r.stats.elapsed_s, 0.02);
+    EXPECT_LT(r.cost, r.nominal_cost);
+}
+
+TEST(Mcts, ConfigurationIsValidatedWithClearErrors) {
+    const hype::kinematic_bicycle bicycle;
+    auto expect_error = [&](hype::mcts_config cfg, const std::string& field) {
+        try {
+            search_t<hype::fast_grid_cost> search(bicycle, cfg);
+            ADD_FAILURE() << "no error for " << field;
+        } catch (const hype::invalid_argument& e) {
+            EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+        }
+    };
+    hype::mcts_config c;
+    c.iterations = 0;
+    expect_error(c, "iterations");
+    c = {};
+    c.horizon = 0;
+    expect_error(c, "horizon");
+    c = {};
+    c.steps_per_level = 31;
+    expect_error(c, "steps_per_level");
+    c = {};
+    c.dt = -0.1;
+    expect_error(c, "dt");
+    c = {};
+    c.widening_k = 0.0;
+    expect_error(c, "widening_k");
+    c = {};
+    c.widening_gamma = 1.5;
+    expect_error(c, "widening_gamma");
+    c = {};
+    c.exploration = std::numeric_limits<double>::quiet_NaN();
+    expect_error(c, "exploration");
+    c = {};
+    c.cost_scale = 0.0;
+    expect_error(c, "cost_scale");
+    c = {};
+    c.time_budget_s = -1.0;
+    expect_error(c, "time_budget_s");
+}
+
+TEST(Mcts, RejectsNanRootAndShortCostVolume) {
+    blob_scene s(false);
+    const auto cost = s.make_cost<hype::fast_grid_cost>();
+    search_t<hype::fast_grid_cost> search(s.bicycle, s.cfg);
+    const rollout_t rollout(s.heuristic, {});
+    hype::rng g(1);
+    ego_state bad = s.start;
+    bad.speed = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_THROW((void)search.search(bad, s.heuristic, cost, rollout, g), hype::invalid_argument);
+    hype::mcts_config longer = s.cfg;
+    longer.horizon = 40;
+    search_t<hype::fast_grid_cost> too_long(s.bicycle, longer);
+    EXPECT_THROW((void)too_long.search(s.start, s.heuristic, cost, rollout, g), hype::invalid_argument);
+}
+
+TEST(Mcts, StepsPerLevelOfOneAndUnevenLevelsWork) {
+    for (std::size_t spl : {1u, 4u, 7u, 30u}) {
+        blob_scene s(true);
+        s.cfg.steps_per_level = spl;
+        s.cfg.iterations = 300;
+        const auto cost = s.make_cost<hype::fast_grid_cost>();
+        search_t<hype::fast_grid_cost> search(s.bicycle, s.cfg);
+        const rollout_t rollout(s.heuristic, {});
+        hype::rng g(2);
+        const auto r = search.search(s.start, s.heuristic, cost, rollout, g);
+        EXPECT_EQ(r.states.size(), 31u);
+        EXPECT_LE(r.cost, r.nominal_cost);
+        EXPECT_LE(r.stats.max_depth, s.cfg.levels());
+    }
+}
+
+TEST(Mcts, WideningLimitFormula) {
+    EXPECT_EQ(hype::widening_limit(2.0, 0.5, 0), 1u);
+    EXPECT_EQ(hype::widening_limit(2.0, 0.5, 1), 2u);
+    EXPECT_EQ(hype::widening_limit(2.0, 0.5, 3), 3u);  // floor(3.46)
+    EXPECT_EQ(hype::widening_limit(2.0, 0.5, 16), 8u);
+    EXPECT_EQ(hype::widening_limit(1.0, 1.0, 7), 7u);
+}
+
+}  // namespace
