@@ -19,8 +19,10 @@ using hype::ego_state;
 using heuristic_t = hype::perturbation_heuristic<control>;
 using rollout_t = hype::structured_rollout<heuristic_t, hype::gaussian_control_noise>;
 
-// A synthetic urban-like scene in the ego frame: the ego at 10 m/s, a lead vehicle, oncoming traffic
-// and crossing agents as moving disks of occupancy, growing with time like a prediction would.
+// A synthetic urban-like scene in the ego frame: the ego at 10 m/s behind a slower lead vehicle (the
+// straight proposal runs into it near the end of the horizon, so the search has to brake or swerve),
+// traffic in the neighbouring lanes both ways and crossing agents, as moving disks of occupancy that
+// grow with time like a prediction would.
 struct bench_scene {
     hype::kinematic_bicycle bicycle;
     hype::mcts_config cfg;  // paper defaults: 200 iterations, horizon 30, dt 0.1
@@ -35,7 +37,7 @@ struct bench_scene {
         struct agent {
             double x, y, vx, vy;
         };
-        const agent agents[] = {{18, 0, 6, 0},    {40, 3.5, -10, 0}, {25, 3.5, -9, 0}, {-15, -3.5, 11, 0},
+        const agent agents[] = {{16, 0, 5, 0},    {40, 3.5, -10, 0}, {25, 3.5, -9, 0}, {-15, -3.5, 11, 0},
                                 {30, -12, 0, 5},  {12, 15, 1, -6},   {-8, 3.5, 8, 0},  {45, -3.5, 7, 0},
                                 {-30, 0, 12, 0},  {20, 20, -3, -3}};
         for (std::size_t t = 1; t <= cfg.horizon; ++t) {

@@ -6,6 +6,7 @@
 #include "hype/core/concepts.hpp"
 #include "hype/core/error.hpp"
 #include "hype/core/grid.hpp"
+#include "hype/core/math.hpp"
 #include "hype/core/minimal.hpp"
 #include "hype/core/rng.hpp"
 #include "hype/core/types.hpp"

@@ -59,3 +59,24 @@ TEST(Grid, DefaultIsThePapersEgoCentricGrid) {
     g.rows = 0;
     EXPECT_THROW(g.validate(), hype::invalid_argument);
 }
+
+#include <hype/core/math.hpp>
+
+TEST(Math, SinCosMatchesTheCLibrary) {
+    // Tolerance: 4e-16 absolute for |x| <= 20 (a few ulps of values of magnitude <= 1).
+    for (double x = -20.0; x <= 20.0; x += 0.000731) {
+        double s, c;
+        hype::sin_cos(x, s, c);
+        ASSERT_NEAR(s, std::sin(x), 4e-16) << x;
+        ASSERT_NEAR(c, std::cos(x), 4e-16) << x;
+    }
+    for (double x : {0.0, -0.0, 1e-300, std::numbers::pi / 4, std::numbers::pi / 2, std::numbers::pi, 9999.5, 1e5, -3e7}) {
+        double s, c;
+        hype::sin_cos(x, s, c);
+        EXPECT_NEAR(s, std::sin(x), 1e-12) << x;
+        EXPECT_NEAR(c, std::cos(x), 1e-12) << x;
+    }
+    double s, c;
+    hype::sin_cos(std::numeric_limits<double>::quiet_NaN(), s, c);
+    EXPECT_TRUE(std::isnan(s) && std::isnan(c));
+}

@@ -98,6 +98,40 @@ scene random_scene(std::uint64_t seed, std::size_t steps = 5) {
     return s;
 }
 
+TEST(GridCost, ExactEqualsALiteralSumOverTheBruteForceCellSet) {
+    // The reference against the definition itself: (1/N) sum over the cells whose centres are inside the
+    // box of alpha O + beta D, with off-grid cells at the outside value. Tolerance: rounding (1e-6
+    // relative for the occupancy, summed in float within a row; 1e-9 for the deviation).
+    hype::grid_cost_params p;
+    p.alpha = 2.5;
+    p.beta = 0.4;
+    p.footprint = {4.2, 1.9, 0.8};
+    p.outside_occupancy = 0.3f;
+    scene s = random_scene(12);
+    hype::exact_grid_cost exact(p);
+    exact.set_occupancy(s.occ.view());
+    exact.set_reference(std::span<const hype::ego_state>(s.reference));
+    hype::rng rg(21);
+    for (int i = 0; i < 2000; ++i) {
+        const pose2 q{rg.uniform(-28, 28), rg.uniform(-22, 22), rg.uniform(-4, 4)};
+        const std::size_t t = 1 + rg.below(5);
+        const pose2 c = p.footprint.center(q);
+        const auto cells = brute_force_cells(s.grid, c, p.footprint.length, p.footprint.width);
+        double occ = 0.0, dev = 0.0;
+        // D is measured to the proposal's box centre, which is offset like the ego's.
+        const pose2 ref = p.footprint.center(s.reference[t].pose());
+        for (const auto& [r, k] : cells) {
+            occ += s.grid.contains_cell(r, k) ? s.occ.at(t, r, k) : p.outside_occupancy;
+            const double dx = s.grid.col_center(k) - ref.x, dy = s.grid.row_center(r) - ref.y;
+            dev += dx * dx + dy * dy;
+        }
+        const double n = static_cast<double>(cells.size());
+        const auto e = exact.footprint_terms(q, t);
+        ASSERT_NEAR(e.occupancy, p.alpha * occ / n, 1e-6 * (1.0 + e.occupancy));
+        ASSERT_NEAR(e.deviation, p.beta * dev / n, 1e-9 * (1.0 + e.deviation));
+    }
+}
+
 TEST(GridCost, FastAgreesWithExactOnRandomGridsAndPoses) {
     // The fast policy quantizes the pose (centre to a quarter cell, heading to 1.4 degree bins), which
     // moves cells on the footprint's boundary. Stated tolerance, on white-noise grids (the worst case)

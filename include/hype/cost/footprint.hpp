@@ -13,6 +13,7 @@
 
 #include "hype/core/error.hpp"
 #include "hype/core/grid.hpp"
+#include "hype/core/math.hpp"
 #include "hype/core/types.hpp"
 
 namespace hype {
@@ -77,7 +78,8 @@ void for_each_box_row(const grid_spec& g, const pose2& c, double length, double 
         throw invalid_argument("footprint: pose (" + std::to_string(c.x) + ", " + std::to_string(c.y) + ", " +
                                std::to_string(c.heading) + ") is NaN or too far from the grid");
     const double hl = 0.5 * length, hw = 0.5 * width;
-    const double cs = std::cos(c.heading), sn = std::sin(c.heading);
+    double sn, cs;
+    sin_cos(c.heading, sn, cs);
     const double acs = std::abs(cs), asn = std::abs(sn);
     const double ey = hl * asn + hw * acs;  // half extent of the box along y
     const double inv_res = 1.0 / g.resolution;
@@ -125,7 +127,7 @@ void for_each_box_row(const grid_spec& g, const pose2& c, double length, double 
 /// `heading_bins` bins; for each combination the table stores the row spans of the covered cells
 /// relative to the cell containing the centre (the anchor), and the moments of those cells about the
 /// quantized centre (count, first and second moments), which give quadratic terms in closed form.
-/// `heading_bins` must be a power of two. Defaults: 256 heading bins (1.4 degrees) and 4 x 4 sub-cell offsets (a quarter cell), i.e. the
+/// `heading_bins` and `subcells` must be powers of two. Defaults: 256 heading bins (1.4 degrees) and 4 x 4 sub-cell offsets (a quarter cell), i.e. the
 /// pattern's centre is within res / 8 of the true one in x and y and its heading within 0.7 degrees.
 class footprint_table {
 public:
@@ -158,11 +160,13 @@ public:
                         "footprint_table: the footprint spans too many cells");
         detail::require(heading_bins >= 4 && heading_bins <= 4096 && (heading_bins & (heading_bins - 1)) == 0,
                         "footprint_table: heading_bins must be a power of two in [4, 4096]");
-        detail::require(subcells >= 1 && subcells <= 16, "footprint_table: subcells must be in [1, 16]");
+        detail::require(subcells >= 1 && subcells <= 16 && (subcells & (subcells - 1)) == 0,
+                        "footprint_table: subcells must be a power of two in [1, 16]");
         res_ = resolution;
         inv_res_ = 1.0 / resolution;
         max_cells_ = max_footprint_distance / resolution;
         bins_ = heading_bins;
+        while ((1 << log2_sub_) < subcells) ++log2_sub_;
         bins_per_radian_ = heading_bins / (2.0 * std::numbers::pi);
         sub_ = subcells;
         length_ = length;
@@ -219,9 +223,10 @@ public:
         const double hb = c.heading * bins_per_radian_;
         if (!(std::abs(fx) < max_cells_ && std::abs(fy) < max_cells_ && std::abs(hb) < 1e9)) [[unlikely]]
             bad_pose(c);
-        const int col = detail::floor_to_int(fx), row = detail::floor_to_int(fy);
-        const int sx = std::min(sub_ - 1, static_cast<int>((fx - col) * sub_));
-        const int sy = std::min(sub_ - 1, static_cast<int>((fy - row) * sub_));
+        // Quarter cells (for subcells = 4): one floor gives the anchor cell and the sub-cell offset.
+        const int qx = detail::floor_to_int(fx * sub_), qy = detail::floor_to_int(fy * sub_);
+        const int col = qx >> log2_sub_, row = qy >> log2_sub_;  // arithmetic shift: floor for negatives too
+        const int sx = qx & (sub_ - 1), sy = qy & (sub_ - 1);
         const int h = detail::floor_to_int(hb + 0.5) & (bins_ - 1);  // bins_ is a power of two
         lookup out;
         out.row = row;
@@ -243,7 +248,7 @@ private:
     }
 
     double res_ = 0.0, inv_res_ = 0.0, max_cells_ = 0.0, bins_per_radian_ = 0.0, length_ = 0.0, width_ = 0.0;
-    int bins_ = 0, sub_ = 0;
+    int bins_ = 0, sub_ = 0, log2_sub_ = 0;
     std::vector<pattern> patterns_;
     std::vector<span> spans_;
 };

@@ -21,8 +21,8 @@
 ///    has no prediction there); D is analytic and defined everywhere. No policy reads outside the grid.
 ///
 /// Policies (both satisfy CostVolume<P, ego_state>; any type with .x, .y, .heading works as a state):
-///  - exact_grid_cost: sums O and D cell by cell over the footprint (O in float partial sums of one
-///    row, everything else in double).
+///  - exact_grid_cost: the reference. Computes the exact cell set of the box row by row, sums O cell
+///    by cell (float partial sums within a row, double across rows) and D per row in closed form.
 ///  - fast_grid_cost: the footprint's cells from precomputed patterns (heading bins x sub-cell
 ///    offsets), the occupancy sum per row from blocked prefix sums built lazily, the deviation sum in
 ///    closed form from the pattern's moments; cost O(rows of the footprint), no trigonometry. The pose
@@ -171,22 +171,13 @@ public:
         const double res = g.resolution;
         for_each_box_row(g, c, p_.footprint.length, p_.footprint.width, [&](int r, int c0, int c1) {
             cells += c1 - c0;
-            // Deviation, cell by cell: sum of (x_c - ref.x)^2 + (y_r - ref.y)^2 (four partial sums).
+            // Deviation over the row's cells x_c = x_{c0} + k res, k = 0..n-1: sum of (x_c - ref.x)^2 + dy^2,
+            // summed in closed form (the same sum, without the loop).
             const double dy = g.row_center(r) - ref.y;
             const double a = g.col_center(c0) - ref.x;
-            const int n = c1 - c0;
-            double d[4] = {0.0, 0.0, 0.0, 0.0};
-            int k = 0;
-            for (; k + 4 <= n; k += 4)
-                for (int l = 0; l < 4; ++l) {
-                    const double dx = a + (k + l) * res;
-                    d[l] += dx * dx;
-                }
-            for (; k < n; ++k) {
-                const double dx = a + k * res;
-                d[0] += dx * dx;
-            }
-            dev_sum += (d[0] + d[1]) + (d[2] + d[3]) + n * dy * dy;
+            const double n = c1 - c0;
+            dev_sum += n * (a * a + dy * dy) + a * res * n * (n - 1.0) +
+                       res * res * (n - 1.0) * n * (2.0 * n - 1.0) * (1.0 / 6.0);
             // Occupancy, cell by cell over the in-grid part; off-grid cells count as `outside`.
             if (r < 0 || r >= g.rows) {
                 occ_sum += n * outside;
@@ -224,8 +215,8 @@ public:
 ///  - The footprint's cell set comes from a footprint_table (heading bins x sub-cell offsets), so a pose
 ///    costs no trigonometry and no per-row geometry; the table is built when the first occupancy volume
 ///    is bound (a few ms) and shared by copies of the object.
-///  - Each grid row of each step is cut into blocks of `block` = 64 columns; a block's inclusive prefix
-///    sums are built the first time a footprint touches it (64 additions), so a search pays only for the
+///  - Each grid row of each step is cut into blocks of `block` = 32 columns; a block's inclusive prefix
+///    sums are built the first time a footprint touches it (32 additions), so a search pays only for the
 ///    part of the volume it explores. Validity is tagged with an epoch that set_occupancy advances, so
 ///    re-binding a volume costs nothing per cell.
 ///  - Tiles of 8 x 8 cells remember (lazily, per step) whether they hold any occupancy; a footprint inside the grid whose bounding box touches only empty tiles
@@ -238,8 +229,8 @@ public:
 /// by default), which can move cells on the footprint's boundary in or out.
 class fast_grid_cost : public detail::grid_cost_base {
 public:
-    static constexpr int block = 64;
-    static constexpr int log2_block = 6;
+    static constexpr int block = 32;
+    static constexpr int log2_block = 5;
     static constexpr int tile = 8;  ///< side of the occupancy-emptiness tiles, cells
     static constexpr int log2_tile = 3;
 
@@ -247,7 +238,8 @@ public:
         : grid_cost_base(p), heading_bins_(heading_bins), subcells_(subcells) {
         detail::require(heading_bins >= 4 && heading_bins <= 4096 && (heading_bins & (heading_bins - 1)) == 0,
                         "fast_grid_cost: heading_bins must be a power of two in [4, 4096]");
-        detail::require(subcells >= 1 && subcells <= 16, "fast_grid_cost: subcells must be in [1, 16]");
+        detail::require(subcells >= 1 && subcells <= 16 && (subcells & (subcells - 1)) == 0,
+                        "fast_grid_cost: subcells must be a power of two in [1, 16]");
     }
 
     /// Binds an occupancy volume (not copied) and invalidates the prefix cache. The cache buffers are
@@ -321,10 +313,15 @@ public:
             const float* p = prefix + key * block;
             const int from = lo & (block - 1);
             const float head = from > 0 ? p[from - 1] : 0.0f;
-            if ((last >> log2_block) == b0)  // the usual case: a footprint row lies within one block
+            const int b1 = last >> log2_block;
+            if (b1 == b0) {  // within one block
                 occ_sum += p[last & (block - 1)] - head;
-            else
+            } else if (b1 == b0 + 1) {  // across two blocks (a footprint row is shorter than a block)
+                if (tags[key + 1] != epoch) build_block(key + 1);
+                occ_sum += (p[block - 1] - head) + p[block + (last & (block - 1))];
+            } else {
                 occ_sum += multi_block_sum(key, p, head, b0, last);
+            }
         }
         const double occ_total = static_cast<double>(occ_sum) + off_grid * outside;
         return {p_.alpha * w * occ_total, p_.beta * w * dev_sum};

@@ -29,6 +29,7 @@
 
 #include "hype/core/concepts.hpp"
 #include "hype/core/error.hpp"
+#include "hype/core/math.hpp"
 #include "hype/core/types.hpp"
 
 namespace hype {
@@ -124,9 +125,11 @@ public:
         const double half = 0.5 * dtheta;
         const double chord = dist * sinc(half);
         const double phi = s.heading + beta + half;
+        double sin_phi, cos_phi;
+        sin_cos(phi, sin_phi, cos_phi);
         ego_state n;
-        n.x = s.x + chord * std::cos(phi);
-        n.y = s.y + chord * std::sin(phi);
+        n.x = s.x + chord * cos_phi;
+        n.y = s.y + chord * sin_phi;
         n.heading = wrap_angle(s.heading + dtheta);
         n.speed = v1;
         n.accel = a;
