@@ -16,8 +16,8 @@ namespace {
 
 using hype::control;
 using hype::ego_state;
-using heuristic_t = hype::perturbation_heuristic<control>;
-using rollout_t = hype::structured_rollout<heuristic_t, hype::gaussian_control_noise>;
+using heuristic_t = hype::bicycle_heuristic;
+using rollout_t = hype::bicycle_rollout;
 
 // A synthetic urban-like scene in the ego frame: the ego at 10 m/s behind a slower lead vehicle (the
 // straight proposal runs into it near the end of the horizon, so the search has to brake or swerve),
@@ -67,8 +67,8 @@ void run_searches(benchmark::State& state, std::size_t proposals) {
         costs[k].set_occupancy(s.occ.view());
         costs[k].set_reference(std::span<const ego_state>(s.proposal[k]));
     }
-    hype::mcts<hype::kinematic_bicycle, heuristic_t, Cost, rollout_t> search(s.bicycle, s.cfg);
-    hype::search_result<ego_state, control> result;
+    hype::bicycle_mcts<Cost> search(s.bicycle, s.cfg);
+    hype::bicycle_search_result result;
     hype::rng g(1);
     std::size_t iterations = 0, rollouts = 0;
     double cost_sum = 0.0;

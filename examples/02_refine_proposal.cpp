@@ -23,11 +23,11 @@ namespace {
 
 using hype::control;
 using hype::ego_state;
-using heuristic_t = hype::perturbation_heuristic<control>;
-using rollout_t = hype::structured_rollout<heuristic_t, hype::gaussian_control_noise>;
+using heuristic_t = hype::bicycle_heuristic;
+using rollout_t = hype::bicycle_rollout;
 
 template <class Cost>
-hype::search_result<ego_state, control> refine(const char* name, const hype::kinematic_bicycle& bicycle,
+hype::bicycle_search_result refine(const char* name, const hype::kinematic_bicycle& bicycle,
                                                const hype::mcts_config& cfg, const ego_state& start,
                                                const heuristic_t& heuristic, const hype::occupancy_volume& occ,
                                                const std::vector<ego_state>& proposal) {
@@ -38,7 +38,7 @@ hype::search_result<ego_state, control> refine(const char* name, const hype::kin
     // 5. The structured rollout: the proposal's controls plus Gaussian noise (0.2 m/s^2, 0.03 rad).
     const rollout_t rollout(heuristic, hype::gaussian_control_noise{0.2, 0.03});
     // 6. The search itself, seeded: the same seed gives the same trajectory.
-    hype::mcts<hype::kinematic_bicycle, heuristic_t, Cost, rollout_t> search(bicycle, cfg);
+    hype::bicycle_mcts<Cost> search(bicycle, cfg);
     hype::rng g(2024);
     auto r = search.search(start, heuristic, cost, rollout, g);
     std::printf("%-6s policy: proposal cost %7.3f -> refined cost %6.3f   (%zu iterations, %zu nodes, depth %zu, "

@@ -18,3 +18,4 @@
 #include "hype/search/mcts.hpp"
 #include "hype/search/perturbation_heuristic.hpp"
 #include "hype/search/structured_rollout.hpp"
+#include "hype/planner/bicycle_search.hpp"

@@ -7,8 +7,8 @@ namespace {
 
 using hype::control;
 using hype::ego_state;
-using heuristic = hype::perturbation_heuristic<control>;
-using rollout = hype::structured_rollout<heuristic, hype::gaussian_control_noise>;
+using heuristic = hype::bicycle_heuristic;
+using rollout = hype::bicycle_rollout;
 
 // Positive: everything hype ships.
 static_assert(hype::Dynamics<hype::kinematic_bicycle>);

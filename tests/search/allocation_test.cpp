@@ -41,8 +41,8 @@ namespace {
 
 using hype::control;
 using hype::ego_state;
-using heuristic_t = hype::perturbation_heuristic<control>;
-using rollout_t = hype::structured_rollout<heuristic_t, hype::gaussian_control_noise>;
+using heuristic_t = hype::bicycle_heuristic;
+using rollout_t = hype::bicycle_rollout;
 
 template <class Cost>
 void expect_no_allocation_in_steady_state() {
@@ -59,8 +59,8 @@ void expect_no_allocation_in_steady_state() {
     const auto offsets = hype::control_perturbations();
     heuristic_t heuristic(offsets, nominal);
     const rollout_t rollout(heuristic, {});
-    hype::mcts<hype::kinematic_bicycle, heuristic_t, Cost, rollout_t> search(bicycle, cfg);
-    hype::search_result<ego_state, control> result;
+    hype::bicycle_mcts<Cost> search(bicycle, cfg);
+    hype::bicycle_search_result result;
     hype::rng g(1);
     search.search_into(start, heuristic, cost, rollout, g, result);  // sizes every buffer
 

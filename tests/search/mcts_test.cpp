@@ -12,10 +12,10 @@ namespace {
 
 using hype::control;
 using hype::ego_state;
-using heuristic_t = hype::perturbation_heuristic<control>;
-using rollout_t = hype::structured_rollout<heuristic_t, hype::gaussian_control_noise>;
+using heuristic_t = hype::bicycle_heuristic;
+using rollout_t = hype::bicycle_rollout;
 template <class Cost>
-using search_t = hype::mcts<hype::kinematic_bicycle, heuristic_t, Cost, rollout_t>;
+using search_t = hype::bicycle_mcts<Cost>;
 
 // A straight proposal at 10 m/s from (-15, 0) and optionally a static blob of occupancy on it.
 struct blob_scene {
