@@ -10,6 +10,7 @@ option(HYPE_BUILD_TESTS "Build hype's tests" ${PROJECT_IS_TOP_LEVEL})
 option(HYPE_BUILD_EXAMPLES "Build hype's examples" ${PROJECT_IS_TOP_LEVEL})
 option(HYPE_BUILD_BENCHMARKS "Build hype's benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(HYPE_INSTALL "Generate hype's install rules" ${PROJECT_IS_TOP_LEVEL})
+option(HYPE_WITH_IO "Provide the optional component hype::io (scene file readers; needs pugixml)" ON)
 option(HYPE_WERROR "Treat warnings as errors in hype's own targets" OFF)
 set(HYPE_SANITIZE "" CACHE STRING "Sanitizers for hype's own targets, e.g. address,undefined")
 
@@ -25,6 +26,21 @@ target_include_directories(hype INTERFACE
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(hype INTERFACE cxx_std_20)
 target_link_libraries(hype INTERFACE Eigen3::Eigen)
+
+# Optional component hype::io: readers of scene files (CommonRoad XML), with pugixml as its own dependency.
+if(HYPE_WITH_IO)
+  if(NOT TARGET pugixml::pugixml)
+    find_package(pugixml CONFIG)
+  endif()
+  if(TARGET pugixml::pugixml)
+    add_library(hype_io INTERFACE)
+    add_library(hype::io ALIAS hype_io)
+    set_target_properties(hype_io PROPERTIES EXPORT_NAME io)
+    target_link_libraries(hype_io INTERFACE hype pugixml::pugixml)
+  else()
+    message(STATUS "hype: pugixml not found, the optional component hype::io is not available")
+  endif()
+endif()
 
 include(cmake/hype_targets.cmake)
 
@@ -48,6 +64,10 @@ if(HYPE_INSTALL)
   install(TARGETS hype EXPORT hypeTargets)
   install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   install(EXPORT hypeTargets NAMESPACE hype:: DESTINATION ${HYPE_CMAKE_DIR})
+  if(TARGET hype_io)
+    install(TARGETS hype_io EXPORT hypeIoTargets)
+    install(EXPORT hypeIoTargets NAMESPACE hype:: DESTINATION ${HYPE_CMAKE_DIR})
+  endif()
   configure_package_config_file(cmake/hypeConfig.cmake.in ${PROJECT_BINARY_DIR}/hypeConfig.cmake
     INSTALL_DESTINATION ${HYPE_CMAKE_DIR})
   write_basic_package_version_file(${PROJECT_BINARY_DIR}/hypeConfigVersion.cmake

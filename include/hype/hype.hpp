@@ -5,6 +5,7 @@
 
 #include "hype/core/concepts.hpp"
 #include "hype/core/error.hpp"
+#include "hype/core/geometry.hpp"
 #include "hype/core/grid.hpp"
 #include "hype/core/math.hpp"
 #include "hype/core/minimal.hpp"
@@ -19,3 +20,7 @@
 #include "hype/search/perturbation_heuristic.hpp"
 #include "hype/search/structured_rollout.hpp"
 #include "hype/planner/bicycle_search.hpp"
+#include "hype/scene/agent.hpp"
+#include "hype/scene/lane_map.hpp"
+#include "hype/scene/route.hpp"
+#include "hype/scene/scene.hpp"

@@ -1,0 +1,165 @@
+#pragma once
+/// \file
+/// Planar geometry on Eigen vectors: 2-D points, rigid frames (to and from the ego frame), and
+/// polylines with arc length, projection and interpolation.
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <span>
+#include <vector>
+
+#include "hype/core/eigen.hpp"
+#include "hype/core/error.hpp"
+#include "hype/core/types.hpp"
+
+namespace hype {
+
+/// A point or vector in the plane, metres.
+using vec2 = Eigen::Vector2d;
+
+/// 2-D cross product (z component).
+[[nodiscard]] inline double cross(const vec2& a, const vec2& b) noexcept { return a.x() * b.y() - a.y() * b.x(); }
+
+/// A rigid planar frame given by its origin pose in the world: `to_local` maps world coordinates into
+/// the frame (origin at the pose, +x along its heading), `to_world` maps back. The ego frame of a
+/// planning cycle is frame2{ego pose}.
+class frame2 {
+public:
+    frame2() = default;
+    explicit frame2(const pose2& origin) : origin_(origin), c_(std::cos(origin.heading)), s_(std::sin(origin.heading)) {}
+
+    [[nodiscard]] const pose2& origin() const noexcept { return origin_; }
+
+    [[nodiscard]] vec2 to_local(const vec2& p) const noexcept {
+        const double dx = p.x() - origin_.x, dy = p.y() - origin_.y;
+        return {c_ * dx + s_ * dy, -s_ * dx + c_ * dy};
+    }
+    [[nodiscard]] vec2 to_world(const vec2& q) const noexcept {
+        return {origin_.x + c_ * q.x() - s_ * q.y(), origin_.y + s_ * q.x() + c_ * q.y()};
+    }
+    [[nodiscard]] pose2 to_local(const pose2& p) const noexcept {
+        const vec2 q = to_local(vec2{p.x, p.y});
+        return {q.x(), q.y(), wrap_angle(p.heading - origin_.heading)};
+    }
+    [[nodiscard]] pose2 to_world(const pose2& p) const noexcept {
+        const vec2 q = to_world(vec2{p.x, p.y});
+        return {q.x(), q.y(), wrap_angle(p.heading + origin_.heading)};
+    }
+    /// Rotates a direction (no translation) into the frame.
+    [[nodiscard]] vec2 rotate_to_local(const vec2& v) const noexcept { return {c_ * v.x() + s_ * v.y(), -s_ * v.x() + c_ * v.y()}; }
+
+private:
+    pose2 origin_{};
+    double c_ = 1.0, s_ = 0.0;
+};
+
+/// Where a point projects onto a polyline.
+struct polyline_projection {
+    std::size_t segment = 0;  ///< index of the segment [i, i+1]
+    double s = 0.0;           ///< arc length of the projection from the first vertex
+    double lateral = 0.0;     ///< signed distance, positive to the left of the direction of travel
+    double distance = std::numeric_limits<double>::infinity();  ///< unsigned distance to the polyline
+    vec2 point{0.0, 0.0};     ///< the projected point
+};
+
+/// Cumulative arc length at each vertex (first = 0).
+[[nodiscard]] inline std::vector<double> arc_lengths(std::span<const vec2> pts) {
+    std::vector<double> s(pts.size(), 0.0);
+    for (std::size_t i = 1; i < pts.size(); ++i) s[i] = s[i - 1] + (pts[i] - pts[i - 1]).norm();
+    return s;
+}
+
+/// Projects `p` onto the polyline (at least one vertex); ties go to the earlier segment.
+[[nodiscard]] inline polyline_projection project_onto(std::span<const vec2> pts, std::span<const double> s,
+                                                      const vec2& p) noexcept {
+    polyline_projection best;
+    if (pts.empty()) return best;
+    if (pts.size() == 1) {
+        best.point = pts[0];
+        best.distance = (p - pts[0]).norm();
+        return best;
+    }
+    for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+        const vec2 a = pts[i], d = pts[i + 1] - pts[i];
+        const double len2 = d.squaredNorm();
+        const double u = len2 > 0.0 ? std::clamp((p - a).dot(d) / len2, 0.0, 1.0) : 0.0;
+        const vec2 q = a + u * d;
+        const double dist = (p - q).norm();
+        if (dist < best.distance) {
+            best.distance = dist;
+            best.segment = i;
+            best.point = q;
+            best.s = s[i] + u * std::sqrt(len2);
+            const double side = len2 > 0.0 ? cross(d, p - a) : 0.0;
+            best.lateral = side >= 0.0 ? dist : -dist;
+        }
+    }
+    return best;
+}
+
+/// Point and heading at arc length `at` along the polyline (clamped to its ends). Needs two vertices.
+[[nodiscard]] inline pose2 interpolate(std::span<const vec2> pts, std::span<const double> s, double at) noexcept {
+    if (pts.size() < 2) return pts.empty() ? pose2{} : pose2{pts[0].x(), pts[0].y(), 0.0};
+    at = std::clamp(at, 0.0, s.back());
+    std::size_t i = static_cast<std::size_t>(std::upper_bound(s.begin(), s.end(), at) - s.begin());
+    i = std::clamp<std::size_t>(i, 1, pts.size() - 1) - 1;
+    // Skip zero-length segments when choosing the heading.
+    std::size_t j = i;
+    while (j + 1 < pts.size() - 1 && s[j + 1] - s[j] <= 0.0) ++j;
+    const double seg = s[i + 1] - s[i];
+    const double u = seg > 0.0 ? (at - s[i]) / seg : 0.0;
+    const vec2 p = pts[i] + u * (pts[i + 1] - pts[i]);
+    const vec2 d = pts[j + 1] - pts[j];
+    return {p.x(), p.y(), std::atan2(d.y(), d.x())};
+}
+
+/// Signed area of a simple polygon (positive if counter-clockwise).
+[[nodiscard]] inline double signed_area(std::span<const vec2> poly) noexcept {
+    double a = 0.0;
+    for (std::size_t i = 0, n = poly.size(); i < n; ++i) a += cross(poly[i], poly[(i + 1) % n]);
+    return 0.5 * a;
+}
+
+/// Even-odd point-in-polygon test (points exactly on an edge may go either way).
+[[nodiscard]] inline bool contains(std::span<const vec2> poly, const vec2& p) noexcept {
+    bool inside = false;
+    for (std::size_t i = 0, n = poly.size(), j = n - 1; i < n; j = i++) {
+        const vec2& a = poly[i];
+        const vec2& b = poly[j];
+        if ((a.y() > p.y()) != (b.y() > p.y())) {
+            const double x = a.x() + (p.y() - a.y()) * (b.x() - a.x()) / (b.y() - a.y());
+            if (p.x() < x) inside = !inside;
+        }
+    }
+    return inside;
+}
+
+/// The four corners of an oriented box (counter-clockwise, starting rear-right).
+[[nodiscard]] inline std::array<vec2, 4> box_corners(const pose2& center, double length, double width) noexcept {
+    const double c = std::cos(center.heading), s = std::sin(center.heading);
+    const vec2 u{c * 0.5 * length, s * 0.5 * length}, v{-s * 0.5 * width, c * 0.5 * width};
+    const vec2 o{center.x, center.y};
+    return {o - u - v, o + u - v, o + u + v, o - u + v};
+}
+
+/// Axis-aligned bounding box.
+struct aabb {
+    vec2 min{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+    vec2 max{-std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+    void extend(const vec2& p) noexcept {
+        min = min.cwiseMin(p);
+        max = max.cwiseMax(p);
+    }
+    [[nodiscard]] bool empty() const noexcept { return !(min.x() <= max.x() && min.y() <= max.y()); }
+    [[nodiscard]] bool contains(const vec2& p) const noexcept {
+        return p.x() >= min.x() && p.x() <= max.x() && p.y() >= min.y() && p.y() <= max.y();
+    }
+    [[nodiscard]] bool intersects(const aabb& o) const noexcept {
+        return !(o.min.x() > max.x() || o.max.x() < min.x() || o.min.y() > max.y() || o.max.y() < min.y());
+    }
+};
+
+}  // namespace hype
