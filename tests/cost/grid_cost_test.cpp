@@ -409,3 +409,33 @@ TEST(FootprintTable, PatternsMatchTheExactCellSetAtTheirOwnPoses) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(OccupancyVolume, ClearZeroesExactlyWhatWasWrittenAndAssignCopiesIt) {
+    grid_spec g;
+    g.rows = 50;
+    g.cols = 60;
+    g.x_min = -5;
+    g.y_min = -5;
+    hype::occupancy_volume a(g, 3), b(g, 3);
+    a.add_disk(1, 0.0, 0.0, 1.0, 0.7f);
+    float* r = a.row(3, 10, 5, 9);
+    for (int c = 5; c < 9; ++c) r[c] = 0.25f;
+    EXPECT_GT(a.written_cells(), 0u);
+    EXPECT_NEAR(a.mass(3), 4 * 0.25 * g.cell_area(), 1e-9);
+    b.assign(a);
+    for (std::size_t t = 1; t <= 3; ++t)
+        for (std::size_t i = 0; i < g.cells(); ++i) ASSERT_EQ(std::as_const(a).step(t)[i], std::as_const(b).step(t)[i]);
+    a.clear();
+    EXPECT_EQ(a.written_cells(), 0u);
+    for (float v : std::as_const(a).data()) ASSERT_EQ(v, 0.0f);
+    // After a full-step write through step(), clear() zeroes the whole step.
+    for (float& v : a.step(2)) v = 1.0f;
+    a.clear();
+    for (float v : std::as_const(a).data()) ASSERT_EQ(v, 0.0f);
+    hype::occupancy_volume other(g, 2);
+    EXPECT_THROW(b.assign(other), hype::invalid_argument);
+}
+
+}  // namespace

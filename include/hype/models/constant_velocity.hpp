@@ -1,0 +1,289 @@
+#pragma once
+/// \file
+/// Constant-velocity occupancy: the non-learned occupancy plug-in, and its ego-conditioned variant.
+///
+/// Prediction. Every other agent present at the current step keeps its current speed v and yaw rate
+/// omega (estimated from its last `yaw_rate_window` logged headings, clamped to `max_yaw_rate`, and 0
+/// below `min_speed_for_yaw`): it moves along the circular arc of curvature omega / v through its
+/// current pose. Its box is spread by a position uncertainty that grows linearly with time: uniform
+/// along its heading with half-width r_long(t) = sigma_long(t) sqrt(3) and across it with
+/// r_lat(t) = sigma_lat(t) sqrt(3) (a uniform law with standard deviation sigma), sigma(t) = sigma0 +
+/// rate t. The occupancy of a cell is then exactly the probability that its centre lies in the box,
+/// i.e. the box indicator convolved with that uniform density: the product, along and across the
+/// heading, of |[u - r, u + r] intersected with [-h, h]| / (2 r). Agents combine as independent events,
+/// p = 1 - prod(1 - p_i). All values lie in [0, 1].
+///
+/// Ego conditioning (`ego_conditioned = true`). An agent treats the ego proposal as a leader when the
+/// ego, at that time, is on the agent's path ahead of it (laterally within half their widths plus
+/// `yield_margin` of the agent's arc): it then follows the IDM towards its current speed behind the
+/// ego, with the ego's speed along its path as the leader's speed, so it slows down or stops for an
+/// ego that cuts in front of it, and keeps its speed for an ego that does not. This is the simplest
+/// honest form of the paper's ego-conditioned prediction: the prediction changes with the proposal.
+///
+/// Split. encode() does the proposal-independent work once per cycle (agents in the ego frame, their
+/// paths, the unconditioned volume); decode() per proposal copies that volume, or re-renders it when
+/// the proposal conditions some agent.
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <numbers>
+#include <vector>
+
+#include "hype/core/error.hpp"
+#include "hype/core/geometry.hpp"
+#include "hype/cost/footprint.hpp"
+#include "hype/cost/occupancy_volume.hpp"
+#include "hype/models/concepts.hpp"
+#include "hype/models/idm.hpp"
+#include "hype/scene/scene.hpp"
+
+namespace hype {
+
+struct constant_velocity_params {
+    double sigma0_long = 0.3;      ///< m, longitudinal position uncertainty at t = 0
+    double sigma_rate_long = 0.5;  ///< m/s, its growth
+    double sigma0_lat = 0.2;       ///< m, lateral position uncertainty at t = 0
+    double sigma_rate_lat = 0.15;  ///< m/s, its growth
+    int yaw_rate_window = 3;       ///< logged steps used to estimate the yaw rate
+    double max_yaw_rate = 0.6;     ///< rad/s
+    double min_speed_for_yaw = 1.0;  ///< m/s: slower agents go straight
+    bool ego_conditioned = false;  ///< agents yield to an ego proposal that occupies their path ahead
+    double yield_margin = 0.5;     ///< m added to the half widths for "on the path"
+    double ego_length = 4.5;       ///< m
+    double ego_width = 1.8;        ///< m
+    idm_params idm{};
+
+    void validate() const {
+        detail::require_positive(sigma0_long, "constant_velocity_params.sigma0_long");
+        detail::require_non_negative(sigma_rate_long, "constant_velocity_params.sigma_rate_long");
+        detail::require_positive(sigma0_lat, "constant_velocity_params.sigma0_lat");
+        detail::require_non_negative(sigma_rate_lat, "constant_velocity_params.sigma_rate_lat");
+        detail::require(yaw_rate_window >= 1 && yaw_rate_window <= 100,
+                        "constant_velocity_params.yaw_rate_window must be in [1, 100]");
+        detail::require_non_negative(max_yaw_rate, "constant_velocity_params.max_yaw_rate");
+        detail::require_non_negative(min_speed_for_yaw, "constant_velocity_params.min_speed_for_yaw");
+        detail::require_non_negative(yield_margin, "constant_velocity_params.yield_margin");
+        detail::require_positive(ego_length, "constant_velocity_params.ego_length");
+        detail::require_positive(ego_width, "constant_velocity_params.ego_width");
+        idm.validate();
+    }
+};
+
+class constant_velocity_occupancy {
+public:
+    constant_velocity_occupancy() : constant_velocity_occupancy(constant_velocity_params{}) {}
+    explicit constant_velocity_occupancy(const constant_velocity_params& p) : p_(p) { p_.validate(); }
+
+    [[nodiscard]] const constant_velocity_params& params() const noexcept { return p_; }
+
+    /// Proposal-independent part: the agents in the ego frame and the unconditioned prediction.
+    void encode(const occupancy_context& ctx) {
+        if (!ctx.scene_case || !ctx.scene_case->source) throw invalid_argument("constant_velocity_occupancy: no planning case");
+        ctx.grid.validate();
+        const planning_case& c = *ctx.scene_case;
+        const scene& sc = *c.source;
+        agents_.clear();
+        for (std::size_t i : c.others) {
+            const agent& a = sc.agents[i];
+            const agent_state* st = a.state_at(c.step);
+            if (!st) continue;
+            if (!(std::isfinite(st->x) && std::isfinite(st->y) && std::isfinite(st->heading) && std::isfinite(st->speed)))
+                throw invalid_argument("constant_velocity_occupancy: agent " + std::to_string(a.id) + " has a NaN state");
+            tracked t;
+            t.start = c.ego_frame.to_local(st->pose());
+            t.speed = std::max(0.0, st->speed);
+            t.length = a.length;
+            t.width = a.width;
+            // Yaw rate from the last logged headings.
+            double omega = 0.0;
+            const int k0 = std::max(a.first_step(), c.step - p_.yaw_rate_window);
+            if (k0 < c.step && t.speed >= p_.min_speed_for_yaw) {
+                const agent_state* old = a.state_at(k0);
+                omega = wrap_angle(st->heading - old->heading) / ((c.step - k0) * sc.dt);
+                omega = std::clamp(omega, -p_.max_yaw_rate, p_.max_yaw_rate);
+            }
+            t.curvature = t.speed > 1e-6 ? omega / t.speed : 0.0;
+            agents_.push_back(t);
+        }
+        grid_ = ctx.grid;
+        steps_ = ctx.steps;
+        dt_ = ctx.dt;
+        base_.reset(grid_, steps_);
+        for (const tracked& t : agents_) {
+            profile_.assign(steps_ + 1, 0.0);
+            for (std::size_t k = 0; k <= steps_; ++k) profile_[k] = t.speed * dt_ * static_cast<double>(k);
+            render(t, profile_, base_);
+        }
+        encoded_ = true;
+    }
+
+    /// Per-proposal part: writes the prediction conditioned on proposal `p` (when ego_conditioned) into `out`.
+    void decode(const occupancy_context& ctx, const proposal& p, const raster_tensor* /*e*/, occupancy_volume& out) {
+        if (!encoded_) throw invalid_argument("constant_velocity_occupancy: decode before encode");
+        if (out.grid() != grid_ || out.steps() != steps_) out.reset(grid_, steps_);
+        if (!p_.ego_conditioned) {
+            out.assign(base_);
+            return;
+        }
+        // Which agents does the proposal condition?
+        const std::vector<ego_state>& ego = p.traj.states;
+        bool any = false;
+        conditioned_.assign(agents_.size(), std::vector<double>{});
+        for (std::size_t i = 0; i < agents_.size(); ++i) {
+            std::vector<double> prof = conditioned_profile(agents_[i], ego);
+            bool differs = false;
+            for (std::size_t k = 0; k <= steps_; ++k)
+                differs |= std::abs(prof[k] - agents_[i].speed * dt_ * static_cast<double>(k)) > 1e-6;
+            if (differs) {
+                conditioned_[i] = std::move(prof);
+                any = true;
+            }
+        }
+        if (!any) {
+            out.assign(base_);
+            return;
+        }
+        out.clear();
+        for (std::size_t i = 0; i < agents_.size(); ++i) {
+            if (conditioned_[i].empty()) {
+                profile_.assign(steps_ + 1, 0.0);
+                for (std::size_t k = 0; k <= steps_; ++k) profile_[k] = agents_[i].speed * dt_ * static_cast<double>(k);
+                render(agents_[i], profile_, out);
+            } else {
+                render(agents_[i], conditioned_[i], out);
+            }
+        }
+        (void)ctx;
+    }
+
+    /// OccupancyModel: encode then decode.
+    void predict(const occupancy_context& ctx, const proposal& p, const raster_tensor* e, occupancy_volume& out) {
+        encode(ctx);
+        decode(ctx, p, e, out);
+    }
+
+    /// Number of agents of the last encode().
+    [[nodiscard]] std::size_t agent_count() const noexcept { return agents_.size(); }
+    /// Indices (into the encoded agents, in planning_case::others order) conditioned by the last decode().
+    [[nodiscard]] std::vector<std::size_t> conditioned_agents() const {
+        std::vector<std::size_t> out;
+        for (std::size_t i = 0; i < conditioned_.size(); ++i)
+            if (!conditioned_[i].empty()) out.push_back(i);
+        return out;
+    }
+
+private:
+    struct tracked {
+        pose2 start;            // ego frame
+        double speed = 0.0;     // m/s
+        double curvature = 0.0; // 1/m
+        double length = 0.0, width = 0.0;
+    };
+
+    // Pose after travelling `s` metres along the agent's arc.
+    static pose2 along(const tracked& t, double s) noexcept {
+        const double dtheta = t.curvature * s;
+        const double chord = s * kinematic_sinc(0.5 * dtheta);
+        const double phi = t.start.heading + 0.5 * dtheta;
+        return {t.start.x + chord * std::cos(phi), t.start.y + chord * std::sin(phi), wrap_angle(t.start.heading + dtheta)};
+    }
+    static double kinematic_sinc(double h) noexcept { return std::abs(h) < 1e-4 ? 1.0 - h * h / 6.0 : std::sin(h) / h; }
+
+    // Distance travelled at each step 0..steps when the agent follows the IDM behind the ego where the
+    // ego is on its path ahead, and keeps its speed otherwise.
+    std::vector<double> conditioned_profile(const tracked& t, const std::vector<ego_state>& ego) const {
+        std::vector<double> prof(steps_ + 1, 0.0);
+        double s = 0.0, v = t.speed;
+        const double half = 0.5 * (t.width + p_.ego_width) + p_.yield_margin;
+        for (std::size_t k = 0; k < steps_; ++k) {
+            double gap = std::numeric_limits<double>::infinity(), lead_v = 0.0;
+            if (k < ego.size()) {
+                // The ego in the agent's path coordinates (arc length along, offset across).
+                const ego_state& q = ego[k];
+                double sq, dq, hq;
+                to_path(t, {q.x, q.y}, sq, dq, hq);
+                if (sq > s && std::abs(dq) <= half) {
+                    gap = sq - s - 0.5 * (t.length + p_.ego_length);
+                    lead_v = std::max(0.0, q.speed * std::cos(wrap_angle(q.heading - hq)));
+                }
+            }
+            const double a = std::isfinite(gap) ? idm_accel(p_.idm, v, t.speed, gap, lead_v) : 0.0;
+            const double v_next = std::max(0.0, v + a * dt_);
+            s += 0.5 * (v + v_next) * dt_;
+            v = v_next;
+            prof[k + 1] = s;
+        }
+        return prof;
+    }
+
+    // Projects point q onto the agent's (infinite) arc: arc length sq, signed lateral offset dq, and the
+    // path heading there.
+    static void to_path(const tracked& t, const vec2& q, double& sq, double& dq, double& hq) noexcept {
+        const double c = std::cos(t.start.heading), sn = std::sin(t.start.heading);
+        const double dx = q.x() - t.start.x, dy = q.y() - t.start.y;
+        const double u = c * dx + sn * dy, w = -sn * dx + c * dy;  // in the agent's start frame
+        if (std::abs(t.curvature) < 1e-6) {
+            sq = u;
+            dq = w;
+            hq = t.start.heading;
+            return;
+        }
+        // Circle centre at (0, R) in the start frame, R = 1 / curvature (signed; left for R > 0). The angle
+        // travelled from the start to q's projection, in the direction of motion, in (-pi, pi]: negative
+        // means behind the agent.
+        const double R = 1.0 / t.curvature;
+        const double phi = R > 0.0 ? std::atan2(u, R - w) : std::atan2(u, w - R);
+        const double rad = std::hypot(u, w - R);
+        sq = phi * std::abs(R);
+        dq = R > 0.0 ? R - rad : rad + R;  // positive to the left of the direction of travel
+        hq = wrap_angle(t.start.heading + t.curvature * sq);
+    }
+
+    // Adds the spread box of agent t along distance profile `prof` (metres at steps 0..steps) to `out`.
+    void render(const tracked& t, const std::vector<double>& prof, occupancy_volume& out) const {
+        const grid_spec& g = grid_;
+        constexpr double sqrt3 = 1.7320508075688772;
+        for (std::size_t k = 1; k <= steps_; ++k) {
+            const double time = static_cast<double>(k) * dt_;
+            const double rl = sqrt3 * (p_.sigma0_long + p_.sigma_rate_long * time);
+            const double rw = sqrt3 * (p_.sigma0_lat + p_.sigma_rate_lat * time);
+            const pose2 c = along(t, prof[k]);
+            const double hl = 0.5 * t.length, hw = 0.5 * t.width;
+            const double cs = std::cos(c.heading), sn = std::sin(c.heading);
+            const double inv_l = 1.0 / (2.0 * rl), inv_w = 1.0 / (2.0 * rw);
+            for_each_box_row(g, c, t.length + 2.0 * rl, t.width + 2.0 * rw, [&](int r, int c0, int c1) {
+                if (r < 0 || r >= g.rows) return;
+                const int lo = std::max(c0, 0), hi = std::min(c1, g.cols);
+                if (hi <= lo) return;
+                float* row = out.row(k, r, lo, hi);
+                const double dy = g.row_center(r) - c.y;
+                for (int col = lo; col < hi; ++col) {
+                    const double dx = g.col_center(col) - c.x;
+                    const double u = cs * dx + sn * dy, v = -sn * dx + cs * dy;
+                    const double pu = std::max(0.0, std::min(u + rl, hl) - std::max(u - rl, -hl)) * inv_l;
+                    const double pv = std::max(0.0, std::min(v + rw, hw) - std::max(v - rw, -hw)) * inv_w;
+                    const float p = static_cast<float>(std::min(1.0, pu * pv));
+                    float& cell = row[col];
+                    cell = cell + p - cell * p;
+                }
+            });
+        }
+    }
+
+    constant_velocity_params p_;
+    std::vector<tracked> agents_;
+    grid_spec grid_{};
+    std::size_t steps_ = 0;
+    double dt_ = 0.1;
+    occupancy_volume base_;
+    std::vector<double> profile_;
+    std::vector<std::vector<double>> conditioned_;
+    bool encoded_ = false;
+};
+
+static_assert(OccupancyModel<constant_velocity_occupancy>);
+static_assert(SplitOccupancyModel<constant_velocity_occupancy>);
+
+}  // namespace hype

@@ -1,0 +1,222 @@
+#pragma once
+/// \file
+/// Lane-following proposals: the centerline-sampling family of ego proposals the HYPE paper compares
+/// against, and hype's default proposal model until learned weights exist.
+///
+/// Candidates are (path, speed profile) pairs:
+///  - paths: the route's centerline, and, where the map has them, the centerlines of the neighbouring
+///    lanes driven in the same direction (lane changes), each continued straight on along successors;
+///    the ego's current lateral offset from a path decays to 0 over `lane_change_time` with a quintic
+///    smoothstep (so keeping the lane also re-centres a slightly off-centre ego);
+///  - speed profiles: IDM towards `speed_fractions` of the speed limit (the limit of the lane the ego is
+///    on, or `default_speed_limit`), behind the nearest agent ahead on that path (its speed along the
+///    path held constant), integrated over the horizon.
+/// Each candidate's utility is its progress relative to the best candidate's, minus `lane_change_penalty`
+/// for a lane change; the k best are returned with softmax scores (temperature `score_temperature`).
+/// Without a usable route (the ego farther than `max_route_distance` from it) the lane the ego is on is
+/// followed; on no lane at all, a straight line along the ego's heading.
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdio>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "hype/core/error.hpp"
+#include "hype/core/geometry.hpp"
+#include "hype/dynamics/kinematic_bicycle.hpp"
+#include "hype/models/concepts.hpp"
+#include "hype/models/idm.hpp"
+#include "hype/scene/route.hpp"
+#include "hype/scene/scene.hpp"
+
+namespace hype {
+
+struct lane_following_params {
+    std::size_t steps = 30;  ///< future steps per proposal
+    double dt = 0.1;         ///< s
+    std::vector<double> speed_fractions{1.0, 0.7, 0.4};  ///< of the speed limit
+    double default_speed_limit = 13.4;  ///< m/s (30 mph) where the map has none
+    bool lane_changes = true;           ///< also propose the same-direction neighbour lanes
+    double lane_change_time = 3.0;      ///< s to reach a path's centerline
+    double lane_change_penalty = 0.15;  ///< utility subtracted from lane changes
+    double score_temperature = 0.1;     ///< softmax temperature of the utilities
+    double max_route_distance = 5.0;    ///< m: farther from the route, follow the current lane instead
+    double lead_lateral = 1.8;          ///< m: agents this close to a path (centre to centerline) can lead
+    double ego_length = 4.5;            ///< m, for the IDM gap
+    idm_params idm{};
+
+    void validate() const {
+        detail::require(steps >= 1 && steps <= 10000, "lane_following_params.steps must be in [1, 10000]");
+        detail::require_positive(dt, "lane_following_params.dt");
+        detail::require(!speed_fractions.empty(), "lane_following_params.speed_fractions is empty");
+        for (double f : speed_fractions)
+            detail::require(std::isfinite(f) && f >= 0.0 && f <= 2.0,
+                            "lane_following_params.speed_fractions must be in [0, 2]");
+        detail::require_positive(default_speed_limit, "lane_following_params.default_speed_limit");
+        detail::require_positive(lane_change_time, "lane_following_params.lane_change_time");
+        detail::require_non_negative(lane_change_penalty, "lane_following_params.lane_change_penalty");
+        detail::require_positive(score_temperature, "lane_following_params.score_temperature");
+        detail::require_non_negative(max_route_distance, "lane_following_params.max_route_distance");
+        detail::require_positive(lead_lateral, "lane_following_params.lead_lateral");
+        detail::require_positive(ego_length, "lane_following_params.ego_length");
+        idm.validate();
+    }
+};
+
+class lane_following_proposals {
+public:
+    lane_following_proposals() : lane_following_proposals(lane_following_params{}) {}
+    explicit lane_following_proposals(lane_following_params p) : p_(std::move(p)) { p_.validate(); }
+
+    [[nodiscard]] const lane_following_params& params() const noexcept { return p_; }
+
+    /// k proposals (k >= 1) for case c along route r (world frame; may be empty), best first, in the
+    /// ego frame. Throws hype::invalid_argument for k = 0 or a NaN ego state.
+    [[nodiscard]] std::vector<proposal> propose(const planning_case& c, const route& r, std::size_t k) const {
+        if (k == 0) throw invalid_argument("lane_following_proposals: k must be at least 1");
+        if (!c.source || c.history.empty()) throw invalid_argument("lane_following_proposals: empty planning case");
+        const agent_state& e = c.current();
+        if (!(std::isfinite(e.x) && std::isfinite(e.y) && std::isfinite(e.heading) && std::isfinite(e.speed)))
+            throw invalid_argument("lane_following_proposals: the ego state is NaN or infinite");
+        const lane_map& map = c.source->map;
+        const vec2 ego_pos = e.position();
+        const double horizon_len = std::max(e.speed, 1.0) * p_.dt * static_cast<double>(p_.steps) * 1.6 + 30.0;
+
+        // Paths.
+        std::vector<path> paths;
+        const auto here = map.lane_of(e.pose());
+        if (!r.empty() && r.project(ego_pos).distance <= p_.max_route_distance) {
+            paths.push_back({r.centerline, r.s, false, "route", speed_limit_at(map, here)});
+        } else if (here) {
+            const route own = straight_route(map, here->lane, horizon_len + here->projection.s);
+            paths.push_back({own.centerline, own.s, false, "lane", speed_limit_at(map, here)});
+        } else {
+            std::vector<vec2> line{ego_pos, ego_pos + horizon_len * vec2{std::cos(e.heading), std::sin(e.heading)}};
+            paths.push_back({line, arc_lengths(line), false, "straight", p_.default_speed_limit});
+        }
+        if (p_.lane_changes && here) {
+            const lane& cur = map[here->lane];
+            for (const lane_neighbor* nb : {&cur.left_neighbor, &cur.right_neighbor}) {
+                if (!nb->exists() || !nb->same_direction) continue;
+                const auto ni = map.find(nb->id);
+                if (!ni) continue;
+                const route side = straight_route(map, *ni, horizon_len + here->projection.s);
+                if (side.empty()) continue;
+                paths.push_back({side.centerline, side.s, true, nb == &cur.left_neighbor ? "left lane" : "right lane",
+                                 map[*ni].speed_limit.value_or(p_.default_speed_limit)});
+            }
+        }
+
+        // Candidates: every path with every speed fraction (more fractions if k asks for more).
+        std::vector<double> fractions = p_.speed_fractions;
+        while (fractions.size() * paths.size() < k) fractions.push_back(fractions.back() * 0.5);
+        std::vector<candidate> cands;
+        for (const path& pa : paths)
+            for (double f : fractions) cands.push_back(rollout(c, pa, f));
+        double best_progress = 1e-6;
+        for (const candidate& cd : cands) best_progress = std::max(best_progress, cd.progress);
+        for (candidate& cd : cands)
+            cd.utility = cd.progress / best_progress - (cd.lane_change ? p_.lane_change_penalty : 0.0);
+        std::stable_sort(cands.begin(), cands.end(),
+                         [](const candidate& a, const candidate& b) { return a.utility > b.utility; });
+        cands.resize(std::min(k, cands.size()));
+
+        // Softmax scores over the returned proposals.
+        double zsum = 0.0;
+        for (candidate& cd : cands) zsum += (cd.weight = std::exp((cd.utility - cands.front().utility) / p_.score_temperature));
+        std::vector<proposal> out;
+        out.reserve(cands.size());
+        for (candidate& cd : cands) {
+            cd.prop.score = cd.weight / zsum;
+            out.push_back(std::move(cd.prop));
+        }
+        return out;
+    }
+
+private:
+    struct path {
+        std::vector<vec2> pts;
+        std::vector<double> s;
+        bool lane_change;
+        std::string name;
+        double speed_limit;
+    };
+    struct candidate {
+        proposal prop;
+        double progress = 0.0;
+        double utility = 0.0;
+        double weight = 0.0;
+        bool lane_change = false;
+    };
+
+    double speed_limit_at(const lane_map& map, const std::optional<lane_match>& m) const {
+        if (m && map[m->lane].speed_limit) return *map[m->lane].speed_limit;
+        return p_.default_speed_limit;
+    }
+
+    candidate rollout(const planning_case& c, const path& pa, double fraction) const {
+        const agent_state& e = c.current();
+        const vec2 ego_pos = e.position();
+        const polyline_projection ep = project_onto(pa.pts, pa.s, ego_pos);
+        const double d0 = ep.lateral;
+        // The nearest agent ahead on this path, if any.
+        double lead_s = std::numeric_limits<double>::infinity(), lead_v = 0.0, lead_len = 0.0;
+        for (std::size_t i : c.others) {
+            const agent& a = c.source->agents[i];
+            const agent_state* st = a.state_at(c.step);
+            if (!st) continue;
+            const polyline_projection ap = project_onto(pa.pts, pa.s, st->position());
+            if (ap.s <= ep.s || std::abs(ap.lateral) > p_.lead_lateral) continue;
+            if (ap.s < lead_s) {
+                const double path_heading = interpolate(pa.pts, pa.s, ap.s).heading;
+                lead_s = ap.s;
+                lead_v = std::max(0.0, st->speed * std::cos(wrap_angle(st->heading - path_heading)));
+                lead_len = a.length;
+            }
+        }
+        const double v_des = fraction * pa.speed_limit;
+        std::vector<pose2> positions;
+        positions.reserve(p_.steps + 1);
+        double s = ep.s, v = e.speed;
+        double ls = lead_s;
+        const double t_lc = p_.lane_change_time;
+        for (std::size_t t = 0; t <= p_.steps; ++t) {
+            const double time = static_cast<double>(t) * p_.dt;
+            const double u = std::min(1.0, time / t_lc);
+            const double blend = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);  // quintic smoothstep
+            const double d = d0 * (1.0 - blend);
+            const pose2 on = interpolate(pa.pts, pa.s, s);
+            const vec2 normal{-std::sin(on.heading), std::cos(on.heading)};
+            const vec2 w = vec2{on.x, on.y} + d * normal;
+            positions.push_back(c.ego_frame.to_local(pose2{w.x(), w.y(), on.heading}));
+            if (t == p_.steps) break;
+            const double gap = std::isfinite(ls) ? ls - s - 0.5 * (lead_len + p_.ego_length) : ls;
+            const double a = idm_accel(p_.idm, v, v_des, gap, lead_v);
+            const double v_next = std::max(0.0, v + a * p_.dt);
+            s += 0.5 * (v + v_next) * p_.dt;
+            v = v_next;
+            if (std::isfinite(ls)) ls += lead_v * p_.dt;
+        }
+        positions.front() = {0.0, 0.0, 0.0};  // exactly the ego (the projection may round a corner)
+        candidate cd;
+        cd.lane_change = pa.lane_change;
+        cd.progress = s - ep.s;
+        ego_state start{0.0, 0.0, 0.0, std::max(0.0, e.speed), e.has_accel ? e.accel : 0.0, 0.0};
+        cd.prop.traj.dt = p_.dt;
+        cd.prop.traj.states = states_from_positions(positions, start, p_.dt);
+        char buf[96];
+        std::snprintf(buf, sizeof buf, "%s, %.2f x %.1f m/s", pa.name.c_str(), fraction, pa.speed_limit);
+        cd.prop.label = buf;
+        return cd;
+    }
+
+    lane_following_params p_;
+};
+
+static_assert(ProposalModel<lane_following_proposals>);
+
+}  // namespace hype

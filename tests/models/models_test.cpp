@@ -1,0 +1,254 @@
+// The non-learned plug-ins on hand-made scenes with known answers.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <vector>
+
+#include <hype/models/constant_velocity.hpp>
+#include <hype/models/lane_following.hpp>
+
+namespace {
+
+using hype::agent;
+using hype::agent_state;
+using hype::vec2;
+
+// Two parallel lanes along +x from x = -100 to 300 (3.5 m wide: lane 1 centred on y = 0, lane 2 on
+// y = 3.5, same direction), speed limit 15 m/s.
+hype::scene two_lane_road() {
+    hype::scene sc;
+    sc.id = "two-lane";
+    for (int k = 0; k < 2; ++k) {
+        hype::lane l;
+        l.id = k + 1;
+        const double yc = 3.5 * k;
+        for (double x = -100.0; x <= 300.0; x += 20.0) {
+            l.left.push_back({x, yc + 1.75});
+            l.right.push_back({x, yc - 1.75});
+        }
+        l.speed_limit = 15.0;
+        if (k == 0) l.left_neighbor = {2, true};
+        if (k == 1) l.right_neighbor = {1, true};
+        sc.map.add(l);
+    }
+    sc.map.build_index();
+    return sc;
+}
+
+// An agent driving along +x at constant speed v from x0 (steps 0..steps-1), or turning at yaw rate w.
+agent straight_agent(std::int64_t id, double x0, double y0, double v, int steps, double w = 0.0) {
+    agent a;
+    a.id = id;
+    a.cls = hype::agent_class::car;
+    a.length = 4.5;
+    a.width = 1.8;
+    double x = x0, y = y0, h = 0.0;
+    for (int k = 0; k < steps; ++k) {
+        a.track.push_back({k, x, y, h, v, 0.0, true});
+        x += v * 0.1 * std::cos(h + 0.05 * w);
+        y += v * 0.1 * std::sin(h + 0.05 * w);
+        h += w * 0.1;
+    }
+    return a;
+}
+
+TEST(LaneFollowing, ProposesKeepLaneAndLaneChangeWithDistinctSpeeds) {
+    hype::scene sc = two_lane_road();
+    sc.agents.push_back(straight_agent(7, 0.0, 0.0, 10.0, 60));  // the ego
+    const auto c = hype::make_case(sc, 0, 10);
+    const auto r = hype::straight_route(sc.map, 0, 200.0);
+    hype::lane_following_proposals model;
+    const auto props = model.propose(c, r, 3);
+    ASSERT_EQ(props.size(), 3u);
+    double total = 0.0;
+    for (std::size_t i = 0; i < props.size(); ++i) {
+        const auto& st = props[i].traj.states;
+        ASSERT_EQ(st.size(), 31u);
+        EXPECT_NEAR(st[0].x, 0.0, 1e-12);
+        EXPECT_NEAR(st[0].y, 0.0, 1e-12);
+        total += props[i].score;
+        if (i > 0) {
+            EXPECT_LE(props[i].score, props[i - 1].score);
+        }
+    }
+    EXPECT_NEAR(total, 1.0, 1e-12);
+    // Best: keep the lane at the speed limit (free road): straight ahead, speeding up from 10 m/s.
+    const auto& keep = props[0].traj.states;
+    for (const auto& s : keep) EXPECT_NEAR(s.y, 0.0, 1e-6);
+    EXPECT_GT(keep.back().x, 30.0);
+    EXPECT_GT(keep.back().speed, 10.0);
+    EXPECT_LE(keep.back().speed, 15.0 + 1e-9);
+    // A lane change into the left lane ends on its centerline (y = 3.5 in the ego frame).
+    bool saw_change = false;
+    for (const auto& p : props)
+        if (p.label.find("left lane") != std::string::npos) {
+            saw_change = true;
+            EXPECT_NEAR(p.traj.states.back().y, 3.5, 1e-6);
+        }
+    EXPECT_TRUE(saw_change);
+}
+
+TEST(LaneFollowing, SlowLeadMakesTheLaneChangeBestAndKeepLaneNeverReachesIt) {
+    hype::scene sc = two_lane_road();
+    sc.agents.push_back(straight_agent(7, 0.0, 0.0, 10.0, 60));   // ego
+    sc.agents.push_back(straight_agent(8, 25.0, 0.0, 3.0, 60));   // slow lead in the ego's lane
+    const auto c = hype::make_case(sc, 0, 10);
+    const auto r = hype::straight_route(sc.map, 0, 200.0);
+    hype::lane_following_proposals model;
+    const auto props = model.propose(c, r, 4);
+    EXPECT_NE(props[0].label.find("left lane"), std::string::npos) << props[0].label;
+    // The keep-lane proposals brake behind the lead: the gap to it stays positive.
+    const agent& lead = sc.agents[1];
+    for (const auto& p : props) {
+        if (p.label.find("route") == std::string::npos) continue;
+        for (std::size_t t = 0; t < p.traj.states.size(); ++t) {
+            const auto* ls = lead.state_at(10 + static_cast<int>(t));
+            const vec2 lead_ego = c.ego_frame.to_local(ls->position());
+            EXPECT_GT(lead_ego.x() - p.traj.states[t].x, 4.5) << p.label << " t=" << t;
+        }
+    }
+}
+
+TEST(LaneFollowing, FallsBackOffTheRouteAndOffTheMapAndRejectsBadInput) {
+    hype::scene sc = two_lane_road();
+    sc.agents.push_back(straight_agent(7, 0.0, 50.0, 8.0, 60));  // 50 m beside the road: on no lane
+    const auto c = hype::make_case(sc, 0, 10);
+    hype::lane_following_proposals model;
+    const auto props = model.propose(c, hype::route{}, 2);
+    ASSERT_EQ(props.size(), 2u);
+    EXPECT_NE(props[0].label.find("straight"), std::string::npos);
+    for (const auto& s : props[0].traj.states) EXPECT_NEAR(s.y, 0.0, 1e-9);
+    EXPECT_THROW((void)model.propose(c, hype::route{}, 0), hype::invalid_argument);
+    hype::scene bad = two_lane_road();
+    bad.agents.push_back(straight_agent(7, 0.0, 0.0, 8.0, 60));
+    bad.agents[0].track[10].speed = std::numeric_limits<double>::quiet_NaN();
+    const auto cb = hype::make_case(bad, 0, 10);
+    EXPECT_THROW((void)model.propose(cb, hype::route{}, 1), hype::invalid_argument);
+    hype::lane_following_params p;
+    p.speed_fractions.clear();
+    EXPECT_THROW(hype::lane_following_proposals{p}, hype::invalid_argument);
+}
+
+hype::occupancy_context context_for(const hype::planning_case& c) {
+    hype::occupancy_context ctx;
+    ctx.scene_case = &c;
+    return ctx;
+}
+
+// Mass-weighted centroid of step t.
+vec2 centroid(const hype::occupancy_volume& o, std::size_t t) {
+    const auto& g = o.grid();
+    double m = 0.0, x = 0.0, y = 0.0;
+    for (int r = 0; r < g.rows; ++r)
+        for (int c = 0; c < g.cols; ++c) {
+            const double v = o.at(t, r, c);
+            m += v;
+            x += v * g.col_center(c);
+            y += v * g.row_center(r);
+        }
+    return {x / m, y / m};
+}
+
+TEST(ConstantVelocity, MovesTheBoxAtConstantSpeedAndConservesItsArea) {
+    hype::scene sc = two_lane_road();
+    sc.agents.push_back(straight_agent(7, 0.0, 0.0, 0.0, 60));   // ego, standing
+    sc.agents.push_back(straight_agent(8, 10.0, 3.5, 8.0, 60));  // agent in the left lane at 8 m/s
+    const auto c = hype::make_case(sc, 0, 10);
+    hype::constant_velocity_occupancy model;
+    hype::occupancy_volume out(hype::grid_spec{}, 30);
+    hype::proposal p;
+    model.predict(context_for(c), p, nullptr, out);
+    EXPECT_EQ(model.agent_count(), 1u);
+    const vec2 start = c.ego_frame.to_local(sc.agents[1].state_at(10)->position());
+    for (std::size_t t : {1u, 10u, 20u, 30u}) {
+        // The spread conserves the box area (4.5 x 1.8 m), up to the grid's discretization.
+        EXPECT_NEAR(out.mass(t), 4.5 * 1.8, 0.06 * 4.5 * 1.8) << t;
+        const vec2 cg = centroid(out, t);
+        EXPECT_NEAR(cg.x(), start.x() + 8.0 * 0.1 * t, 0.15) << t;
+        EXPECT_NEAR(cg.y(), start.y(), 0.15) << t;
+    }
+    for (float v : out.data()) {
+        ASSERT_GE(v, 0.0f);
+        ASSERT_LE(v, 1.0f);
+    }
+    // Sharp at first, spread later: the peak drops with time.
+    auto peak = [&](std::size_t t) {
+        float m = 0.0f;
+        for (float v : out.step(t)) m = std::max(m, v);
+        return m;
+    };
+    EXPECT_GT(peak(1), 0.95f);
+    // At 3 s the uniform spread is wider than the box on both axes: the peak is (L / 2 r_long) (W / 2 r_lat)
+    // with r = sqrt(3) sigma, sigma_long = 0.3 + 0.5 * 3, sigma_lat = 0.2 + 0.15 * 3.
+    const double rl = std::sqrt(3.0) * 1.8, rw = std::sqrt(3.0) * 0.65;
+    EXPECT_NEAR(peak(30), (4.5 / (2 * rl)) * (1.8 / (2 * rw)), 1e-6);
+}
+
+TEST(ConstantVelocity, FollowsTheYawRate) {
+    hype::scene sc = two_lane_road();
+    sc.agents.push_back(straight_agent(7, 0.0, 0.0, 0.0, 60));
+    sc.agents.push_back(straight_agent(8, 10.0, -10.0, 8.0, 60, 0.3));  // turning left at 0.3 rad/s
+    const auto c = hype::make_case(sc, 0, 10);
+    hype::constant_velocity_occupancy model;
+    hype::occupancy_volume out(hype::grid_spec{}, 30);
+    model.predict(context_for(c), hype::proposal{}, nullptr, out);
+    // Expected centre after 3 s on the arc of radius v / w through the current pose.
+    const agent_state& s = *sc.agents[1].state_at(10);
+    const double R = 8.0 / 0.3, th = s.heading + 0.3 * 3.0;
+    const vec2 end_world{s.x + R * (std::sin(th) - std::sin(s.heading)), s.y - R * (std::cos(th) - std::cos(s.heading))};
+    const vec2 end = c.ego_frame.to_local(end_world);
+    const vec2 cg = centroid(out, 30);
+    EXPECT_NEAR(cg.x(), end.x(), 0.3);
+    EXPECT_NEAR(cg.y(), end.y(), 0.3);
+}
+
+TEST(ConstantVelocity, EgoConditionedAgentYieldsOnlyWhenTheProposalIsOnItsPathAhead) {
+    hype::scene sc = two_lane_road();
+    sc.agents.push_back(straight_agent(7, 20.0, 0.0, 10.0, 60));  // ego at x = 20 (at step 10: x = 30)
+    sc.agents.push_back(straight_agent(8, 0.0, 0.0, 14.0, 60));   // agent behind it in the same lane, faster
+    const auto c = hype::make_case(sc, 0, 10);
+    hype::constant_velocity_params cp;
+    cp.ego_conditioned = true;
+    hype::constant_velocity_occupancy cond(cp);
+    hype::constant_velocity_occupancy plain;
+    hype::occupancy_volume a(hype::grid_spec{}, 30), b(hype::grid_spec{}, 30), d(hype::grid_spec{}, 30);
+    // Proposal 1: the ego drives slowly in the lane (5 m/s): the agent behind catches up and must slow.
+    hype::proposal slow;
+    for (int t = 0; t <= 30; ++t) slow.traj.states.push_back({0.5 * t, 0.0, 0.0, 5.0, 0.0, 0.0});
+    // Proposal 2: the ego moves to the other lane at once: the agent's lane is free.
+    hype::proposal away;
+    for (int t = 0; t <= 30; ++t) away.traj.states.push_back({0.5 * t, 3.5, 0.0, 5.0, 0.0, 0.0});
+    cond.encode(context_for(c));
+    cond.decode(context_for(c), slow, nullptr, a);
+    EXPECT_EQ(cond.conditioned_agents().size(), 1u);
+    cond.decode(context_for(c), away, nullptr, b);
+    EXPECT_TRUE(cond.conditioned_agents().empty());
+    plain.predict(context_for(c), slow, nullptr, d);
+    // Unconditioned agent: at 14 m/s for 3 s it would end 42 m ahead; conditioned, it stays behind the ego.
+    const vec2 start = c.ego_frame.to_local(sc.agents[1].state_at(10)->position());
+    EXPECT_NEAR(centroid(d, 30).x(), start.x() + 42.0, 0.3);
+    EXPECT_LT(centroid(a, 30).x(), slow.traj.states[30].x - 4.5);
+    // With the ego out of its way the prediction equals the unconditioned one.
+    for (std::size_t t = 1; t <= 30; ++t)
+        for (std::size_t i = 0; i < b.grid().cells(); i += 97) ASSERT_EQ(b.step(t)[i], std::as_const(d).step(t)[i]);
+    // predict == encode + decode.
+    hype::occupancy_volume e(hype::grid_spec{}, 30);
+    cond.predict(context_for(c), slow, nullptr, e);
+    for (std::size_t t = 1; t <= 30; t += 7)
+        for (std::size_t i = 0; i < e.grid().cells(); i += 31) ASSERT_EQ(std::as_const(e).step(t)[i], std::as_const(a).step(t)[i]);
+}
+
+TEST(ConstantVelocity, RejectsMisuse) {
+    hype::constant_velocity_occupancy model;
+    hype::occupancy_volume out(hype::grid_spec{}, 30);
+    hype::occupancy_context empty;
+    EXPECT_THROW(model.encode(empty), hype::invalid_argument);
+    EXPECT_THROW(model.decode(empty, hype::proposal{}, nullptr, out), hype::invalid_argument);
+    hype::constant_velocity_params p;
+    p.sigma0_long = 0.0;
+    EXPECT_THROW(hype::constant_velocity_occupancy{p}, hype::invalid_argument);
+}
+
+}  // namespace
