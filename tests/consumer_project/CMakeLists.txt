@@ -6,8 +6,17 @@ option(CONSUMER_USE_SUBDIRECTORY "Use hype through add_subdirectory instead of f
 if(CONSUMER_USE_SUBDIRECTORY)
   add_subdirectory(${HYPE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/hype)
 else()
-  find_package(hype 0.1 CONFIG REQUIRED)
+  # The component io (hype::io, the scene file readers) is optional: found where it was installed and
+  # its dependency pugixml is available.
+  find_package(hype 0.1 CONFIG REQUIRED OPTIONAL_COMPONENTS io)
 endif()
 
 add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE hype::hype)
+if(TARGET hype::io)
+  message(STATUS "hype_consumer: using the optional component hype::io")
+  target_link_libraries(consumer PRIVATE hype::io)
+  target_compile_definitions(consumer PRIVATE CONSUMER_HAS_HYPE_IO=1)
+else()
+  message(STATUS "hype_consumer: hype::io is not available, the reader is not compiled")
+endif()

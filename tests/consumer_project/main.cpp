@@ -1,8 +1,42 @@
-// Refines a straight proposal on an empty grid with the full HYPE search stack; exits 0 on success.
+// Refines a straight proposal on an empty grid with the full HYPE search stack and, where the optional
+// component hype::io is linked (CONSUMER_HAS_HYPE_IO), reads a tiny CommonRoad document; exits 0 on success.
 #include <cstdio>
 #include <vector>
 
 #include <hype/hype.hpp>
+
+#ifdef CONSUMER_HAS_HYPE_IO
+#include <hype/io/commonroad.hpp>
+
+/// Parses a one-lanelet, one-obstacle CommonRoad document; true if it reads back as written.
+static bool read_tiny_commonroad() {
+    const char* xml = R"(<commonRoad benchmarkID="CONSUMER-1" commonRoadVersion="2020a" timeStepSize="0.1">
+  <lanelet id="1">
+    <leftBound><point><x>0</x><y>3.5</y></point><point><x>50</x><y>3.5</y></point></leftBound>
+    <rightBound><point><x>0</x><y>0</y></point><point><x>50</x><y>0</y></point></rightBound>
+  </lanelet>
+  <dynamicObstacle id="2">
+    <type>car</type>
+    <shape><rectangle><length>4.5</length><width>1.8</width></rectangle></shape>
+    <initialState>
+      <position><point><x>5</x><y>1.75</y></point></position>
+      <orientation><exact>0</exact></orientation>
+      <time><exact>0</exact></time>
+      <velocity><exact>10</exact></velocity>
+    </initialState>
+  </dynamicObstacle>
+</commonRoad>)";
+    try {
+        const hype::scene sc = hype::io::parse_commonroad(xml, "consumer.xml");
+        std::printf("consumer: hype::io read scene %s: %zu lane(s), %zu agent(s)\n", sc.id.c_str(), sc.map.size(),
+                    sc.agents.size());
+        return sc.id == "CONSUMER-1" && sc.map.size() == 1 && sc.agents.size() == 1 && sc.map.is_drivable({5.0, 1.75});
+    } catch (const hype::parse_error& e) {
+        std::printf("consumer: %s\n", e.what());
+        return false;
+    }
+}
+#endif
 
 int main() {
     hype::kinematic_bicycle bicycle;
@@ -25,5 +59,9 @@ int main() {
     hype::rng g(1);
     const auto result = search.search(start, heuristic, cost, rollout, g);
     std::printf("consumer: cost %.4f after %zu iterations\n", result.cost, result.stats.iterations);
-    return (result.stats.iterations == cfg.iterations && result.cost <= result.nominal_cost) ? 0 : 1;
+    bool ok = result.stats.iterations == cfg.iterations && result.cost <= result.nominal_cost;
+#ifdef CONSUMER_HAS_HYPE_IO
+    ok = read_tiny_commonroad() && ok;
+#endif
+    return ok ? 0 : 1;
 }

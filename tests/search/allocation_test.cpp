@@ -2,40 +2,11 @@
 // buffers, further searches into the same result object perform no heap allocation at all.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
 #include <vector>
 
 #include <hype/hype.hpp>
 
-namespace {
-std::atomic<long> g_allocations{0};
-std::atomic<bool> g_counting{false};
-}  // namespace
-
-// Counting replacements of the global allocation functions (for this test executable only). They
-// pair malloc with free, which GCC's mismatched-new-delete heuristic cannot see through.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-void* operator new(std::size_t n) {
-    if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-    if (void* p = std::malloc(n ? n : 1)) return p;
-    throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-    if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-    return std::malloc(n ? n : 1);
-}
-void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return operator new(n, t); }
-void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#include "../support/allocation_counter.hpp"
 
 namespace {
 
@@ -64,16 +35,18 @@ void expect_no_allocation_in_steady_state() {
     hype::rng g(1);
     search.search_into(start, heuristic, cost, rollout, g, result);  // sizes every buffer
 
-    g_allocations = 0;
-    g_counting = true;
+    long allocations = 0;
+    {
+    const hype_test::allocation_scope scope;
     for (int i = 0; i < 5; ++i) {
         cost.set_occupancy(occ.view());             // a new planning cycle: re-bind the volume
         heuristic.set_nominal(nominal);             // and re-guide the heuristic
         cost.set_reference(std::span<const ego_state>(proposal));
         search.search_into(start, heuristic, cost, rollout, g, result);
     }
-    g_counting = false;
-    EXPECT_EQ(g_allocations.load(), 0);
+    allocations = scope.count();
+    }
+    EXPECT_EQ(allocations, 0);
     EXPECT_EQ(result.stats.iterations, cfg.iterations);
     EXPECT_LT(result.cost, result.nominal_cost);
 }
@@ -83,12 +56,14 @@ TEST(MctsAllocation, NoHeapAllocationInSteadyStateFast) { expect_no_allocation_i
 
 TEST(MctsAllocation, TheCounterSeesAllocations) {
     // Guards the test above against a counter that cannot fail.
-    g_allocations = 0;
-    g_counting = true;
-    auto* v = new std::vector<int>(100);
-    g_counting = false;
-    delete v;
-    EXPECT_GE(g_allocations.load(), 2);
+    long n = 0;
+    {
+        const hype_test::allocation_scope scope;
+        auto* v = new std::vector<int>(100);
+        n = scope.count();
+        delete v;
+    }
+    EXPECT_GE(n, 2);
 }
 
 }  // namespace

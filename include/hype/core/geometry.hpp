@@ -106,9 +106,14 @@ struct polyline_projection {
     at = std::clamp(at, 0.0, s.back());
     std::size_t i = static_cast<std::size_t>(std::upper_bound(s.begin(), s.end(), at) - s.begin());
     i = std::clamp<std::size_t>(i, 1, pts.size() - 1) - 1;
-    // Skip zero-length segments when choosing the heading.
+    // Skip zero-length segments when choosing the heading: the next segment with a length, else (at the
+    // end of a polyline that ends with repeated points) the previous one.
     std::size_t j = i;
     while (j + 1 < pts.size() - 1 && s[j + 1] - s[j] <= 0.0) ++j;
+    if (s[j + 1] - s[j] <= 0.0) {
+        j = i;
+        while (j > 0 && s[j + 1] - s[j] <= 0.0) --j;
+    }
     const double seg = s[i + 1] - s[i];
     const double u = seg > 0.0 ? (at - s[i]) / seg : 0.0;
     const vec2 p = pts[i] + u * (pts[i + 1] - pts[i]);

@@ -110,7 +110,10 @@ public:
         grid_ = ctx.grid;
         steps_ = ctx.steps;
         dt_ = ctx.dt;
-        base_.reset(grid_, steps_);
+        if (base_.grid() != grid_ || base_.steps() != steps_)
+            base_.reset(grid_, steps_);
+        else
+            base_.clear();  // only what the last cycle wrote
         for (const tracked& t : agents_) {
             profile_.assign(steps_ + 1, 0.0);
             for (std::size_t k = 0; k <= steps_; ++k) profile_[k] = t.speed * dt_ * static_cast<double>(k);
@@ -253,20 +256,26 @@ private:
             const double hl = 0.5 * t.length, hw = 0.5 * t.width;
             const double cs = std::cos(c.heading), sn = std::sin(c.heading);
             const double inv_l = 1.0 / (2.0 * rl), inv_w = 1.0 / (2.0 * rw);
+            // Along a grid row, the cell centre's coordinates (u, v) in the agent's frame change linearly,
+            // so the inner loop is branch-free float arithmetic that the compiler vectorizes.
+            const float fl = static_cast<float>(rl), fw = static_cast<float>(rw);
+            const float fhl = static_cast<float>(hl), fhw = static_cast<float>(hw);
+            const float finv_l = static_cast<float>(inv_l), finv_w = static_cast<float>(inv_w);
+            const float du = static_cast<float>(cs * g.resolution), dv = static_cast<float>(-sn * g.resolution);
             for_each_box_row(g, c, t.length + 2.0 * rl, t.width + 2.0 * rw, [&](int r, int c0, int c1) {
                 if (r < 0 || r >= g.rows) return;
                 const int lo = std::max(c0, 0), hi = std::min(c1, g.cols);
                 if (hi <= lo) return;
-                float* row = out.row(k, r, lo, hi);
-                const double dy = g.row_center(r) - c.y;
-                for (int col = lo; col < hi; ++col) {
-                    const double dx = g.col_center(col) - c.x;
-                    const double u = cs * dx + sn * dy, v = -sn * dx + cs * dy;
-                    const double pu = std::max(0.0, std::min(u + rl, hl) - std::max(u - rl, -hl)) * inv_l;
-                    const double pv = std::max(0.0, std::min(v + rw, hw) - std::max(v - rw, -hw)) * inv_w;
-                    const float p = static_cast<float>(std::min(1.0, pu * pv));
-                    float& cell = row[col];
-                    cell = cell + p - cell * p;
+                float* row = out.row(k, r, lo, hi) + lo;
+                const double dy = g.row_center(r) - c.y, dx0 = g.col_center(lo) - c.x;
+                const float u0 = static_cast<float>(cs * dx0 + sn * dy), v0 = static_cast<float>(-sn * dx0 + cs * dy);
+                const int n = hi - lo;
+                for (int j = 0; j < n; ++j) {
+                    const float u = u0 + static_cast<float>(j) * du, v = v0 + static_cast<float>(j) * dv;
+                    const float pu = std::max(0.0f, std::min(u + fl, fhl) - std::max(u - fl, -fhl)) * finv_l;
+                    const float pv = std::max(0.0f, std::min(v + fw, fhw) - std::max(v - fw, -fhw)) * finv_w;
+                    const float p = std::min(1.0f, pu * pv);
+                    row[j] = row[j] + p - row[j] * p;
                 }
             });
         }

@@ -173,27 +173,40 @@ public:
             if (pr.distance <= max_distance && (!best || pr.distance < best->projection.distance))
                 best = lane_match{i, pr, 0.0};
         };
-        if (lanes_.empty()) return best;
+        if (lanes_.empty() || !p.allFinite()) return best;
         // Search rings of grid cells around p until no unvisited cell can hold a closer lane. A lane is
         // listed in every cell its box overlaps, so its nearest centerline point lies in a visited cell
-        // once the ring's inner distance exceeds the best distance.
+        // once the ring's inner distance exceeds the best distance. Rings start at the first one that
+        // reaches the grid and only their cells inside the grid are visited, so a point far outside the
+        // map costs no more than one inside it.
         const int cx = cell_x(p.x()), cy = cell_y(p.y());
-        const int max_ring = std::max(nx_, ny_) + std::max(std::abs(cx), std::abs(cy)) + 1;
+        auto gap = [](int c, int n) { return c < 0 ? -c : (c >= n ? c - (n - 1) : 0); };
+        const int first_ring = std::max(gap(cx, nx_), gap(cy, ny_));
+        const int last_ring = std::max({std::abs(cx), std::abs(cx - (nx_ - 1)), std::abs(cy), std::abs(cy - (ny_ - 1))});
         std::vector<bool> seen(lanes_.size(), false);
-        for (int ring = 0; ring <= max_ring; ++ring) {
+        auto visit = [&](int x, int y) {
+            for (std::uint32_t i : cells_[static_cast<std::size_t>(y) * nx_ + x])
+                if (!seen[i]) {
+                    seen[i] = true;
+                    consider(i);
+                }
+        };
+        for (int ring = first_ring; ring <= last_ring; ++ring) {
             const double inner = (ring - 1) * cell_;
             if (best && inner > best->projection.distance) break;
             if (inner > max_distance) break;
-            for (int y = cy - ring; y <= cy + ring; ++y)
-                for (int x = cx - ring; x <= cx + ring; ++x) {
-                    if (std::max(std::abs(x - cx), std::abs(y - cy)) != ring) continue;
-                    if (x < 0 || y < 0 || x >= nx_ || y >= ny_) continue;
-                    for (std::uint32_t i : cells_[static_cast<std::size_t>(y) * nx_ + x])
-                        if (!seen[i]) {
-                            seen[i] = true;
-                            consider(i);
-                        }
-                }
+            if (ring == 0) {
+                visit(cx, cy);  // inside the grid: first_ring is 0 only then
+                continue;
+            }
+            const int x_lo = std::max(0, cx - ring), x_hi = std::min(nx_ - 1, cx + ring);
+            for (const int y : {cy - ring, cy + ring})  // top and bottom rows of the ring
+                if (y >= 0 && y < ny_)
+                    for (int x = x_lo; x <= x_hi; ++x) visit(x, y);
+            const int y_lo = std::max(0, cy - ring + 1), y_hi = std::min(ny_ - 1, cy + ring - 1);
+            for (const int x : {cx - ring, cx + ring})  // left and right columns, without the corners
+                if (x >= 0 && x < nx_)
+                    for (int y = y_lo; y <= y_hi; ++y) visit(x, y);
         }
         return best;
     }
@@ -205,6 +218,7 @@ public:
                                                     double max_distance = 3.0) const {
         const vec2 p{pose.x, pose.y};
         std::optional<lane_match> best;
+        if (!p.allFinite()) return best;
         auto score = [&](std::size_t i) {
             const lane& l = lanes_[i];
             const polyline_projection pr = project_onto(l.center, l.center_s, p);
@@ -220,11 +234,15 @@ public:
         // Fall back to the nearest matching centerline.
         ensure_grid();
         const int cx = cell_x(p.x()), cy = cell_y(p.y());
-        const int reach = static_cast<int>(std::ceil(max_distance / cell_)) + 1;
+        // Cells within reach of p, clipped to the grid (in double: max_distance may be infinite).
+        const double reach = std::ceil(max_distance / cell_) + 1.0;
+        const int x_lo = static_cast<int>(std::max(0.0, cx - reach));
+        const int x_hi = static_cast<int>(std::min(static_cast<double>(nx_ - 1), cx + reach));
+        const int y_lo = static_cast<int>(std::max(0.0, cy - reach));
+        const int y_hi = static_cast<int>(std::min(static_cast<double>(ny_ - 1), cy + reach));
         std::optional<lane_match> near;
-        for (int y = cy - reach; y <= cy + reach; ++y)
-            for (int x = cx - reach; x <= cx + reach; ++x) {
-                if (x < 0 || y < 0 || x >= nx_ || y >= ny_) continue;
+        for (int y = y_lo; y <= y_hi; ++y)
+            for (int x = x_lo; x <= x_hi; ++x) {
                 for (std::uint32_t i : cells_[static_cast<std::size_t>(y) * nx_ + x]) {
                     const lane& l = lanes_[i];
                     const polyline_projection pr = project_onto(l.center, l.center_s, p);

@@ -29,13 +29,51 @@ struct route {
     /// Projection of p onto the centerline.
     [[nodiscard]] polyline_projection project(const vec2& p) const noexcept { return project_onto(centerline, s, p); }
 
-    /// The route along `lane_sequence` (each lane must succeed the previous one or be its neighbour).
-    [[nodiscard]] static route along(const lane_map& map, std::vector<std::size_t> lane_sequence) {
+    /// The route along `lane_sequence` (lane indices). Each lane must succeed the previous one or be its
+    /// left or right neighbour (a lane change); a successor's centerline is appended whole. At a lane
+    /// change the route leaves the previous lane's centerline at the projection of a change point and
+    /// joins the new lane's centerline ahead of that point's projection by the distance between the two
+    /// projections (a diagonal across the lanes, never a step backwards). The change point of
+    /// lane_sequence[k] is change_points[k] where change_points has an entry k with finite coordinates,
+    /// else the start of that lane's centerline. Throws hype::invalid_argument if an index is out of range.
+    [[nodiscard]] static route along(const lane_map& map, std::vector<std::size_t> lane_sequence,
+                                     std::span<const vec2> change_points = {}) {
         route r;
         r.lanes = std::move(lane_sequence);
-        for (std::size_t li : r.lanes) {
+        std::size_t prev_begin = 0;  // first centerline point that belongs to the previous lane
+        for (std::size_t k = 0; k < r.lanes.size(); ++k) {
+            const std::size_t li = r.lanes[k];
             if (li >= map.size()) throw invalid_argument("route: lane index out of range");
-            for (const vec2& p : map[li].center) {
+            const lane& cur = map[li];
+            std::size_t from = 0;  // first point of cur's centerline to append
+            if (k > 0 && r.centerline.size() >= 2) {
+                const lane& prev = map[r.lanes[k - 1]];
+                const bool successor = std::find(prev.successors.begin(), prev.successors.end(), cur.id) != prev.successors.end();
+                const bool neighbour = prev.left_neighbor.id == cur.id || prev.right_neighbor.id == cur.id;
+                if (!successor && neighbour) {
+                    const vec2 q = k < change_points.size() && change_points[k].allFinite() ? change_points[k] : cur.center.front();
+                    // Leave the previous lane at q's projection onto its part of the route.
+                    const std::span<const vec2> part(r.centerline.data() + prev_begin, r.centerline.size() - prev_begin);
+                    const std::vector<double> part_s = arc_lengths(part);
+                    const polyline_projection a = project_onto(part, part_s, q);
+                    r.centerline.resize(prev_begin + a.segment + 1);
+                    if ((a.point - r.centerline.back()).norm() >= 1e-6) r.centerline.push_back(a.point);
+                    // Join the new lane ahead of q's projection onto it.
+                    const polyline_projection b = project_onto(cur.center, cur.center_s, q);
+                    const double join = std::min(b.s + (b.point - a.point).norm(), cur.length());
+                    const pose2 j = cur.at(join);
+                    prev_begin = r.centerline.size() - 1;
+                    r.centerline.emplace_back(j.x, j.y);
+                    from = static_cast<std::size_t>(std::upper_bound(cur.center_s.begin(), cur.center_s.end(), join) -
+                                                    cur.center_s.begin());
+                    for (std::size_t i = from; i < cur.center.size(); ++i)
+                        if ((cur.center[i] - r.centerline.back()).norm() >= 1e-6) r.centerline.push_back(cur.center[i]);
+                    continue;
+                }
+            }
+            prev_begin = r.centerline.empty() ? 0 : r.centerline.size() - 1;
+            for (std::size_t i = from; i < cur.center.size(); ++i) {
+                const vec2& p = cur.center[i];
                 if (!r.centerline.empty() && (p - r.centerline.back()).norm() < 1e-6) continue;
                 r.centerline.push_back(p);
             }
@@ -48,7 +86,9 @@ struct route {
 /// Follows successors from lane `start` until the route is at least `min_length` long (or the map ends).
 /// At a fork it takes the successor whose initial heading is closest to the current lane's final heading
 /// (straight on), ties to the lower id; a lane is never visited twice.
+/// Throws hype::invalid_argument if `start` is not a lane index of the map.
 [[nodiscard]] inline route straight_route(const lane_map& map, std::size_t start, double min_length) {
+    if (start >= map.size()) throw invalid_argument("straight_route: start lane index out of range");
     std::vector<std::size_t> seq{start};
     std::vector<bool> used(map.size(), false);
     used[start] = true;
@@ -78,10 +118,13 @@ struct route {
 }
 
 /// The route a recorded trajectory drives: the lanes its positions are on, in order (via lane_of with
-/// the positions' headings), completed by straight_route to at least `min_length`. Empty if the first
-/// position is on no lane.
+/// the positions' headings), completed by straight_route to at least `min_length`. A lane change (to a
+/// neighbour of the current lane) happens where the first position matched to the new lane is (see
+/// route::along). Positions on no lane, or on a lane not connected to the current one (successor or
+/// neighbour), are skipped. Empty if no position is on a lane.
 [[nodiscard]] inline route route_through(const lane_map& map, std::span<const pose2> poses, double min_length) {
     std::vector<std::size_t> seq;
+    std::vector<vec2> change_points;  // per entry of seq: the first position matched to that lane
     for (const pose2& p : poses) {
         const auto m = map.lane_of(p);
         if (!m) continue;
@@ -96,14 +139,15 @@ struct route {
                 if (!connected) continue;
             }
             seq.push_back(m->lane);
+            change_points.emplace_back(p.x, p.y);
         }
     }
     if (seq.empty()) return {};
-    route r = route::along(map, seq);
+    route r = route::along(map, seq, change_points);
     if (r.length() < min_length) {
         const route tail = straight_route(map, seq.back(), min_length - r.length() + map[seq.back()].length());
         for (std::size_t k = 1; k < tail.lanes.size(); ++k) seq.push_back(tail.lanes[k]);
-        r = route::along(map, std::move(seq));
+        r = route::along(map, std::move(seq), change_points);
     }
     return r;
 }
