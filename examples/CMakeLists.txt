@@ -1,13 +1,20 @@
-# Every examples/NN_name.cpp is a tutorial program; each is built and run as a test.
+# Every examples/NN_name.cpp is a tutorial program; each is built and run as a test. Examples that use
+# the optional component hype::io (they include <hype/io/...>) are skipped when it is not available.
 file(GLOB hype_examples CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/[0-9][0-9]_*.cpp)
 foreach(src IN LISTS hype_examples)
   get_filename_component(name ${src} NAME_WE)
+  file(STRINGS ${src} uses_io REGEX "#include <hype/io/")
+  if(uses_io AND NOT TARGET hype::io)
+    message(STATUS "hype: example ${name} skipped (needs hype::io)")
+    continue()
+  endif()
   add_executable(example_${name} ${src})
   set_target_properties(example_${name} PROPERTIES OUTPUT_NAME ${name})
   target_link_libraries(example_${name} PRIVATE hype::hype)
-  if(TARGET hype::io)
+  if(uses_io)
     target_link_libraries(example_${name} PRIVATE hype::io)
   endif()
+  target_compile_definitions(example_${name} PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
   hype_target_defaults(example_${name})
   add_test(NAME example.${name} COMMAND example_${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endforeach()
