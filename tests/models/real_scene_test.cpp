@@ -1,0 +1,94 @@
+// The non-learned plug-ins on the bundled real scenes (skipped without the optional reader).
+#include <gtest/gtest.h>
+
+#if __has_include(<hype/io/commonroad.hpp>) && __has_include(<pugixml.hpp>)
+#include <cmath>
+#include <filesystem>
+#include <vector>
+
+#include <hype/io/commonroad.hpp>
+#include <hype/models/constant_velocity.hpp>
+#include <hype/models/lane_following.hpp>
+
+namespace {
+
+std::vector<std::filesystem::path> bundled() {
+    return hype::io::list_commonroad_files(std::filesystem::path(HYPE_TEST_DATA_DIR) / "commonroad");
+}
+
+hype::route logged_route(const hype::planning_case& pc) {
+    std::vector<hype::pose2> driven;
+    for (const auto& s : pc.history) driven.push_back(s.pose());
+    for (const auto& s : pc.future) driven.push_back(s.pose());
+    return hype::route_through(pc.source->map, driven, 120.0);
+}
+
+TEST(RealScenes, LaneFollowingProposalsStartAtTheEgoAndStayOnTheRoad) {
+    std::size_t cases = 0;
+    for (const auto& file : bundled()) {
+        const hype::scene sc = hype::io::read_commonroad(file);
+        hype::lane_following_proposals model;
+        for (std::size_t ego : hype::ego_candidates(sc)) {
+            for (int step : hype::planning_steps(sc, ego, 10, 30, 20)) {
+                const auto pc = hype::make_case(sc, ego, step);
+                const auto props = model.propose(pc, logged_route(pc), 3);
+                ASSERT_EQ(props.size(), 3u) << file;
+                double total = 0.0;
+                for (const auto& p : props) {
+                    total += p.score;
+                    ASSERT_EQ(p.traj.states.size(), 31u);
+                    EXPECT_EQ(p.traj.states[0].x, 0.0);
+                    EXPECT_EQ(p.traj.states[0].y, 0.0);
+                    for (const auto& s : p.traj.states) ASSERT_TRUE(s.is_finite());
+                }
+                EXPECT_NEAR(total, 1.0, 1e-9);
+                // The best proposal follows lane centerlines: at most a few of its points leave the
+                // drivable area (lane polygons of real maps have gaps at junctions).
+                int off = 0;
+                for (const auto& s : props[0].traj.states) off += !sc.map.is_drivable(pc.ego_frame.to_world(hype::vec2{s.x, s.y}));
+                EXPECT_LE(off, 6) << file << " ego " << sc.agents[ego].id << " step " << step;
+                ++cases;
+            }
+        }
+    }
+    EXPECT_GT(cases, 20u);
+}
+
+TEST(RealScenes, ConstantVelocityOccupancyCoversEveryAgentAtTheFirstStep) {
+    for (const auto& file : bundled()) {
+        const hype::scene sc = hype::io::read_commonroad(file);
+        const std::size_t ego = hype::choose_ego(sc);
+        const auto steps = hype::planning_steps(sc, ego);
+        if (steps.empty()) continue;
+        const auto pc = hype::make_case(sc, ego, steps.front());
+        hype::constant_velocity_params cp;
+        cp.ego_conditioned = true;
+        hype::constant_velocity_occupancy model(cp);
+        hype::occupancy_context ctx;
+        ctx.scene_case = &pc;
+        hype::occupancy_volume out(ctx.grid, ctx.steps);
+        hype::lane_following_proposals proposer;
+        const auto props = proposer.propose(pc, logged_route(pc), 1);
+        model.predict(ctx, props[0], nullptr, out);
+        for (float v : out.data()) ASSERT_TRUE(v >= 0.0f && v <= 1.0f);
+        // After 0.1 s every agent inside the grid is still where it was, to within its speed * 0.1 s:
+        // the cell under its logged position one step later is occupied with high probability.
+        int checked = 0;
+        for (std::size_t i : pc.others) {
+            const auto* next = sc.agents[i].state_at(pc.step + 1);
+            if (!next) continue;
+            const hype::vec2 q = pc.ego_frame.to_local(next->position());
+            const int r = ctx.grid.row_of(q.y()), c = ctx.grid.col_of(q.x());
+            if (!ctx.grid.contains_cell(r, c)) continue;
+            EXPECT_GT(out.at(1, r, c), 0.5f) << file << " agent " << sc.agents[i].id;
+            ++checked;
+        }
+        EXPECT_GT(checked, 0) << file;
+        EXPECT_GT(out.mass(1), 0.0);
+    }
+}
+
+}  // namespace
+#else
+TEST(RealScenes, SkippedWithoutTheReader) { GTEST_SKIP() << "hype::io (pugixml) is not available"; }
+#endif
