@@ -11,34 +11,14 @@
 
 #include <hype/hype.hpp>
 #include <hype/io/commonroad.hpp>
+
+#include "urban_case.hpp"
 #include <hype/models/constant_velocity.hpp>
 #include <hype/models/lane_following.hpp>
 
 namespace {
 
-// The urban scene: USA_Lanker-2_4_T-1 from the shared NGSIM set (54 agents, 112 lanelets) when it is
-// there, else the bundled USA_Lanker-1_1_T-1 (24 agents, 91 lanelets).
-struct urban_case {
-    hype::scene sc;
-    hype::planning_case pc;
-    hype::route rt;
-    urban_case() {
-        const std::filesystem::path shared = std::filesystem::path(HYPE_SHARED_DIR) / "data/commonroad-ngsim/USA_Lanker-2_4_T-1.xml";
-        const std::filesystem::path bundled = std::filesystem::path(HYPE_TEST_DATA_DIR) / "commonroad/USA_Lanker-1_1_T-1.xml";
-        sc = hype::io::read_commonroad(std::filesystem::exists(shared) ? shared : bundled);
-        const std::size_t ego = hype::choose_ego(sc);
-        pc = hype::make_case(sc, ego, 10);
-        std::vector<hype::pose2> future;
-        for (const auto& s : pc.history) future.push_back(s.pose());
-        for (const auto& s : pc.future) future.push_back(s.pose());
-        rt = hype::route_through(sc.map, future, 120.0);
-    }
-};
-
-const urban_case& urban() {
-    static const urban_case u;
-    return u;
-}
+using hype_bench::urban;
 
 void label(benchmark::State& state) {
     const auto& u = urban();

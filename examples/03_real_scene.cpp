@@ -46,10 +46,7 @@ int main(int argc, char** argv) {
 
     // 2. Route and proposals. The route follows the lanes of the logged trajectory; the lane-following
     //    model proposes K trajectories along it and its neighbours (ego frame, 3 s at 10 Hz).
-    std::vector<hype::pose2> driven;
-    for (const auto& s : pc.history) driven.push_back(s.pose());
-    for (const auto& s : pc.future) driven.push_back(s.pose());
-    const hype::route rt = hype::route_through(sc.map, driven, 120.0);
+    const hype::route rt = hype::logged_route(pc);
     std::printf("route: %zu lanes, %.1f m\n", rt.lanes.size(), rt.length());
     hype::lane_following_proposals proposer;
     const std::vector<hype::proposal> proposals = proposer.propose(pc, rt, 3);

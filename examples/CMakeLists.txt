@@ -18,3 +18,14 @@ foreach(src IN LISTS hype_examples)
   hype_target_defaults(example_${name})
   add_test(NAME example.${name} COMMAND example_${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endforeach()
+
+# The demo: one HYPE planning cycle on a bundled real scene (the README's main command).
+if(TARGET hype::io)
+  add_executable(hype_demo demo.cpp)
+  set_target_properties(hype_demo PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})  # ./build/hype_demo
+  target_link_libraries(hype_demo PRIVATE hype::hype hype::io)
+  target_compile_definitions(hype_demo PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+  hype_target_defaults(hype_demo)
+  add_test(NAME example.demo COMMAND hype_demo WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(example.demo PROPERTIES PASS_REGULAR_EXPRESSION "wrote demo.svg")
+endif()

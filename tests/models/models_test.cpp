@@ -207,7 +207,7 @@ TEST(ConstantVelocity, FollowsTheYawRate) {
 TEST(ConstantVelocity, EgoConditionedAgentYieldsOnlyWhenTheProposalIsOnItsPathAhead) {
     hype::scene sc = two_lane_road();
     sc.agents.push_back(straight_agent(7, 20.0, 0.0, 10.0, 60));  // ego at x = 20 (at step 10: x = 30)
-    sc.agents.push_back(straight_agent(8, 0.0, 0.0, 14.0, 60));   // agent behind it in the same lane, faster
+    sc.agents.push_back(straight_agent(8, 0.0, 0.0, 10.0, 60));   // agent behind it in the same lane, faster
     const auto c = hype::make_case(sc, 0, 10);
     hype::constant_velocity_params cp;
     cp.ego_conditioned = true;
@@ -226,10 +226,12 @@ TEST(ConstantVelocity, EgoConditionedAgentYieldsOnlyWhenTheProposalIsOnItsPathAh
     cond.decode(context_for(c), away, nullptr, b);
     EXPECT_TRUE(cond.conditioned_agents().empty());
     plain.predict(context_for(c), slow, nullptr, d);
-    // Unconditioned agent: at 14 m/s for 3 s it would end 42 m ahead; conditioned, it stays behind the ego.
+    // Unconditioned agent: at 10 m/s for 3 s it would end 30 m ahead, through the ego. Conditioned, it keeps
+    // its speed for the 1 s reaction time, then brakes at no more than 3 m/s^2 and stays behind the ego.
     const vec2 start = c.ego_frame.to_local(sc.agents[1].state_at(10)->position());
-    EXPECT_NEAR(centroid(d, 30).x(), start.x() + 42.0, 0.3);
+    EXPECT_NEAR(centroid(d, 30).x(), start.x() + 30.0, 0.3);
     EXPECT_LT(centroid(a, 30).x(), slow.traj.states[30].x - 4.5);
+    EXPECT_NEAR(centroid(a, 10).x(), centroid(d, 10).x(), 0.3);  // no reaction within the first second
     // With the ego out of its way the prediction equals the unconditioned one.
     for (std::size_t t = 1; t <= 30; ++t)
         for (std::size_t i = 0; i < b.grid().cells(); i += 97) ASSERT_EQ(b.step(t)[i], std::as_const(d).step(t)[i]);

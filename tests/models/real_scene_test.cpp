@@ -16,13 +16,6 @@ std::vector<std::filesystem::path> bundled() {
     return hype::io::list_commonroad_files(std::filesystem::path(HYPE_TEST_DATA_DIR) / "commonroad");
 }
 
-hype::route logged_route(const hype::planning_case& pc) {
-    std::vector<hype::pose2> driven;
-    for (const auto& s : pc.history) driven.push_back(s.pose());
-    for (const auto& s : pc.future) driven.push_back(s.pose());
-    return hype::route_through(pc.source->map, driven, 120.0);
-}
-
 TEST(RealScenes, LaneFollowingProposalsStartAtTheEgoAndStayOnTheRoad) {
     std::size_t cases = 0;
     for (const auto& file : bundled()) {
@@ -31,7 +24,7 @@ TEST(RealScenes, LaneFollowingProposalsStartAtTheEgoAndStayOnTheRoad) {
         for (std::size_t ego : hype::ego_candidates(sc)) {
             for (int step : hype::planning_steps(sc, ego, 10, 30, 20)) {
                 const auto pc = hype::make_case(sc, ego, step);
-                const auto props = model.propose(pc, logged_route(pc), 3);
+                const auto props = model.propose(pc, hype::logged_route(pc), 3);
                 ASSERT_EQ(props.size(), 3u) << file;
                 double total = 0.0;
                 for (const auto& p : props) {
@@ -68,7 +61,7 @@ TEST(RealScenes, ConstantVelocityOccupancyCoversEveryAgentAtTheFirstStep) {
         ctx.scene_case = &pc;
         hype::occupancy_volume out(ctx.grid, ctx.steps);
         hype::lane_following_proposals proposer;
-        const auto props = proposer.propose(pc, logged_route(pc), 1);
+        const auto props = proposer.propose(pc, hype::logged_route(pc), 1);
         model.predict(ctx, props[0], nullptr, out);
         for (float v : out.data()) ASSERT_TRUE(v >= 0.0f && v <= 1.0f);
         // After 0.1 s every agent inside the grid is still where it was, to within its speed * 0.1 s:

@@ -150,6 +150,31 @@ struct polyline_projection {
     return {o - u - v, o + u - v, o + u + v, o - u + v};
 }
 
+/// True if the closed oriented boxes intersect (separating axis test on the four edge normals).
+[[nodiscard]] inline bool boxes_intersect(const pose2& a, double la, double wa, const pose2& b, double lb,
+                                          double wb) noexcept {
+    const auto ca = box_corners(a, la, wa), cb = box_corners(b, lb, wb);
+    const vec2 axes[4] = {{std::cos(a.heading), std::sin(a.heading)},
+                          {-std::sin(a.heading), std::cos(a.heading)},
+                          {std::cos(b.heading), std::sin(b.heading)},
+                          {-std::sin(b.heading), std::cos(b.heading)}};
+    for (const vec2& ax : axes) {
+        double amin = std::numeric_limits<double>::infinity(), amax = -amin, bmin = amin, bmax = -amin;
+        for (const vec2& p : ca) {
+            const double d = p.dot(ax);
+            amin = std::min(amin, d);
+            amax = std::max(amax, d);
+        }
+        for (const vec2& p : cb) {
+            const double d = p.dot(ax);
+            bmin = std::min(bmin, d);
+            bmax = std::max(bmax, d);
+        }
+        if (amax < bmin || bmax < amin) return false;
+    }
+    return true;
+}
+
 /// Axis-aligned bounding box.
 struct aabb {
     vec2 min{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};

@@ -99,6 +99,15 @@ public:
 
     [[nodiscard]] const grid_cost_params& params() const noexcept { return p_; }
     [[nodiscard]] const occupancy_view& occupancy() const noexcept { return occ_; }
+
+    /// Replaces the parameters (validated), keeping the buffers. Bind the occupancy again afterwards.
+    void set_params(const grid_cost_params& p) {
+        p.validate();
+        p_ = p;
+        second_moment_ =
+            (p_.footprint.length * p_.footprint.length + p_.footprint.width * p_.footprint.width) / 12.0;
+        occ_ = {};
+    }
     /// Steps covered: limited by the occupancy volume and by the reference (which needs T + 1 states).
     [[nodiscard]] std::size_t steps() const noexcept {
         return ref_.empty() ? 0 : std::min(occ_.steps, ref_.size() - 1);
@@ -242,12 +251,34 @@ public:
                         "fast_grid_cost: subcells must be a power of two in [1, 16]");
     }
 
+    /// Uses `table` (for example one built by another cost volume) if it fits this volume's footprint;
+    /// the table depends only on the footprint, the resolution and the quantization, so cost volumes can
+    /// share one. Returns whether it was taken.
+    bool use_table(std::shared_ptr<const footprint_table> table) {
+        if (!table || table->length() != p_.footprint.length || table->width() != p_.footprint.width ||
+            table->heading_bins() != heading_bins_ || table->subcells() != subcells_)
+            return false;
+        table_ = std::move(table);
+        return true;
+    }
+    /// The footprint table in use (null before the first set_occupancy).
+    [[nodiscard]] const std::shared_ptr<const footprint_table>& table() const noexcept { return table_; }
+
+    /// Replaces the parameters, keeping the buffers; a new footprint drops the table (rebuilt by the next
+    /// set_occupancy unless use_table provides one).
+    void set_params(const grid_cost_params& p) {
+        const bool same_box = p.footprint.length == p_.footprint.length && p.footprint.width == p_.footprint.width;
+        grid_cost_base::set_params(p);
+        if (!same_box) table_.reset();
+    }
+
     /// Binds an occupancy volume (not copied) and invalidates the prefix cache. The cache buffers are
     /// (re)allocated only when the volume is larger than any seen before, and the footprint table only
     /// when the resolution changes.
     void set_occupancy(const occupancy_view& occ) {
         set_occupancy_base(occ);
-        if (!table_ || table_->resolution() != occ.grid.resolution)
+        if (!table_ || table_->resolution() != occ.grid.resolution || table_->length() != p_.footprint.length ||
+            table_->width() != p_.footprint.width)
             table_ = std::make_shared<const footprint_table>(p_.footprint.length, p_.footprint.width,
                                                              occ.grid.resolution, heading_bins_, subcells_);
         blocks_per_row_ = (occ.grid.cols + block - 1) / block;

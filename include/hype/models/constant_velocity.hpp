@@ -15,9 +15,10 @@
 ///
 /// Ego conditioning (`ego_conditioned = true`). An agent treats the ego proposal as a leader when the
 /// ego, at that time, is on the agent's path ahead of it (laterally within half their widths plus
-/// `yield_margin` of the agent's arc): it then follows the IDM towards its current speed behind the
-/// ego, with the ego's speed along its path as the leader's speed, so it slows down or stops for an
-/// ego that cuts in front of it, and keeps its speed for an ego that does not. This is the simplest
+/// `yield_margin` of the agent's arc): after `reaction_time` it then follows the IDM towards its current
+/// speed behind the ego, with the ego's speed along its path as the leader's speed and its deceleration
+/// limited to `max_yield_decel`, so it slows down for an ego that cuts in front of it (a driver's
+/// reaction, not an emergency stop), and keeps its speed for an ego that does not. This is the simplest
 /// honest form of the paper's ego-conditioned prediction: the prediction changes with the proposal.
 ///
 /// Split. encode() does the proposal-independent work once per cycle (agents in the ego frame, their
@@ -53,9 +54,13 @@ struct constant_velocity_params {
     double yield_margin = 0.5;     ///< m added to the half widths for "on the path"
     double ego_length = 4.5;       ///< m
     double ego_width = 1.8;        ///< m
+    double reaction_time = 1.0;    ///< s before a conditioned agent starts to react
+    double max_yield_decel = 3.0;  ///< m/s^2: a conditioned agent brakes no harder than this
     idm_params idm{};
 
     void validate() const {
+        detail::require_non_negative(reaction_time, "constant_velocity_params.reaction_time");
+        detail::require_positive(max_yield_decel, "constant_velocity_params.max_yield_decel");
         detail::require_positive(sigma0_long, "constant_velocity_params.sigma0_long");
         detail::require_non_negative(sigma_rate_long, "constant_velocity_params.sigma_rate_long");
         detail::require_positive(sigma0_lat, "constant_velocity_params.sigma0_lat");
@@ -212,7 +217,12 @@ private:
                     lead_v = std::max(0.0, q.speed * std::cos(wrap_angle(q.heading - hq)));
                 }
             }
-            const double a = std::isfinite(gap) ? idm_accel(p_.idm, v, t.speed, gap, lead_v) : 0.0;
+            // The agent reacts after reaction_time, with a comfortable deceleration at most, and does not
+            // speed up for the ego (free road: constant speed, as unconditioned).
+            const bool reacting = static_cast<double>(k) * dt_ >= p_.reaction_time - 1e-9;
+            const double a = (reacting && std::isfinite(gap))
+                                 ? std::clamp(idm_accel(p_.idm, v, t.speed, gap, lead_v), -p_.max_yield_decel, 0.0)
+                                 : 0.0;
             const double v_next = std::max(0.0, v + a * dt_);
             s += 0.5 * (v + v_next) * dt_;
             v = v_next;

@@ -11,8 +11,15 @@
 ///  - speed profiles: IDM towards `speed_fractions` of the speed limit (the limit of the lane the ego is
 ///    on, or `default_speed_limit`), behind the nearest agent ahead on that path (its speed along the
 ///    path held constant), integrated over the horizon.
-/// Each candidate's utility is its progress relative to the best candidate's, minus `lane_change_penalty`
-/// for a lane change; the k best are returned with softmax scores (temperature `score_temperature`).
+/// Options make it the other simple planners: `ignore_leads` (free flow) with `keep_current_speed` and no
+/// lane changes gives "keep lane, keep speed".
+/// Safety: a candidate whose ego box (grown by `safety_margin`) meets another agent's box driving on at
+/// constant velocity is flagged unsafe. Each candidate's utility is its progress relative to the best
+/// candidate's, minus `lane_change_penalty` for a lane change and `unsafe_penalty` when flagged. The k
+/// returned are multimodal: the best candidate of each path first (the current lane is always there),
+/// then the others by utility; they come sorted by utility with softmax scores (temperature
+/// `score_temperature`). A leader is the nearest agent ahead on the path whose box reaches within
+/// `lead_margin` of the ego's box laterally.
 /// Without a usable route (the ego farther than `max_route_distance` from it) the lane the ego is on is
 /// followed; on no lane at all, a straight line along the ego's heading.
 
@@ -45,8 +52,13 @@ struct lane_following_params {
     double lane_change_penalty = 0.15;  ///< utility subtracted from lane changes
     double score_temperature = 0.1;     ///< softmax temperature of the utilities
     double max_route_distance = 5.0;    ///< m: farther from the route, follow the current lane instead
-    double lead_lateral = 1.8;          ///< m: agents this close to a path (centre to centerline) can lead
-    double ego_length = 4.5;            ///< m, for the IDM gap
+    double lead_margin = 0.3;           ///< m: an agent leads if its box comes within this of the ego's on the path
+    double ego_length = 4.5;            ///< m, for the IDM gap (the case's ego box is used when known)
+    double ego_width = 1.8;             ///< m (likewise)
+    double safety_margin = 0.3;         ///< m added around both boxes in the constant-velocity safety check
+    double unsafe_penalty = 1.0;        ///< utility subtracted from a candidate that the safety check flags
+    bool ignore_leads = false;          ///< free-flow speed profiles (no leader): "keep speed" proposals
+    bool keep_current_speed = false;    ///< desired speed = the ego's current speed (fractions apply to it)
     idm_params idm{};
 
     void validate() const {
@@ -61,8 +73,11 @@ struct lane_following_params {
         detail::require_non_negative(lane_change_penalty, "lane_following_params.lane_change_penalty");
         detail::require_positive(score_temperature, "lane_following_params.score_temperature");
         detail::require_non_negative(max_route_distance, "lane_following_params.max_route_distance");
-        detail::require_positive(lead_lateral, "lane_following_params.lead_lateral");
+        detail::require_non_negative(lead_margin, "lane_following_params.lead_margin");
         detail::require_positive(ego_length, "lane_following_params.ego_length");
+        detail::require_positive(ego_width, "lane_following_params.ego_width");
+        detail::require_non_negative(safety_margin, "lane_following_params.safety_margin");
+        detail::require_non_negative(unsafe_penalty, "lane_following_params.unsafe_penalty");
         idm.validate();
     }
 };
@@ -115,15 +130,40 @@ public:
         std::vector<double> fractions = p_.speed_fractions;
         while (fractions.size() * paths.size() < k) fractions.push_back(fractions.back() * 0.5);
         std::vector<candidate> cands;
-        for (const path& pa : paths)
-            for (double f : fractions) cands.push_back(rollout(c, pa, f));
+        for (std::size_t pi = 0; pi < paths.size(); ++pi)
+            for (double f : fractions) {
+                cands.push_back(rollout(c, paths[pi], f));
+                cands.back().path = pi;
+            }
         double best_progress = 1e-6;
         for (const candidate& cd : cands) best_progress = std::max(best_progress, cd.progress);
         for (candidate& cd : cands)
-            cd.utility = cd.progress / best_progress - (cd.lane_change ? p_.lane_change_penalty : 0.0);
-        std::stable_sort(cands.begin(), cands.end(),
+            cd.utility = cd.progress / best_progress - (cd.lane_change ? p_.lane_change_penalty : 0.0) -
+                         (cd.unsafe ? p_.unsafe_penalty : 0.0);
+        // Multimodal selection: the best candidate of every path first (so keeping the lane is always among
+        // them), by utility; then the remaining candidates by utility.
+        std::vector<candidate> chosen;
+        std::vector<bool> taken(cands.size(), false);
+        for (std::size_t pi = 0; pi < paths.size() && chosen.size() < k; ++pi) {
+            std::size_t best = cands.size();
+            for (std::size_t i = 0; i < cands.size(); ++i)
+                if (cands[i].path == pi && (best == cands.size() || cands[i].utility > cands[best].utility)) best = i;
+            if (best < cands.size()) {
+                taken[best] = true;
+                chosen.push_back(cands[best]);
+            }
+        }
+        while (chosen.size() < k) {
+            std::size_t best = cands.size();
+            for (std::size_t i = 0; i < cands.size(); ++i)
+                if (!taken[i] && (best == cands.size() || cands[i].utility > cands[best].utility)) best = i;
+            if (best == cands.size()) break;
+            taken[best] = true;
+            chosen.push_back(cands[best]);
+        }
+        std::stable_sort(chosen.begin(), chosen.end(),
                          [](const candidate& a, const candidate& b) { return a.utility > b.utility; });
-        cands.resize(std::min(k, cands.size()));
+        cands = std::move(chosen);
 
         // Softmax scores over the returned proposals.
         double zsum = 0.0;
@@ -151,6 +191,8 @@ private:
         double utility = 0.0;
         double weight = 0.0;
         bool lane_change = false;
+        bool unsafe = false;
+        std::size_t path = 0;
     };
 
     double speed_limit_at(const lane_map& map, const std::optional<lane_match>& m) const {
@@ -163,14 +205,17 @@ private:
         const vec2 ego_pos = e.position();
         const polyline_projection ep = project_onto(pa.pts, pa.s, ego_pos);
         const double d0 = ep.lateral;
-        // The nearest agent ahead on this path, if any.
+        const double ego_len = c.ego_agent().length > 0.0 ? c.ego_agent().length : p_.ego_length;
+        const double ego_wid = c.ego_agent().width > 0.0 ? c.ego_agent().width : p_.ego_width;
+        // The nearest agent ahead on this path whose box reaches into the ego's corridor along it.
         double lead_s = std::numeric_limits<double>::infinity(), lead_v = 0.0, lead_len = 0.0;
         for (std::size_t i : c.others) {
+            if (p_.ignore_leads) break;
             const agent& a = c.source->agents[i];
             const agent_state* st = a.state_at(c.step);
             if (!st) continue;
             const polyline_projection ap = project_onto(pa.pts, pa.s, st->position());
-            if (ap.s <= ep.s || std::abs(ap.lateral) > p_.lead_lateral) continue;
+            if (ap.s <= ep.s || std::abs(ap.lateral) > 0.5 * (a.width + ego_wid) + p_.lead_margin) continue;
             if (ap.s < lead_s) {
                 const double path_heading = interpolate(pa.pts, pa.s, ap.s).heading;
                 lead_s = ap.s;
@@ -178,7 +223,7 @@ private:
                 lead_len = a.length;
             }
         }
-        const double v_des = fraction * pa.speed_limit;
+        const double v_des = fraction * (p_.keep_current_speed ? std::max(e.speed, 0.1) : pa.speed_limit);
         std::vector<pose2> positions;
         positions.reserve(p_.steps + 1);
         double s = ep.s, v = e.speed;
@@ -194,7 +239,7 @@ private:
             const vec2 w = vec2{on.x, on.y} + d * normal;
             positions.push_back(c.ego_frame.to_local(pose2{w.x(), w.y(), on.heading}));
             if (t == p_.steps) break;
-            const double gap = std::isfinite(ls) ? ls - s - 0.5 * (lead_len + p_.ego_length) : ls;
+            const double gap = std::isfinite(ls) ? ls - s - 0.5 * (lead_len + ego_len) : ls;
             const double a = idm_accel(p_.idm, v, v_des, gap, lead_v);
             const double v_next = std::max(0.0, v + a * p_.dt);
             s += 0.5 * (v + v_next) * p_.dt;
@@ -204,14 +249,41 @@ private:
         positions.front() = {0.0, 0.0, 0.0};  // exactly the ego (the projection may round a corner)
         candidate cd;
         cd.lane_change = pa.lane_change;
+        cd.unsafe = !p_.ignore_leads && conflicts(c, positions, ego_len, ego_wid);
         cd.progress = s - ep.s;
         ego_state start{0.0, 0.0, 0.0, std::max(0.0, e.speed), e.has_accel ? e.accel : 0.0, 0.0};
         cd.prop.traj.dt = p_.dt;
         cd.prop.traj.states = states_from_positions(positions, start, p_.dt);
         char buf[96];
-        std::snprintf(buf, sizeof buf, "%s, %.2f x %.1f m/s", pa.name.c_str(), fraction, pa.speed_limit);
+        std::snprintf(buf, sizeof buf, "%s, %.2f x %.1f m/s", pa.name.c_str(), fraction,
+                      p_.keep_current_speed ? e.speed : pa.speed_limit);
         cd.prop.label = buf;
         return cd;
+    }
+
+    // Safety check: does the candidate (ego-frame positions at steps 0..T, headings from consecutive
+    // points) come within safety_margin of another agent driving on at constant velocity along its
+    // heading, at any step after the first?
+    bool conflicts(const planning_case& c, const std::vector<pose2>& positions, double ego_len, double ego_wid) const {
+        const double m = 2.0 * p_.safety_margin;
+        for (std::size_t i : c.others) {
+            const agent& a = c.source->agents[i];
+            const agent_state* st = a.state_at(c.step);
+            if (!st) continue;
+            const pose2 a0 = c.ego_frame.to_local(st->pose());
+            const double v = std::max(0.0, st->speed);
+            const double reach = 0.5 * (std::hypot(ego_len, ego_wid) + std::hypot(a.length, a.width)) + m;
+            for (std::size_t t = 1; t < positions.size(); ++t) {
+                const double time = static_cast<double>(t) * p_.dt;
+                const pose2 ap{a0.x + v * time * std::cos(a0.heading), a0.y + v * time * std::sin(a0.heading), a0.heading};
+                const pose2& q = positions[t];
+                if (std::abs(ap.x - q.x) > reach || std::abs(ap.y - q.y) > reach) continue;
+                const double h = std::atan2(q.y - positions[t - 1].y, q.x - positions[t - 1].x);
+                const double heading = std::hypot(q.y - positions[t - 1].y, q.x - positions[t - 1].x) > 1e-3 ? h : a0.heading * 0.0 + q.heading;
+                if (boxes_intersect({q.x, q.y, heading}, ego_len + m, ego_wid + m, ap, a.length + m, a.width + m)) return true;
+            }
+        }
+        return false;
     }
 
     lane_following_params p_;

@@ -14,6 +14,7 @@
 #include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
 #include "hype/scene/lane_map.hpp"
+#include "hype/scene/scene.hpp"
 
 namespace hype {
 
@@ -150,6 +151,17 @@ struct route {
         r = route::along(map, std::move(seq), change_points);
     }
     return r;
+}
+
+/// The route of a planning case for evaluation: the lanes its ego's logged history and future drive
+/// through (route_through), at least `min_length` metres long.
+[[nodiscard]] inline route logged_route(const planning_case& c, double min_length = 120.0) {
+    if (!c.source) throw invalid_argument("logged_route: empty planning case");
+    std::vector<pose2> driven;
+    driven.reserve(c.history.size() + c.future.size());
+    for (const agent_state& s : c.history) driven.push_back(s.pose());
+    for (const agent_state& s : c.future) driven.push_back(s.pose());
+    return route_through(c.source->map, driven, min_length);
 }
 
 }  // namespace hype

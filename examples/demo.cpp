@@ -1,0 +1,113 @@
+// hype_demo: one HYPE planning cycle on a bundled real scene.
+//
+// Reads a recorded CommonRoad scene (real NGSIM traffic, bundled), takes an agent that lasts the whole
+// scene as the ego, and plans for it at one planning time with the default plug-ins (lane-following
+// proposals, ego-conditioned constant-velocity occupancy, MCTS refinement of each proposal). Prints the
+// proposals, the plan, its open-loop metrics against the logged future (and those of the unrefined best
+// proposal), the stage timings, and writes demo.svg: lanes, agents, the predicted occupancy of the plan's
+// proposal, the proposals, the plan and the logged future.
+//
+// Usage: hype_demo [scenario.xml] [step] [ego-agent-id]
+//        (default: the bundled USA_Lanker-1_1_T-1.xml, step 10, the agent choose_ego picks)
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <hype/eval/metrics.hpp>
+#include <hype/hype.hpp>
+#include <hype/io/commonroad.hpp>
+#include <hype/planner/methods.hpp>
+#include <hype/planner/planner.hpp>
+
+int main(int argc, char** argv) try {
+    const std::filesystem::path file =
+        argc > 1 ? std::filesystem::path(argv[1]) : std::filesystem::path(HYPE_DATA_DIR) / "commonroad/USA_Lanker-1_1_T-1.xml";
+    const hype::scene sc = hype::io::read_commonroad(file);
+    std::size_t ego = hype::choose_ego(sc);
+    if (argc > 3) {
+        const long long id = std::stoll(argv[3]);
+        bool found = false;
+        for (std::size_t i = 0; i < sc.agents.size(); ++i)
+            if (sc.agents[i].id == id) {
+                ego = i;
+                found = true;
+            }
+        if (!found) throw hype::invalid_argument("no agent with id " + std::to_string(id));
+    }
+    const auto steps = hype::planning_steps(sc, ego);
+    if (steps.empty()) throw hype::invalid_argument("the ego has no 1 s of history and 3 s of future in this scene");
+    const int step = argc > 2 ? std::stoi(argv[2]) : steps.front();
+    const hype::planning_case pc = hype::make_case(sc, ego, step);
+    const hype::route rt = hype::logged_route(pc);
+
+    std::printf("hype demo: %s (%zu lanes, %zu agents), ego agent %lld at step %d: %.1f m/s, %zu other agents, route %.0f m\n",
+                sc.id.c_str(), sc.map.size(), sc.agents.size(), static_cast<long long>(pc.ego_agent().id), step,
+                pc.current().speed, pc.others.size(), rt.length());
+
+    // The planner: K = 3 proposals, 200 MCTS iterations each, ego-conditioned occupancy.
+    hype::planner_config cfg;
+    hype::constant_velocity_params cv;
+    cv.ego_conditioned = true;
+    hype::hype_planner planner(cfg, hype::lane_following_proposals{}, hype::constant_velocity_occupancy(cv));
+    (void)planner.plan(pc, rt);  // a first cycle sizes the buffers; the second is the one timed below
+    const hype::plan_result res = planner.plan(pc, rt);
+
+    std::printf("\nproposals (ego frame; cost of the proposal as is -> after refinement):\n");
+    for (std::size_t k = 0; k < res.candidates.size(); ++k) {
+        const auto& c = res.candidates[k];
+        const auto& end = c.prop.traj.states.back();
+        std::printf("  %c %zu  %-34s score %.3f  ends (%5.1f, %5.1f) m at %4.1f m/s   cost %8.3f -> %7.3f  (%zu nodes, depth %zu)\n",
+                    k == res.best ? '*' : ' ', k, c.prop.label.c_str(), c.prop.score, end.x, end.y, end.speed,
+                    c.refined.nominal_cost, c.refined.cost, c.refined.stats.nodes, c.refined.stats.max_depth);
+    }
+    std::printf("\nplan (candidate %zu), every 0.5 s: t, x, y, heading, speed, accel, steer\n", res.best);
+    for (std::size_t t = 0; t < res.plan.states.size(); t += 5) {
+        const auto& s = res.plan.states[t];
+        std::printf("  %3.1f s  %6.2f %6.2f  %6.3f  %5.2f  %5.2f  %6.3f\n", 0.1 * static_cast<double>(t), s.x, s.y, s.heading,
+                    s.speed, s.accel, s.steer);
+    }
+
+    // Open-loop metrics against the logged future (the other agents replay their logs).
+    const auto planned = hype::evaluate_open_loop(pc, res.world_poses(pc));
+    std::vector<hype::pose2> top;
+    for (const auto& s : res.candidates[0].prop.traj.states) top.push_back(pc.ego_frame.to_world(s.pose()));
+    const auto unrefined = hype::evaluate_open_loop(pc, top);
+    auto show = [](const char* what, const hype::open_loop_metrics& m) {
+        std::printf("  %-26s collision %-3s  off-road %4.1f%%  progress %.3f (%.1f of %.1f m)  ADE %.2f m  FDE %.2f m\n", what,
+                    m.collision ? "yes" : "no", 100.0 * m.off_road, m.progress, m.planned_progress, m.logged_progress, m.ade,
+                    m.fde);
+    };
+    std::printf("\nagainst the logged future:\n");
+    show("hype plan", planned);
+    show("best proposal, unrefined", unrefined);
+
+    const auto& tm = res.timings;
+    std::printf("\nstage timings (one core): proposal %.2f ms, rasterization %.2f ms, occupancy %.2f ms, MCTS %.2f ms, "
+                "total %.2f ms (the paper: 79, 136, 50, 396, 661 ms)\n",
+                1e3 * tm.proposal, 1e3 * tm.rasterization, 1e3 * tm.occupancy, 1e3 * tm.mcts, 1e3 * tm.total);
+
+    // The picture.
+    hype::viz::svg_canvas canvas(hype::viz::grid_area(cfg.layout.grid), 8.0);
+    hype::viz::draw_lanes(canvas, sc.map, pc.ego_frame);
+    hype::viz::draw_occupancy(canvas, planner.occupancy(res.best).view());
+    hype::viz::draw_agents(canvas, pc);
+    for (std::size_t k = 0; k < res.candidates.size(); ++k)
+        hype::viz::draw_trajectory(canvas, std::span<const hype::ego_state>(res.candidates[k].prop.traj.states), "#9467bd", 1.5);
+    std::vector<hype::ego_state> logged;
+    for (const auto& s : pc.future) {
+        const hype::pose2 q = pc.ego_frame.to_local(s.pose());
+        logged.push_back({q.x, q.y, q.heading, s.speed, 0.0, 0.0});
+    }
+    hype::viz::draw_trajectory(canvas, std::span<const hype::ego_state>(logged), "#000000", 1.5);
+    hype::viz::draw_trajectory(canvas, std::span<const hype::ego_state>(res.plan.states), "#d62728", 3.0);
+    canvas.text({-48.0, 47.0},
+                sc.id + " step " + std::to_string(step) + ": plan (red), proposals (purple), logged future (black), occupancy of the plan's proposal",
+                13.0);
+    canvas.save("demo.svg");
+    std::printf("\nwrote demo.svg\n");
+    return 0;
+} catch (const std::exception& e) {
+    std::fprintf(stderr, "hype_demo: %s\n", e.what());
+    return 1;
+}

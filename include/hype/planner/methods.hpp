@@ -1,0 +1,155 @@
+#pragma once
+/// \file
+/// HYPE and the baselines of the paper behind one interface, for evaluation and comparison:
+///  - hype:               the planner (K proposals, occupancy per proposal, MCTS refinement);
+///  - proposal-only:      the proposal model's best proposal, unrefined (the paper's HiVT* row);
+///  - tree search:        the same MCTS without proposal guidance: one "keep lane, keep speed" reference
+///                        (the route's centerline at the current speed, ignoring other agents) and a
+///                        fixed, wider action grid around it (+-0.5 / +-1 m/s^2 x +-0.1 / +-0.2 rad),
+///                        against unconditioned occupancy;
+///  - constant velocity:  straight on at the current speed and heading;
+///  - IDM lane following: the current lane's centerline with an IDM speed profile towards the speed limit
+///                        behind the leader.
+/// Every method returns its plan in the ego frame (states 0..T) with the time it took.
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+#include <utility>
+
+#include "hype/models/constant_velocity.hpp"
+#include "hype/models/lane_following.hpp"
+#include "hype/planner/planner.hpp"
+
+namespace hype {
+
+/// What any planning method returns.
+struct method_output {
+    trajectory plan;                                       ///< ego frame, states 0..T
+    stage_timings timings;                                 ///< the stages the method has; total always
+    double cost = std::numeric_limits<double>::quiet_NaN(); ///< the planner's own cost, where it has one
+};
+
+/// A planning method (runtime interface for evaluation tools; the planners themselves are templates).
+class planning_method {
+public:
+    virtual ~planning_method() = default;
+    [[nodiscard]] virtual std::string name() const = 0;
+    [[nodiscard]] virtual method_output plan(const planning_case& c, const route& r) = 0;
+};
+
+/// Any planner<...> as a method.
+template <class Planner>
+class planner_method final : public planning_method {
+public:
+    planner_method(std::string name, Planner p) : name_(std::move(name)), planner_(std::move(p)) {}
+    [[nodiscard]] std::string name() const override { return name_; }
+    [[nodiscard]] method_output plan(const planning_case& c, const route& r) override {
+        plan_result res = planner_.plan(c, r);
+        return {std::move(res.plan), res.timings, res.cost};
+    }
+    [[nodiscard]] Planner& inner() noexcept { return planner_; }
+
+private:
+    std::string name_;
+    Planner planner_;
+};
+
+/// The best proposal of a proposal model, unrefined.
+template <ProposalModel PM = lane_following_proposals>
+class proposal_only_method final : public planning_method {
+public:
+    explicit proposal_only_method(PM model = PM{}, std::size_t k = 3, std::string name = "proposal-only")
+        : model_(std::move(model)), k_(k), name_(std::move(name)) {}
+    [[nodiscard]] std::string name() const override { return name_; }
+    [[nodiscard]] method_output plan(const planning_case& c, const route& r) override {
+        const auto t0 = std::chrono::steady_clock::now();
+        std::vector<proposal> props = model_.propose(c, r, k_);
+        if (props.empty()) throw invalid_argument(name_ + ": the proposal model returned no proposal");
+        std::size_t best = 0;
+        for (std::size_t i = 1; i < props.size(); ++i)
+            if (props[i].score > props[best].score) best = i;
+        method_output out;
+        out.plan = std::move(props[best].traj);
+        out.timings.proposal = out.timings.total =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        return out;
+    }
+
+private:
+    PM model_;
+    std::size_t k_;
+    std::string name_;
+};
+
+/// Straight on at the current speed and heading.
+class constant_velocity_method final : public planning_method {
+public:
+    explicit constant_velocity_method(std::size_t steps = 30, double dt = 0.1) : steps_(steps), dt_(dt) {}
+    [[nodiscard]] std::string name() const override { return "constant-velocity"; }
+    [[nodiscard]] method_output plan(const planning_case& c, const route&) override {
+        const auto t0 = std::chrono::steady_clock::now();
+        const double v = std::max(0.0, c.current().speed);
+        if (!std::isfinite(v)) throw invalid_argument("constant-velocity: the ego speed is NaN");
+        method_output out;
+        out.plan.dt = dt_;
+        for (std::size_t t = 0; t <= steps_; ++t) out.plan.states.push_back({v * dt_ * static_cast<double>(t), 0.0, 0.0, v, 0.0, 0.0});
+        out.timings.total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        return out;
+    }
+
+private:
+    std::size_t steps_;
+    double dt_;
+};
+
+/// The lane-following parameters of the IDM baseline: the current lane towards the speed limit.
+[[nodiscard]] inline lane_following_params idm_lane_following_params() {
+    lane_following_params p;
+    p.speed_fractions = {1.0};
+    p.lane_changes = false;
+    return p;
+}
+
+/// The reference of the uninformed tree search: keep the lane, keep the speed, ignore the others.
+[[nodiscard]] inline lane_following_params keep_lane_keep_speed_params() {
+    lane_following_params p;
+    p.speed_fractions = {1.0};
+    p.lane_changes = false;
+    p.ignore_leads = true;
+    p.keep_current_speed = true;
+    return p;
+}
+
+/// The uninformed tree search's planner configuration (from a HYPE configuration).
+[[nodiscard]] inline planner_config tree_search_config(planner_config cfg) {
+    cfg.proposals = 1;
+    cfg.perturbation_levels = 2;  // 25 candidates: +-0.5, +-1 m/s^2 x +-0.1, +-0.2 rad
+    return cfg;
+}
+
+/// The methods of the paper's comparison, configured from one planner configuration. `conditioned`
+/// selects ego-conditioned occupancy for HYPE.
+struct method_set {
+    std::vector<std::unique_ptr<planning_method>> methods;
+
+    static method_set paper(const planner_config& cfg, bool conditioned = true) {
+        method_set s;
+        constant_velocity_params cv;
+        cv.ego_conditioned = conditioned;
+        s.methods.push_back(std::make_unique<planner_method<hype_planner>>(
+            "hype", hype_planner(cfg, lane_following_proposals{}, constant_velocity_occupancy(cv))));
+        s.methods.push_back(std::make_unique<proposal_only_method<>>(lane_following_proposals{}, cfg.proposals));
+        s.methods.push_back(std::make_unique<planner_method<hype_planner>>(
+            "tree-search", hype_planner(tree_search_config(cfg), lane_following_proposals(keep_lane_keep_speed_params()),
+                                        constant_velocity_occupancy{})));
+        s.methods.push_back(std::make_unique<constant_velocity_method>(cfg.search.horizon, cfg.search.dt));
+        s.methods.push_back(std::make_unique<proposal_only_method<>>(lane_following_proposals(idm_lane_following_params()), 1,
+                                                                     "idm-lane-following"));
+        return s;
+    }
+};
+
+}  // namespace hype

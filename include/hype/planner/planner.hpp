@@ -1,0 +1,365 @@
+#pragma once
+/// \file
+/// The HYPE planner: one planning cycle on a planning case.
+///
+///   1. ego frame (the case's) and input checks;
+///   2. K proposals from the ProposalModel (ego frame, 3 s at 10 Hz);
+///   3. raster inputs X = [P | S] once and E per proposal (when `rasterize` is on; the non-learned
+///      occupancy model does not read them, the reference U-Net does);
+///   4. occupancy per proposal from the OccupancyModel (one encode shared by the K proposals when the
+///      model splits into encode / decode);
+///   5. per proposal: its nominal controls (the bicycle's inverse of the proposal), a cost volume over its
+///      occupancy and its deviation map, and an MCTS guided by it (200 iterations);
+///   6. the plan: the refined trajectory of lowest cost; costs within `tie_margin` of the lowest are ties,
+///      broken by the proposal's score (free trajectories all cost about the deviation floor).
+/// The result keeps every proposal with its refined trajectory and cost, and the time of each stage.
+///
+/// Determinism: the search of proposal k draws from rng::derive(seed, k), so a parallel run (`threads`
+/// > 1: the K searches on their own threads) gives exactly the sequential result.
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "hype/core/error.hpp"
+#include "hype/core/rng.hpp"
+#include "hype/cost/grid_cost.hpp"
+#include "hype/cost/occupancy_volume.hpp"
+#include "hype/dynamics/controls.hpp"
+#include "hype/dynamics/kinematic_bicycle.hpp"
+#include "hype/models/concepts.hpp"
+#include "hype/models/constant_velocity.hpp"
+#include "hype/models/lane_following.hpp"
+#include "hype/planner/bicycle_search.hpp"
+#include "hype/raster/inputs.hpp"
+#include "hype/scene/route.hpp"
+#include "hype/scene/scene.hpp"
+
+namespace hype {
+
+/// Configuration of the planner (the paper's values by default).
+struct planner_config {
+    std::size_t proposals = 3;             ///< K
+    mcts_config search{};                  ///< 200 iterations, 30 steps of 0.1 s, 5 steps per level
+    grid_cost_params cost{};               ///< alpha, beta, footprint (overwritten by the ego's box), outside rule
+    kinematic_bicycle::params vehicle{};   ///< wheelbase and limits; the box centre is the reference point
+    double accel_step = 0.5;               ///< candidate perturbation of the acceleration, m/s^2
+    double steer_step = 0.1;               ///< candidate perturbation of the steering, rad
+    int perturbation_levels = 1;           ///< offsets -n..n of each step (1: the paper's nine candidates)
+    gaussian_control_noise noise{};        ///< rollout noise: 0.2 m/s^2, 0.03 rad
+    input_layout layout{};                 ///< grid and raster channels (history 10, future 30)
+    bool rasterize = true;                 ///< build X and E (needed by raster-based occupancy models)
+    bool use_ego_size = true;              ///< footprint = the ego agent's box (else cost.footprint)
+    double max_map_distance = 10.0;        ///< m: an ego farther from every lane centerline is "off the map"
+    double tie_margin = 0.05;              ///< refined costs this close to the best count as ties, broken by proposal score
+    std::uint64_t seed = 0;                ///< searches draw from rng::derive(seed, k)
+    unsigned threads = 1;                  ///< > 1: run the K searches in parallel
+
+    void validate() const {
+        detail::require(proposals >= 1 && proposals <= 64, "planner_config.proposals must be in [1, 64]");
+        search.validate();
+        cost.validate();
+        vehicle.validate();
+        detail::require_positive(accel_step, "planner_config.accel_step");
+        detail::require_positive(steer_step, "planner_config.steer_step");
+        detail::require(perturbation_levels >= 0 && perturbation_levels <= 10,
+                        "planner_config.perturbation_levels must be in [0, 10]");
+        layout.validate();
+        detail::require(static_cast<std::size_t>(layout.future_steps) >= search.horizon,
+                        "planner_config: layout.future_steps must cover the search horizon");
+        detail::require_positive(max_map_distance, "planner_config.max_map_distance");
+        detail::require_non_negative(tie_margin, "planner_config.tie_margin");
+        detail::require(threads >= 1 && threads <= 256, "planner_config.threads must be in [1, 256]");
+    }
+};
+
+/// Wall-clock time of each stage of one cycle, seconds (the paper's runtime table).
+struct stage_timings {
+    double proposal = 0.0;
+    double rasterization = 0.0;
+    double occupancy = 0.0;
+    double mcts = 0.0;
+    double total = 0.0;
+};
+
+/// One proposal and what the planner made of it.
+struct plan_candidate {
+    proposal prop;                   ///< as proposed (ego frame)
+    std::vector<control> nominal;    ///< its controls recovered by the bicycle's inverse
+    bicycle_search_result refined;   ///< the MCTS result: states (ego frame), controls, cost, stats
+};
+
+/// The result of a planning cycle.
+struct plan_result {
+    std::vector<plan_candidate> candidates;  ///< one per proposal, in proposal order
+    std::size_t best = 0;                    ///< index of the plan among the candidates
+    trajectory plan;                         ///< the plan in the ego frame (states[0] = the ego now)
+    double cost = 0.0;                       ///< its cost
+    stage_timings timings;
+
+    /// The plan's states in the world frame of the case.
+    [[nodiscard]] std::vector<pose2> world_poses(const planning_case& c) const {
+        std::vector<pose2> out;
+        out.reserve(plan.states.size());
+        for (const ego_state& s : plan.states) out.push_back(c.ego_frame.to_world(s.pose()));
+        return out;
+    }
+};
+
+/// The ego's current bicycle state in its own frame, from the case: speed and acceleration from the
+/// log (acceleration from the last two speeds when the file has none), steering from the curvature of
+/// the last second of history (atan(L kappa), clipped to the steering limit).
+[[nodiscard]] inline ego_state current_ego_state(const planning_case& c, const kinematic_bicycle& bicycle) {
+    const agent_state& now = c.current();
+    ego_state s{0.0, 0.0, 0.0, std::max(0.0, now.speed), 0.0, 0.0};
+    const double dt = c.source ? c.source->dt : 0.1;
+    if (now.has_accel)
+        s.accel = now.accel;
+    else if (c.history.size() >= 2)
+        s.accel = (now.speed - c.history[c.history.size() - 2].speed) / dt;
+    s.accel = std::clamp(s.accel, bicycle.parameters().accel_min, bicycle.parameters().accel_max);
+    // Curvature over the history: heading change per metre travelled.
+    double dist = 0.0;
+    for (std::size_t k = 1; k < c.history.size(); ++k)
+        dist += std::hypot(c.history[k].x - c.history[k - 1].x, c.history[k].y - c.history[k - 1].y);
+    if (dist > 1.0) {
+        const double kappa = wrap_angle(now.heading - c.history.front().heading) / dist;
+        s.steer = std::clamp(bicycle.steer_for_curvature(kappa), -bicycle.parameters().max_steer,
+                             bicycle.parameters().max_steer);
+    }
+    return s;
+}
+
+template <ProposalModel PM = lane_following_proposals, OccupancyModel OM = constant_velocity_occupancy,
+          class Cost = fast_grid_cost>
+class planner {
+public:
+    using proposal_model_type = PM;
+    using occupancy_model_type = OM;
+    using cost_type = Cost;
+
+    explicit planner(planner_config cfg = {}, PM proposal_model = PM{}, OM occupancy_model = OM{})
+        : cfg_(std::move(cfg)), proposals_(std::move(proposal_model)), occupancy_(std::move(occupancy_model)),
+          bicycle_(cfg_.vehicle) {
+        cfg_.validate();
+        offsets_ = control_perturbations(cfg_.accel_step, cfg_.steer_step, cfg_.perturbation_levels);
+    }
+
+    [[nodiscard]] const planner_config& config() const noexcept { return cfg_; }
+    [[nodiscard]] PM& proposal_model() noexcept { return proposals_; }
+    [[nodiscard]] OM& occupancy_model() noexcept { return occupancy_; }
+    [[nodiscard]] const kinematic_bicycle& bicycle() const noexcept { return bicycle_; }
+    /// The occupancy predicted for candidate k in the last cycle.
+    [[nodiscard]] const occupancy_volume& occupancy(std::size_t k) const { return slots_.at(k)->occ; }
+    /// The raster inputs X = [P | S] of the last cycle (empty unless `rasterize`).
+    [[nodiscard]] const raster_tensor& inputs() const noexcept { return x_; }
+
+    /// Plans one cycle for case `c` along route `r` (world frame; may be empty). Throws
+    /// hype::invalid_argument for a NaN or infinite ego state, an ego off the map, or a proposal model
+    /// that returns no proposal. A scene without other agents is valid.
+    [[nodiscard]] plan_result plan(const planning_case& c, const route& r) {
+        using clock = std::chrono::steady_clock;
+        const auto t0 = clock::now();
+        check_case(c);
+        plan_result out;
+
+        // 2. Proposals.
+        auto t = clock::now();
+        std::vector<proposal> props = proposals_.propose(c, r, cfg_.proposals);
+        if (props.empty()) throw invalid_argument("planner: the proposal model returned no proposal");
+        if (props.size() > cfg_.proposals) props.resize(cfg_.proposals);
+        for (const proposal& p : props) {
+            if (p.traj.states.size() < cfg_.search.horizon + 1)
+                throw invalid_argument("planner: a proposal has " + std::to_string(p.traj.states.size()) +
+                                       " states, the horizon needs " + std::to_string(cfg_.search.horizon + 1));
+            for (const ego_state& s : p.traj.states)
+                if (!s.is_finite()) throw invalid_argument("planner: a proposal has a NaN or infinite state");
+        }
+        out.timings.proposal = seconds_since(t);
+        const std::size_t k = props.size();
+        ensure_slots(k);
+
+        // 3. Raster inputs: X once, E per proposal.
+        t = clock::now();
+        const agent& ego_agent = c.ego_agent();
+        if (cfg_.rasterize) {
+            if (x_.empty()) {
+                x_ = make_input_tensor(cfg_.layout);
+            }
+            build_input(c, cfg_.layout, x_, ws_);
+            for (std::size_t i = 0; i < k; ++i) {
+                slot& sl = *slots_[i];
+                if (sl.e.empty()) sl.e = make_proposal_tensor(cfg_.layout);
+                sl.poses.resize(static_cast<std::size_t>(cfg_.layout.future_steps));
+                for (std::size_t j = 0; j < sl.poses.size(); ++j)
+                    sl.poses[j] = props[i].traj.states[std::min(j + 1, props[i].traj.states.size() - 1)].pose();
+                build_ego_proposal(sl.poses, ego_agent.length, ego_agent.width, cfg_.layout, sl.e);
+            }
+        }
+        out.timings.rasterization = seconds_since(t);
+
+        // 4. Occupancy per proposal.
+        t = clock::now();
+        occupancy_context ctx;
+        ctx.scene_case = &c;
+        ctx.inputs = cfg_.rasterize ? &x_ : nullptr;
+        ctx.grid = cfg_.layout.grid;
+        ctx.steps = cfg_.search.horizon;
+        ctx.dt = cfg_.search.dt;
+        if constexpr (SplitOccupancyModel<OM>) occupancy_.encode(ctx);
+        for (std::size_t i = 0; i < k; ++i) {
+            slot& sl = *slots_[i];
+            if (sl.occ.grid() != ctx.grid || sl.occ.steps() != ctx.steps)
+                sl.occ.reset(ctx.grid, ctx.steps);
+            else
+                sl.occ.clear();
+            const raster_tensor* e = cfg_.rasterize ? &sl.e : nullptr;
+            if constexpr (SplitOccupancyModel<OM>)
+                occupancy_.decode(ctx, props[i], e, sl.occ);
+            else
+                occupancy_.predict(ctx, props[i], e, sl.occ);
+        }
+        out.timings.occupancy = seconds_since(t);
+
+        // 5. One search per proposal.
+        t = clock::now();
+        const ego_state root = current_ego_state(c, bicycle_);
+        out.candidates.resize(k);
+        for (std::size_t i = 0; i < k; ++i) {
+            out.candidates[i].prop = std::move(props[i]);
+            slot& sl = *slots_[i];
+            sl.nominal = controls_from_states(bicycle_, out.candidates[i].prop.traj.states, cfg_.search.dt);
+            sl.heuristic.set_offsets(offsets_);
+            sl.heuristic.set_nominal(sl.nominal);
+            if (cfg_.use_ego_size) sl.footprint = {ego_agent.length, ego_agent.width, 0.0};
+            prepare_cost(sl, out.candidates[i].prop);
+        }
+        auto search_one = [&](std::size_t i) {
+            slot& sl = *slots_[i];
+            const bicycle_rollout rollout(sl.heuristic, cfg_.noise);
+            rng g = rng::derive(cfg_.seed, i);
+            sl.search->search_into(root, sl.heuristic, *sl.cost, rollout, g, out.candidates[i].refined);
+            out.candidates[i].nominal = sl.nominal;
+        };
+        if (cfg_.threads > 1 && k > 1) {
+            std::vector<std::thread> pool;
+            const std::size_t n = std::min<std::size_t>(cfg_.threads, k);
+            for (std::size_t w = 0; w < n; ++w)
+                pool.emplace_back([&, w] {
+                    for (std::size_t i = w; i < k; i += n) search_one(i);
+                });
+            for (auto& th : pool) th.join();
+        } else {
+            for (std::size_t i = 0; i < k; ++i) search_one(i);
+        }
+        out.timings.mcts = seconds_since(t);
+
+        // 6. The plan: the lowest refined cost; among the candidates within tie_margin of it (e.g. several
+        //    collision-free ones, whose costs differ only by rounding), the best-scored proposal.
+        double lowest = out.candidates[0].refined.cost;
+        for (std::size_t i = 1; i < k; ++i) lowest = std::min(lowest, out.candidates[i].refined.cost);
+        out.best = k;
+        for (std::size_t i = 0; i < k; ++i) {
+            if (out.candidates[i].refined.cost > lowest + cfg_.tie_margin) continue;
+            if (out.best == k || out.candidates[i].prop.score > out.candidates[out.best].prop.score) out.best = i;
+        }
+        const bicycle_search_result& best = out.candidates[out.best].refined;
+        out.plan.dt = cfg_.search.dt;
+        out.plan.states = best.states;
+        out.plan.controls = best.controls;
+        out.cost = best.cost;
+        out.timings.total = seconds_since(t0);
+        return out;
+    }
+
+private:
+    // Per-proposal workspace, reused across cycles.
+    struct slot {
+        bicycle_heuristic heuristic;
+        std::vector<control> nominal;
+        std::unique_ptr<Cost> cost;
+        std::unique_ptr<bicycle_mcts<Cost>> search;
+        occupancy_volume occ;
+        raster_tensor e;
+        std::vector<pose2> poses;
+        vehicle_footprint footprint{};
+    };
+
+    static double seconds_since(std::chrono::steady_clock::time_point t) {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+    }
+
+    void check_case(const planning_case& c) const {
+        if (!c.source || c.history.empty()) throw invalid_argument("planner: empty planning case");
+        const agent_state& e = c.current();
+        if (!(std::isfinite(e.x) && std::isfinite(e.y) && std::isfinite(e.heading) && std::isfinite(e.speed)) ||
+            (e.has_accel && !std::isfinite(e.accel)))
+            throw invalid_argument("planner: the ego state is NaN or infinite");
+        for (const agent_state& h : c.history)
+            if (!(std::isfinite(h.x) && std::isfinite(h.y) && std::isfinite(h.heading) && std::isfinite(h.speed)))
+                throw invalid_argument("planner: the ego history has a NaN or infinite state");
+        const lane_map& map = c.source->map;
+        if (!map.empty() && !map.nearest_centerline(e.position(), cfg_.max_map_distance))
+            throw invalid_argument("planner: the ego at (" + std::to_string(e.x) + ", " + std::to_string(e.y) +
+                                   ") is off the map (no lane centerline within " +
+                                   std::to_string(cfg_.max_map_distance) + " m)");
+    }
+
+    void ensure_slots(std::size_t k) {
+        while (slots_.size() < k) {
+            auto sl = std::make_unique<slot>();
+            sl->search = std::make_unique<bicycle_mcts<Cost>>(bicycle_, cfg_.search);
+            sl->footprint = cfg_.cost.footprint;
+            slots_.push_back(std::move(sl));
+        }
+    }
+
+    void prepare_cost(slot& sl, const proposal& p) {
+        grid_cost_params cp = cfg_.cost;
+        cp.footprint = sl.footprint;
+        if (!sl.cost) {
+            sl.cost = std::make_unique<Cost>(cp);
+        } else if (sl.cost->params().footprint.length != cp.footprint.length ||
+                   sl.cost->params().footprint.width != cp.footprint.width) {
+            sl.cost->set_params(cp);  // keeps the volume's buffers
+        }
+        if constexpr (requires(Cost& a) { a.use_table(std::shared_ptr<const footprint_table>{}); a.table(); }) {
+            // Footprint tables depend only on the box: keep the last few, shared by all slots.
+            if (!sl.cost->table() || sl.cost->table()->length() != cp.footprint.length ||
+                sl.cost->table()->width() != cp.footprint.width)
+                for (const auto& tb : tables_)
+                    if (sl.cost->use_table(tb)) break;
+            sl.cost->set_occupancy(sl.occ.view());
+            const auto& tb = sl.cost->table();
+            if (tb && std::find(tables_.begin(), tables_.end(), tb) == tables_.end()) {
+                if (tables_.size() >= 16) tables_.erase(tables_.begin());
+                tables_.push_back(tb);
+            }
+        } else {
+            sl.cost->set_occupancy(sl.occ.view());
+        }
+        sl.cost->set_reference(std::span<const ego_state>(p.traj.states));
+    }
+
+    planner_config cfg_;
+    PM proposals_;
+    OM occupancy_;
+    kinematic_bicycle bicycle_;
+    std::vector<control> offsets_;
+    std::vector<std::unique_ptr<slot>> slots_;
+    raster_tensor x_;
+    raster_workspace ws_;
+    std::vector<std::shared_ptr<const footprint_table>> tables_;
+};
+
+/// The default HYPE planner: lane-following proposals, ego-conditioned constant-velocity occupancy,
+/// the fast cost policy. (Enable the conditioning with the occupancy model's params.)
+using hype_planner = planner<lane_following_proposals, constant_velocity_occupancy, fast_grid_cost>;
+
+}  // namespace hype

@@ -1,0 +1,43 @@
+// Small hand-made scenes for tests: straight multi-lane roads and agents at constant speed.
+#pragma once
+
+#include <cstdint>
+
+#include <hype/scene/scene.hpp>
+
+namespace hype_test {
+
+/// `lanes` parallel lanes along +x from x = -100 to 300 m (points every 25 m), 3.5 m wide, lane k
+/// centred on y = 3.5 k, all driven in the same direction, neighbours of each other; speed limit `limit`.
+inline hype::scene straight_road(int lanes = 2, double limit = 15.0) {
+    hype::scene sc;
+    sc.id = "straight-road";
+    for (int k = 0; k < lanes; ++k) {
+        hype::lane l;
+        l.id = k + 1;
+        for (double x = -100.0; x <= 300.0; x += 25.0) {
+            l.left.push_back({x, 3.5 * k + 1.75});
+            l.right.push_back({x, 3.5 * k - 1.75});
+        }
+        l.speed_limit = limit;
+        if (k + 1 < lanes) l.left_neighbor = {k + 2, true};
+        if (k > 0) l.right_neighbor = {k, true};
+        sc.map.add(l);
+    }
+    sc.map.build_index();
+    return sc;
+}
+
+/// A car (length x width) driving along +x at speed v from (x0, y0) at step 0, for `steps` steps of 0.1 s.
+inline hype::agent constant_speed_agent(std::int64_t id, double x0, double y0, double v, int steps = 60,
+                                        double length = 4.5, double width = 1.8) {
+    hype::agent a;
+    a.id = id;
+    a.cls = hype::agent_class::car;
+    a.length = length;
+    a.width = width;
+    for (int k = 0; k < steps; ++k) a.track.push_back({k, x0 + v * 0.1 * k, y0, 0.0, v, 0.0, true});
+    return a;
+}
+
+}  // namespace hype_test

@@ -1,0 +1,15 @@
+# Command-line tools. hype_evaluate needs the optional component hype::io.
+if(NOT TARGET hype::io)
+  message(STATUS "hype: tools skipped (they need hype::io)")
+  return()
+endif()
+add_executable(hype_evaluate evaluate.cpp)
+target_link_libraries(hype_evaluate PRIVATE hype::hype hype::io)
+target_compile_definitions(hype_evaluate PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+hype_target_defaults(hype_evaluate)
+if(HYPE_BUILD_TESTS)
+  # Smoke test: a few cases of the bundled scenes, every method, with the ablations and a CSV.
+  add_test(NAME tool.evaluate_smoke
+    COMMAND hype_evaluate --max-cases 4 --ablations --quiet --csv ${CMAKE_CURRENT_BINARY_DIR}/smoke.csv)
+  set_tests_properties(tool.evaluate_smoke PROPERTIES PASS_REGULAR_EXPRESSION "hype-unconditioned")
+endif()
