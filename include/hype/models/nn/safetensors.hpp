@@ -1,0 +1,397 @@
+#pragma once
+/// \file
+/// A reader of the safetensors format (the weight files PyTorch users exchange):
+///   8 bytes   N, the header length, unsigned 64-bit little-endian;
+///   N bytes   a JSON object: tensor name -> {"dtype": "F32", "shape": [..], "data_offsets": [begin, end]},
+///             and optionally "__metadata__": {string: string};
+///   the rest  the tensors' raw little-endian bytes; offsets are relative to its start.
+/// Every structural problem is a hype::parse_error naming the file and what is wrong: a truncated file, a
+/// header that is not JSON or not of that form, an unknown dtype, offsets out of range or not matching the
+/// shape, overlapping tensors or holes between them (the format allows neither).
+///
+/// Values load as float32: F32 directly, F64, F16, BF16 and the integer types converted (masks and indices
+/// in fixtures); load_into, which loads weights, accepts only the float types. Names are those of PyTorch's
+/// state_dict(). load_into() checks a tensor against the shape an architecture expects and names the
+/// tensor and the expectation when it does not match.
+
+#include <algorithm>
+#include <bit>
+#include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <map>
+#include <set>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "hype/core/error.hpp"
+#include "hype/models/nn/tensor.hpp"
+
+namespace hype::nn {
+
+namespace detail {
+
+// A minimal JSON reader for safetensors headers: objects, arrays, strings, numbers, true/false/null.
+class json_reader {
+public:
+    json_reader(std::string_view text, const std::string& name) : s_(text), name_(name) {}
+
+    void skip_ws() {
+        while (pos_ < s_.size() && (s_[pos_] == ' ' || s_[pos_] == '\n' || s_[pos_] == '\r' || s_[pos_] == '\t')) ++pos_;
+    }
+    bool peek(char c) {
+        skip_ws();
+        return pos_ < s_.size() && s_[pos_] == c;
+    }
+    void expect(char c) {
+        skip_ws();
+        if (pos_ >= s_.size() || s_[pos_] != c) fail(std::string("expected '") + c + "'");
+        ++pos_;
+    }
+    [[nodiscard]] bool at_end() {
+        skip_ws();
+        return pos_ >= s_.size();
+    }
+    std::string string() {
+        expect('"');
+        std::string out;
+        while (true) {
+            if (pos_ >= s_.size()) fail("unterminated string");
+            const char c = s_[pos_++];
+            if (c == '"') break;
+            if (static_cast<unsigned char>(c) < 0x20) fail("control character in a string");
+            if (c != '\\') {
+                out += c;
+                continue;
+            }
+            if (pos_ >= s_.size()) fail("unterminated escape");
+            const char e = s_[pos_++];
+            switch (e) {
+                case '"': out += '"'; break;
+                case '\\': out += '\\'; break;
+                case '/': out += '/'; break;
+                case 'b': out += '\b'; break;
+                case 'f': out += '\f'; break;
+                case 'n': out += '\n'; break;
+                case 'r': out += '\r'; break;
+                case 't': out += '\t'; break;
+                case 'u': {
+                    if (pos_ + 4 > s_.size()) fail("short \\u escape");
+                    unsigned v = 0;
+                    for (int k = 0; k < 4; ++k) {
+                        const char h = s_[pos_++];
+                        v <<= 4;
+                        if (h >= '0' && h <= '9') v |= static_cast<unsigned>(h - '0');
+                        else if (h >= 'a' && h <= 'f') v |= static_cast<unsigned>(h - 'a' + 10);
+                        else if (h >= 'A' && h <= 'F') v |= static_cast<unsigned>(h - 'A' + 10);
+                        else fail("bad \\u escape");
+                    }
+                    // UTF-8 encode (surrogate pairs are kept as two code units; names are ASCII in practice).
+                    if (v < 0x80) out += static_cast<char>(v);
+                    else if (v < 0x800) {
+                        out += static_cast<char>(0xc0 | (v >> 6));
+                        out += static_cast<char>(0x80 | (v & 0x3f));
+                    } else {
+                        out += static_cast<char>(0xe0 | (v >> 12));
+                        out += static_cast<char>(0x80 | ((v >> 6) & 0x3f));
+                        out += static_cast<char>(0x80 | (v & 0x3f));
+                    }
+                    break;
+                }
+                default: fail("bad escape");
+            }
+        }
+        return out;
+    }
+    std::uint64_t integer() {
+        skip_ws();
+        const std::size_t start = pos_;
+        while (pos_ < s_.size() && s_[pos_] >= '0' && s_[pos_] <= '9') ++pos_;
+        if (pos_ == start) fail("expected a non-negative integer");
+        if (pos_ < s_.size() && (s_[pos_] == '.' || s_[pos_] == 'e' || s_[pos_] == 'E')) fail("expected an integer");
+        if (pos_ - start > 19) fail("integer too large");
+        std::uint64_t v = 0;
+        for (std::size_t i = start; i < pos_; ++i) v = v * 10 + static_cast<std::uint64_t>(s_[i] - '0');
+        return v;
+    }
+    /// Skips any JSON value (used for unknown keys).
+    void skip_value() {
+        skip_ws();
+        if (pos_ >= s_.size()) fail("unexpected end");
+        const char c = s_[pos_];
+        if (c == '"') {
+            (void)string();
+        } else if (c == '{') {
+            expect('{');
+            if (peek('}')) {
+                expect('}');
+                return;
+            }
+            do {
+                (void)string();
+                expect(':');
+                skip_value();
+            } while (comma());
+            expect('}');
+        } else if (c == '[') {
+            expect('[');
+            if (peek(']')) {
+                expect(']');
+                return;
+            }
+            do skip_value();
+            while (comma());
+            expect(']');
+        } else if (s_.substr(pos_, 4) == "true" || s_.substr(pos_, 4) == "null") {
+            pos_ += 4;
+        } else if (s_.substr(pos_, 5) == "false") {
+            pos_ += 5;
+        } else if (c == '-' || (c >= '0' && c <= '9')) {
+            ++pos_;
+            while (pos_ < s_.size() && (std::isdigit(static_cast<unsigned char>(s_[pos_])) || s_[pos_] == '.' ||
+                                        s_[pos_] == 'e' || s_[pos_] == 'E' || s_[pos_] == '+' || s_[pos_] == '-'))
+                ++pos_;
+        } else {
+            fail("unexpected character");
+        }
+    }
+    bool comma() {
+        if (peek(',')) {
+            expect(',');
+            return true;
+        }
+        return false;
+    }
+    [[noreturn]] void fail(const std::string& what) const {
+        throw parse_error(name_ + ": safetensors header is not valid JSON of the expected form: " + what + " at byte " +
+                          std::to_string(pos_));
+    }
+
+private:
+    std::string_view s_;
+    const std::string& name_;
+    std::size_t pos_ = 0;
+};
+
+inline float half_to_float(std::uint16_t h) noexcept {
+    const std::uint32_t sign = (h >> 15) & 1u, exp = (h >> 10) & 0x1fu, man = h & 0x3ffu;
+    float v;
+    if (exp == 0) v = std::ldexp(static_cast<float>(man), -24);
+    else if (exp == 31) v = man ? std::numeric_limits<float>::quiet_NaN() : std::numeric_limits<float>::infinity();
+    else v = std::ldexp(static_cast<float>(man | 0x400u), static_cast<int>(exp) - 25);
+    return sign ? -v : v;
+}
+
+}  // namespace detail
+
+class safetensors_file {
+public:
+    struct entry {
+        std::string dtype;   ///< "F32", "F64", "F16", "BF16", "I64", ...
+        shape dims;
+        std::size_t begin = 0, end = 0;  ///< byte offsets in the data section
+    };
+
+    /// Reads and validates a file.
+    [[nodiscard]] static safetensors_file read(const std::filesystem::path& path) {
+        std::ifstream f(path, std::ios::binary);
+        if (!f) throw parse_error(path.string() + ": cannot open");
+        std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+        return parse(std::move(bytes), path.string());
+    }
+
+    /// Validates bytes already in memory; `name` is used in error messages.
+    [[nodiscard]] static safetensors_file parse(std::vector<std::uint8_t> bytes, std::string name) {
+        safetensors_file out;
+        out.name_ = std::move(name);
+        const std::string& nm = out.name_;
+        if (bytes.size() < 8) throw parse_error(nm + ": truncated: " + std::to_string(bytes.size()) + " bytes, not even the header length");
+        std::uint64_t n = 0;
+        for (int i = 7; i >= 0; --i) n = (n << 8) | bytes[static_cast<std::size_t>(i)];
+        if (n > bytes.size() - 8) throw parse_error(nm + ": truncated: the header says " + std::to_string(n) + " bytes, the file has " + std::to_string(bytes.size() - 8) + " after the length");
+        const std::string_view header(reinterpret_cast<const char*>(bytes.data() + 8), static_cast<std::size_t>(n));
+        out.data_offset_ = 8 + static_cast<std::size_t>(n);
+        const std::size_t data_size = bytes.size() - out.data_offset_;
+        detail::json_reader j(header, nm);
+        j.expect('{');
+        if (!j.peek('}')) {
+            do {
+                const std::string key = j.string();
+                j.expect(':');
+                if (key == "__metadata__") {
+                    j.expect('{');
+                    if (!j.peek('}')) {
+                        do {
+                            const std::string k = j.string();
+                            j.expect(':');
+                            out.metadata_[k] = j.string();
+                        } while (j.comma());
+                    }
+                    j.expect('}');
+                    continue;
+                }
+                if (out.entries_.count(key)) throw parse_error(nm + ": tensor '" + key + "' appears twice");
+                entry e;
+                bool has_dtype = false, has_shape = false, has_offsets = false;
+                j.expect('{');
+                if (!j.peek('}')) {
+                    do {
+                        const std::string field = j.string();
+                        j.expect(':');
+                        if (field == "dtype") {
+                            e.dtype = j.string();
+                            has_dtype = true;
+                        } else if (field == "shape") {
+                            j.expect('[');
+                            std::vector<std::uint64_t> dims;
+                            if (!j.peek(']')) {
+                                do dims.push_back(j.integer());
+                                while (j.comma());
+                            }
+                            j.expect(']');
+                            if (dims.size() > 4) throw parse_error(nm + ": tensor '" + key + "' has " + std::to_string(dims.size()) + " dimensions (at most 4 supported)");
+                            e.dims.rank = dims.size();
+                            for (std::size_t i = 0; i < dims.size(); ++i) e.dims.d[i] = static_cast<std::size_t>(dims[i]);
+                            has_shape = true;
+                        } else if (field == "data_offsets") {
+                            j.expect('[');
+                            e.begin = static_cast<std::size_t>(j.integer());
+                            j.expect(',');
+                            e.end = static_cast<std::size_t>(j.integer());
+                            j.expect(']');
+                            has_offsets = true;
+                        } else {
+                            j.skip_value();
+                        }
+                    } while (j.comma());
+                }
+                j.expect('}');
+                if (!has_dtype || !has_shape || !has_offsets)
+                    throw parse_error(nm + ": tensor '" + key + "' lacks dtype, shape or data_offsets");
+                const std::size_t width = dtype_size(e.dtype);
+                if (width == 0) throw parse_error(nm + ": tensor '" + key + "' has unknown dtype '" + e.dtype + "'");
+                if (e.end < e.begin || e.end > data_size)
+                    throw parse_error(nm + ": tensor '" + key + "' has data offsets [" + std::to_string(e.begin) + ", " +
+                                      std::to_string(e.end) + "] outside the " + std::to_string(data_size) + " data bytes");
+                const std::size_t numel = e.dims.rank == 0 ? 1 : e.dims.numel();
+                if (e.end - e.begin != numel * width)
+                    throw parse_error(nm + ": tensor '" + key + "' has " + std::to_string(e.end - e.begin) + " bytes but shape " +
+                                      e.dims.str() + " of " + e.dtype + " needs " + std::to_string(numel * width));
+                out.entries_.emplace(key, e);
+            } while (j.comma());
+        }
+        j.expect('}');
+        if (!j.at_end()) j.fail("trailing characters after the header object");
+        // The tensors must tile the data section: no overlap, no hole.
+        std::vector<std::pair<std::size_t, const std::string*>> spans;
+        for (const auto& [k, e] : out.entries_)
+            if (e.end > e.begin) spans.emplace_back(e.begin, &k);
+        std::sort(spans.begin(), spans.end());
+        std::size_t at = 0;
+        for (const auto& [b, k] : spans) {
+            const entry& e = out.entries_.at(*k);
+            if (b < at) throw parse_error(nm + ": tensor '" + *k + "' overlaps the tensor before it (bytes " + std::to_string(b) + " < " + std::to_string(at) + ")");
+            if (b > at) throw parse_error(nm + ": a hole of " + std::to_string(b - at) + " bytes before tensor '" + *k + "'");
+            at = e.end;
+        }
+        if (at != data_size) throw parse_error(nm + ": " + std::to_string(data_size - at) + " data bytes after the last tensor");
+        out.bytes_ = std::move(bytes);
+        return out;
+    }
+
+    [[nodiscard]] const std::string& name() const noexcept { return name_; }
+    [[nodiscard]] const std::map<std::string, entry>& entries() const noexcept { return entries_; }
+    [[nodiscard]] const std::map<std::string, std::string>& metadata() const noexcept { return metadata_; }
+    [[nodiscard]] bool contains(const std::string& key) const { return entries_.count(key) != 0; }
+
+    /// The tensor `key` as float32. Throws hype::parse_error if it is missing or not a float dtype.
+    [[nodiscard]] tensor get(const std::string& key) const {
+        const entry& e = find(key);
+        tensor t(e.dims.rank == 0 ? shape{1} : e.dims);
+        copy_floats(key, e, t.data());
+        return t;
+    }
+
+    /// Loads tensor `key` into `dst`, which must have the shape the architecture expects; records the
+    /// name as used. Errors name the tensor and the expectation.
+    void load_into(const std::string& key, tensor& dst, const shape& expected) const {
+        const auto it = entries_.find(key);
+        if (it == entries_.end())
+            throw parse_error(name_ + ": missing tensor '" + key + "' (expected F32 " + expected.str() + ")");
+        const entry& e = it->second;
+        if (!(e.dims == expected))
+            throw parse_error(name_ + ": tensor '" + key + "' has shape " + e.dims.str() + ", expected " + expected.str());
+        if (e.dtype != "F32" && e.dtype != "F64" && e.dtype != "F16" && e.dtype != "BF16")
+            throw parse_error(name_ + ": tensor '" + key + "' has dtype " + e.dtype + ", expected F32");
+        dst.resize(expected);
+        copy_floats(key, e, dst.data());
+        used_.insert(key);
+    }
+
+    /// Throws unless every tensor of the file was loaded by load_into (catches a file made for another
+    /// architecture or configuration).
+    void require_all_used() const {
+        for (const auto& [k, e] : entries_)
+            if (!used_.count(k)) throw parse_error(name_ + ": unexpected tensor '" + k + "' (not part of the architecture)");
+    }
+
+private:
+    static std::size_t dtype_size(const std::string& d) noexcept {
+        if (d == "F64" || d == "I64" || d == "U64") return 8;
+        if (d == "F32" || d == "I32" || d == "U32") return 4;
+        if (d == "F16" || d == "BF16" || d == "I16" || d == "U16") return 2;
+        if (d == "I8" || d == "U8" || d == "BOOL") return 1;
+        return 0;
+    }
+    const entry& find(const std::string& key) const {
+        const auto it = entries_.find(key);
+        if (it == entries_.end()) throw parse_error(name_ + ": missing tensor '" + key + "'");
+        return it->second;
+    }
+    void copy_floats(const std::string& key, const entry& e, float* out) const {
+        const std::uint8_t* p = bytes_.data() + data_offset_ + e.begin;
+        const std::size_t n = e.dims.rank == 0 ? 1 : e.dims.numel();
+        auto u = [&](std::size_t i, int w) {
+            std::uint64_t v = 0;
+            for (int b = w - 1; b >= 0; --b) v = (v << 8) | p[i * static_cast<std::size_t>(w) + static_cast<std::size_t>(b)];
+            return v;
+        };
+        if (e.dtype == "F32") {
+            for (std::size_t i = 0; i < n; ++i) out[i] = std::bit_cast<float>(static_cast<std::uint32_t>(u(i, 4)));
+        } else if (e.dtype == "F64") {
+            for (std::size_t i = 0; i < n; ++i) out[i] = static_cast<float>(std::bit_cast<double>(u(i, 8)));
+        } else if (e.dtype == "F16") {
+            for (std::size_t i = 0; i < n; ++i) out[i] = detail::half_to_float(static_cast<std::uint16_t>(u(i, 2)));
+        } else if (e.dtype == "BF16") {
+            for (std::size_t i = 0; i < n; ++i) out[i] = std::bit_cast<float>(static_cast<std::uint32_t>(u(i, 2) << 16));
+        } else if (e.dtype == "U8" || e.dtype == "BOOL") {
+            for (std::size_t i = 0; i < n; ++i) out[i] = static_cast<float>(p[i]);
+        } else if (e.dtype == "I8") {
+            for (std::size_t i = 0; i < n; ++i) out[i] = static_cast<float>(static_cast<std::int8_t>(p[i]));
+        } else if (e.dtype == "I16" || e.dtype == "I32" || e.dtype == "I64") {
+            const int w = e.dtype == "I16" ? 2 : (e.dtype == "I32" ? 4 : 8);
+            for (std::size_t i = 0; i < n; ++i) {
+                std::uint64_t v = u(i, w);
+                if (w < 8 && (v >> (8 * w - 1)) & 1u) v |= ~std::uint64_t{0} << (8 * w);  // sign-extend
+                out[i] = static_cast<float>(static_cast<std::int64_t>(v));
+            }
+        } else {
+            throw parse_error(name_ + ": tensor '" + key + "' has dtype " + e.dtype + ", which does not convert to float");
+        }
+    }
+
+    std::string name_;
+    std::vector<std::uint8_t> bytes_;
+    std::size_t data_offset_ = 0;
+    std::map<std::string, entry> entries_;
+    std::map<std::string, std::string> metadata_;
+    mutable std::set<std::string> used_;
+};
+
+}  // namespace hype::nn

@@ -1,0 +1,128 @@
+// The safetensors reader: valid files load, every malformed file is a clear error.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include <hype/models/nn/safetensors.hpp>
+
+namespace {
+
+using hype::nn::safetensors_file;
+
+std::vector<std::uint8_t> file_of(const std::string& header, const std::vector<std::uint8_t>& data) {
+    std::vector<std::uint8_t> out;
+    out.reserve(8 + header.size() + data.size());
+    const std::uint64_t n = header.size();
+    for (int i = 0; i < 8; ++i) out.push_back(static_cast<std::uint8_t>(n >> (8 * i)));
+    for (char c : header) out.push_back(static_cast<std::uint8_t>(c));
+    for (std::uint8_t b : data) out.push_back(b);
+    return out;
+}
+
+std::vector<std::uint8_t> floats(std::initializer_list<float> v) {
+    std::vector<std::uint8_t> out(v.size() * 4);
+    std::size_t i = 0;
+    for (float f : v) {
+        std::memcpy(out.data() + 4 * i, &f, 4);  // the machines we build on are little-endian
+        ++i;
+    }
+    return out;
+}
+
+std::string error_of(const std::vector<std::uint8_t>& bytes) {
+    try {
+        (void)safetensors_file::parse(bytes, "w.safetensors");
+    } catch (const hype::parse_error& e) {
+        return e.what();
+    }
+    return "";
+}
+
+const std::string valid_header =
+    R"({"b":{"dtype":"F32","shape":[2],"data_offsets":[8,16]},"a":{"dtype":"F32","shape":[1,2],"data_offsets":[0,8]},"__metadata__":{"format":"pt"}})";
+
+TEST(Safetensors, ReadsAValidFileInAnyKeyOrder) {
+    const auto f = safetensors_file::parse(file_of(valid_header, floats({1, 2, 3, 4})), "w.safetensors");
+    EXPECT_EQ(f.entries().size(), 2u);
+    EXPECT_EQ(f.metadata().at("format"), "pt");
+    const auto a = f.get("a");
+    EXPECT_EQ(a.dims(), (hype::nn::shape{1, 2}));
+    EXPECT_FLOAT_EQ(a[1], 2.0f);
+    hype::nn::tensor b;
+    f.load_into("b", b, {2});
+    EXPECT_FLOAT_EQ(b[0], 3.0f);
+    EXPECT_THROW(f.require_all_used(), hype::parse_error);  // "a" not loaded through load_into
+    hype::nn::tensor a2;
+    f.load_into("a", a2, {1, 2});
+    EXPECT_NO_THROW(f.require_all_used());
+}
+
+TEST(Safetensors, ConvertsHalfBfloatAndDouble) {
+    // F16 1.5 = 0x3e00, BF16 -2.0 = 0xc000, F64 0.25.
+    std::vector<std::uint8_t> data{0x00, 0x3e, 0x00, 0xc0};
+    double q = 0.25;
+    std::vector<std::uint8_t> d(8);
+    std::memcpy(d.data(), &q, 8);
+    data.insert(data.end(), d.begin(), d.end());
+    const std::string h =
+        R"({"h":{"dtype":"F16","shape":[1],"data_offsets":[0,2]},"b":{"dtype":"BF16","shape":[1],"data_offsets":[2,4]},"d":{"dtype":"F64","shape":[1],"data_offsets":[4,12]}})";
+    const auto f = safetensors_file::parse(file_of(h, data), "w");
+    EXPECT_FLOAT_EQ(f.get("h")[0], 1.5f);
+    EXPECT_FLOAT_EQ(f.get("b")[0], -2.0f);
+    EXPECT_FLOAT_EQ(f.get("d")[0], 0.25f);
+}
+
+TEST(Safetensors, MalformedFilesAreClearErrors) {
+    const auto data = floats({1, 2, 3, 4});
+    auto has = [](const std::string& msg, const std::string& part) {
+        return msg.find(part) != std::string::npos && msg.find("w.safetensors") != std::string::npos;
+    };
+    EXPECT_TRUE(has(error_of({1, 2, 3}), "truncated"));  // not even the length
+    auto too_long = file_of(valid_header, data);
+    too_long[0] = 0xff;  // the header length points past the end
+    EXPECT_TRUE(has(error_of(too_long), "truncated"));
+    auto cut = file_of(valid_header, data);
+    cut.resize(cut.size() - 4);  // the last tensor's bytes are missing
+    EXPECT_TRUE(has(error_of(cut), "outside"));
+    EXPECT_TRUE(has(error_of(file_of("{not json", data)), "not valid JSON"));
+    EXPECT_TRUE(has(error_of(file_of(R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}} extra)", floats({1, 2}))), "trailing"));
+    EXPECT_TRUE(has(error_of(file_of(R"({"a":{"dtype":"Q7","shape":[2],"data_offsets":[0,8]}})", floats({1, 2}))), "unknown dtype"));
+    EXPECT_TRUE(has(error_of(file_of(R"({"a":{"dtype":"F32","shape":[3],"data_offsets":[0,8]}})", floats({1, 2}))), "needs 12"));
+    EXPECT_TRUE(has(error_of(file_of(R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},"b":{"dtype":"F32","shape":[2],"data_offsets":[4,12]}})",
+                                     floats({1, 2, 3}))),
+                    "overlaps"));
+    EXPECT_TRUE(has(error_of(file_of(R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[4,8]}})", floats({1, 2}))), "hole"));
+    EXPECT_TRUE(has(error_of(file_of(R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0,4]}})", floats({1, 2}))), "after the last"));
+    EXPECT_TRUE(has(error_of(file_of(R"({"a":{"dtype":"F32","shape":[1]}})", {})), "lacks"));
+    EXPECT_TRUE(has(error_of(file_of(R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0,4]},"a":{"dtype":"F32","shape":[1],"data_offsets":[4,8]}})",
+                                     floats({1, 2}))),
+                    "twice"));
+    EXPECT_TRUE(has(error_of(file_of(R"({"a":{"dtype":"F32","shape":[-1],"data_offsets":[0,4]}})", floats({1}))), "not valid JSON"));
+    EXPECT_TRUE(has(error_of({}), "truncated"));
+    EXPECT_THROW((void)safetensors_file::read("/nonexistent/w.safetensors"), hype::parse_error);
+}
+
+TEST(Safetensors, LoadIntoNamesTheTensorAndTheExpectation) {
+    const auto f = safetensors_file::parse(file_of(valid_header, floats({1, 2, 3, 4})), "w.safetensors");
+    hype::nn::tensor t;
+    try {
+        f.load_into("encoder.0.weight", t, {16, 26, 3, 3});
+        FAIL();
+    } catch (const hype::parse_error& e) {
+        EXPECT_NE(std::string(e.what()).find("missing tensor 'encoder.0.weight' (expected F32 [16, 26, 3, 3])"), std::string::npos) << e.what();
+    }
+    try {
+        f.load_into("a", t, {2, 1});
+        FAIL();
+    } catch (const hype::parse_error& e) {
+        EXPECT_NE(std::string(e.what()).find("'a' has shape [1, 2], expected [2, 1]"), std::string::npos) << e.what();
+    }
+    const std::string ih = R"({"i":{"dtype":"I32","shape":[1],"data_offsets":[0,4]}})";
+    const auto fi = safetensors_file::parse(file_of(ih, floats({0})), "w.safetensors");
+    EXPECT_THROW(fi.load_into("i", t, {1}), hype::parse_error);  // weights must be float
+}
+
+}  // namespace
