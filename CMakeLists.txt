@@ -13,6 +13,7 @@ option(HYPE_BUILD_TOOLS "Build hype's command-line tools (evaluation)" ${PROJECT
 option(HYPE_INSTALL "Generate hype's install rules" ${PROJECT_IS_TOP_LEVEL})
 option(HYPE_WITH_IO "Provide the optional component hype::io (scene file readers; needs pugixml)" ON)
 option(HYPE_WERROR "Treat warnings as errors in hype's own targets" OFF)
+option(HYPE_HEADER_CHECK "Compile every public header on its own as part of the tests" ON)
 option(HYPE_NATIVE "Compile hype's benchmarks for this machine's CPU (-march=native), e.g. to compare with PyTorch" OFF)
 set(HYPE_SANITIZE "" CACHE STRING "Sanitizers for hype's own targets, e.g. address,undefined")
 

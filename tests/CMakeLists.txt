@@ -34,6 +34,7 @@ foreach(module IN LISTS hype_test_modules)
 endforeach()
 
 # Every public header compiles on its own.
+if(HYPE_HEADER_CHECK)
 file(GLOB_RECURSE hype_headers RELATIVE ${PROJECT_SOURCE_DIR}/include CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/include/hype/*.hpp)
 set(header_check_sources)
@@ -49,6 +50,7 @@ if(TARGET hype::io)
   target_link_libraries(hype_header_check PRIVATE hype::io)
 endif()
 hype_target_defaults(hype_header_check)
+endif()
 
 # A tiny consumer project, built through add_subdirectory and through find_package on a staged install.
 set(consumer_src ${CMAKE_CURRENT_SOURCE_DIR}/consumer_project)

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -123,6 +124,27 @@ TEST(Safetensors, LoadIntoNamesTheTensorAndTheExpectation) {
     const std::string ih = R"({"i":{"dtype":"I32","shape":[1],"data_offsets":[0,4]}})";
     const auto fi = safetensors_file::parse(file_of(ih, floats({0})), "w.safetensors");
     EXPECT_THROW(fi.load_into("i", t, {1}), hype::parse_error);  // weights must be float
+}
+
+}  // namespace
+
+namespace {
+
+TEST(Safetensors, WriterRoundTrips) {
+    hype::nn::tensor a({2, 3}), b({4});
+    for (std::size_t i = 0; i < a.size(); ++i) a[i] = 0.5f * static_cast<float>(i) - 1.0f;
+    for (std::size_t i = 0; i < b.size(); ++i) b[i] = static_cast<float>(i * i);
+    const auto path = std::filesystem::temp_directory_path() / "hype_writer_test.safetensors";
+    hype::nn::write_safetensors(path, {{"layer.weight", &a}, {"layer.bias", &b}}, {{"note", "a \"quoted\" value"}});
+    const auto f = hype::nn::safetensors_file::read(path);
+    EXPECT_EQ(f.metadata().at("note"), "a \"quoted\" value");
+    hype::nn::tensor a2, b2;
+    f.load_into("layer.weight", a2, {2, 3});
+    f.load_into("layer.bias", b2, {4});
+    EXPECT_NO_THROW(f.require_all_used());
+    for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a2[i], a[i]);
+    for (std::size_t i = 0; i < b.size(); ++i) EXPECT_EQ(b2[i], b[i]);
+    std::filesystem::remove(path);
 }
 
 }  // namespace

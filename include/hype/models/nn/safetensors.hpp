@@ -394,4 +394,67 @@ private:
     mutable std::set<std::string> used_;
 };
 
+/// Writes float32 tensors (name -> tensor) as a safetensors file, in name order, the header padded to a
+/// multiple of 8 bytes; `metadata` goes into "__metadata__". Throws hype::invalid_argument if the file
+/// cannot be written.
+inline void write_safetensors(const std::filesystem::path& path, const std::map<std::string, const tensor*>& tensors,
+                              const std::map<std::string, std::string>& metadata = {}) {
+    auto quoted = [](const std::string& v) {
+        std::string o(1, '"');
+        for (char c : v) {
+            if (c == '"' || c == '\\') o += '\\';
+            o += c;
+        }
+        o += '"';
+        return o;
+    };
+    // Built with appends only (GCC 12 warns, wrongly, about some chains of string operator+).
+    std::string header = "{";
+    std::size_t offset = 0;
+    bool first = true;
+    for (const auto& [name, t] : tensors) {
+        if (!t) throw invalid_argument("write_safetensors: tensor '" + name + "' is null");
+        if (!first) header += ',';
+        header += quoted(name);
+        header += ":{\"dtype\":\"F32\",\"shape\":[";
+        for (std::size_t i = 0; i < t->rank(); ++i) {
+            if (i) header += ',';
+            header += std::to_string(t->dim(i));
+        }
+        header += "],\"data_offsets\":[";
+        header += std::to_string(offset);
+        header += ',';
+        header += std::to_string(offset + 4 * t->size());
+        header += "]}";
+        offset += 4 * t->size();
+        first = false;
+    }
+    if (!metadata.empty()) {
+        if (!first) header += ',';
+        header += "\"__metadata__\":{";
+        bool f = true;
+        for (const auto& [k, v] : metadata) {
+            if (!f) header += ',';
+            header += quoted(k);
+            header += ':';
+            header += quoted(v);
+            f = false;
+        }
+        header += '}';
+    }
+    header += '}';
+    header.append((8 - header.size() % 8) % 8, ' ');
+    std::ofstream out(path, std::ios::binary);
+    if (!out) throw invalid_argument("write_safetensors: cannot open " + path.string());
+    const std::uint64_t n = header.size();
+    for (int i = 0; i < 8; ++i) out.put(static_cast<char>((n >> (8 * i)) & 0xffu));
+    out.write(header.data(), static_cast<std::streamsize>(header.size()));
+    for (const auto& [name, t] : tensors)
+        for (float v : t->values()) {
+            const std::uint32_t u = std::bit_cast<std::uint32_t>(v);
+            for (int i = 0; i < 4; ++i) out.put(static_cast<char>((u >> (8 * i)) & 0xffu));
+        }
+    if (!out) throw invalid_argument("write_safetensors: cannot write " + path.string());
+}
+
 }  // namespace hype::nn
