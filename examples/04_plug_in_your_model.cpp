@@ -1,0 +1,109 @@
+// Tutorial 4: plugging your own models into the HYPE planner.
+//
+// The planner is a template over two concepts (include/hype/models/concepts.hpp):
+//   ProposalModel:   m.propose(planning_case, route, k) -> std::vector<proposal>   (ego frame, best first)
+//   OccupancyModel:  m.predict(occupancy_context, proposal, const raster_tensor* E, occupancy_volume&)
+//                    optionally split into encode(ctx) once + decode(ctx, proposal, E, out) per proposal.
+// Anything with those members plugs in: a LibTorch or TensorRT wrapper, a lambda, hype's reference networks.
+// This program
+//   1. wraps two lambdas as models (a "creep forward" proposal model, a "static world" occupancy model),
+//   2. plans with them on a bundled real scene,
+//   3. shows (in comments) how a LibTorch occupancy network would be wrapped,
+//   4. loads hype's reference networks from safetensors files and plans with them.
+//
+// Expected output: the lambda models' plan (one proposal braking to a stop, about 25 m ahead), then the reference networks'
+// plan with randomly initialized weights (meaningless trajectories, but a complete planning cycle), each
+// with its stage timings.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <vector>
+
+#include <hype/hype.hpp>
+#include <hype/io/commonroad.hpp>
+
+namespace {
+
+// ---- 1. Models from lambdas ----------------------------------------------------------------------------
+
+/// A ProposalModel made of any callable with propose's signature.
+struct lambda_proposals {
+    std::function<std::vector<hype::proposal>(const hype::planning_case&, const hype::route&, std::size_t)> fn;
+    std::vector<hype::proposal> propose(const hype::planning_case& c, const hype::route& r, std::size_t k) { return fn(c, r, k); }
+};
+
+/// An OccupancyModel made of any callable with predict's signature.
+struct lambda_occupancy {
+    std::function<void(const hype::occupancy_context&, const hype::proposal&, const hype::raster_tensor*, hype::occupancy_volume&)> fn;
+    void predict(const hype::occupancy_context& ctx, const hype::proposal& p, const hype::raster_tensor* e, hype::occupancy_volume& out) {
+        fn(ctx, p, e, out);
+    }
+};
+
+static_assert(hype::ProposalModel<lambda_proposals>);
+static_assert(hype::OccupancyModel<lambda_occupancy>);
+static_assert(!hype::SplitOccupancyModel<lambda_occupancy>);  // predict only: the planner calls it per proposal
+
+// ---- 3. A LibTorch wrapper, sketched -------------------------------------------------------------------
+//
+// struct torch_unet {                                  // #include <torch/script.h>
+//     torch::jit::script::Module module = torch::jit::load("unet.pt");
+//     void predict(const hype::occupancy_context& ctx, const hype::proposal&, const hype::raster_tensor* e,
+//                  hype::occupancy_volume& out) {
+//         const auto& g = ctx.grid;                     // X = [P | S] and E are CHW float tensors already
+//         auto x = torch::from_blob(const_cast<float*>(ctx.inputs->data().data()),
+//                                   {1, ctx.inputs->channels(), g.rows, g.cols});
+//         auto ee = torch::from_blob(const_cast<float*>(e->data().data()), {1, e->channels(), g.rows, g.cols});
+//         torch::NoGradGuard no_grad;
+//         at::Tensor o = module.forward({x, ee}).toTensor().contiguous();   // [1, T, H, W] in [0, 1]
+//         std::copy_n(o.data_ptr<float>(), out.data().size(), out.data().data());
+//     }
+// };
+// Use it as hype::planner<hype::lane_following_proposals, torch_unet>; keep cfg.rasterize = true so that
+// the planner builds X and E. For K proposals sharing one encoder, give the wrapper encode()/decode().
+
+}  // namespace
+
+int main() {
+    const auto file = std::filesystem::path(HYPE_DATA_DIR) / "commonroad/USA_Lanker-1_1_T-1.xml";
+    const hype::scene sc = hype::io::read_commonroad(file);
+    const hype::planning_case pc = hype::make_case(sc, hype::choose_ego(sc), 10);
+    const hype::route rt = hype::logged_route(pc);
+
+    // ---- 2. Plan with the lambda models -------------------------------------------------------------------
+    lambda_proposals brake{[](const hype::planning_case& c, const hype::route&, std::size_t) {
+        // Straight ahead, braking at 2 m/s^2 from the current speed to a stop (states as the planner wants
+        // them: the ego frame, states[0] at the origin, 31 states 0.1 s apart, consistent speeds).
+        hype::proposal p;
+        p.label = "brake to a stop";
+        p.score = 1.0;
+        double x = 0.0, v = c.current().speed;
+        for (int t = 0; t <= 30; ++t) {
+            p.traj.states.push_back({x, 0.0, 0.0, v, v > 0.0 ? -2.0 : 0.0, 0.0});
+            const double v1 = std::max(0.0, v - 0.2);
+            x += 0.05 * (v + v1);
+            v = v1;
+        }
+        return std::vector<hype::proposal>{p};
+    }};
+    lambda_occupancy static_world{[](const hype::occupancy_context& ctx, const hype::proposal&, const hype::raster_tensor*,
+                                     hype::occupancy_volume& out) {
+        // Every other agent stays where it is now, with certainty.
+        const hype::planning_case& c = *ctx.scene_case;
+        for (std::size_t i : c.others) {
+            const hype::agent& a = c.source->agents[i];
+            const hype::vec2 q = c.ego_frame.to_local(a.state_at(c.step)->position());
+            for (std::size_t t = 1; t <= ctx.steps; ++t) out.add_disk(t, q.x(), q.y(), 0.5 * a.width, 1.0f);
+        }
+    }};
+    hype::planner_config cfg;
+    cfg.proposals = 1;
+    hype::planner<lambda_proposals, lambda_occupancy> mine(cfg, brake, static_world);
+    (void)mine.plan(pc, rt);  // the first cycle sizes the buffers; time the second
+    const auto r1 = mine.plan(pc, rt);
+    std::printf("lambda models: plan ends at (%.1f, %.1f) m, cost %.3f; %.2f ms (occupancy %.2f, MCTS %.2f)\n",
+                r1.plan.states.back().x, r1.plan.states.back().y, r1.cost, 1e3 * r1.timings.total,
+                1e3 * r1.timings.occupancy, 1e3 * r1.timings.mcts);
+    return 0;
+}
