@@ -105,5 +105,38 @@ int main() {
     std::printf("lambda models: plan ends at (%.1f, %.1f) m, cost %.3f; %.2f ms (occupancy %.2f, MCTS %.2f)\n",
                 r1.plan.states.back().x, r1.plan.states.back().y, r1.cost, 1e3 * r1.timings.total,
                 1e3 * r1.timings.occupancy, 1e3 * r1.timings.mcts);
+
+    // ---- 4. The reference networks, loaded from safetensors files ----------------------------------------
+    // A trained network arrives as two files exported from PyTorch (tools/nn: the state_dict() with the
+    // configuration as metadata). Having none here, we write untrained ones first, in the CPU real-time
+    // configurations of docs/networks.md: the proposal network with E = 64, and the U-Net running on the
+    // grid max-pooled by 4 with three levels of 16-32-64 channels.
+    const std::filesystem::path dir = std::filesystem::temp_directory_path();
+    const auto proposal_file = dir / "hype_example04_proposal.safetensors";
+    const auto unet_file = dir / "hype_example04_unet.safetensors";
+    {
+        hype::nn::proposal_net_config pn;
+        pn.embed = 64;
+        pn.heads = 4;
+        pn.temporal_layers = 2;
+        pn.global_layers = 1;
+        hype::nn::proposal_net net(pn);
+        net.init_random(42);
+        net.save(proposal_file);
+        hype::nn::unet_config un;
+        un.widths = {16, 32, 64};
+        un.downsample = 4;
+        hype::nn::save_unet(unet_file, un, hype::nn::random_unet_parameters(un, 42));
+    }
+    // From here on it is what a user with trained weights writes: both configurations come from the files.
+    hype::network_planner nets = hype::make_network_planner(proposal_file, unet_file);
+    (void)nets.plan(pc, rt);
+    const auto r2 = nets.plan(pc, rt);
+    std::printf("reference networks (untrained): %zu proposals, plan ends at (%.1f, %.1f) m, cost %.3f; %.1f ms "
+                "(proposal %.1f, rasterization %.1f, occupancy %.1f, MCTS %.1f)\n",
+                r2.candidates.size(), r2.plan.states.back().x, r2.plan.states.back().y, r2.cost, 1e3 * r2.timings.total,
+                1e3 * r2.timings.proposal, 1e3 * r2.timings.rasterization, 1e3 * r2.timings.occupancy, 1e3 * r2.timings.mcts);
+    std::filesystem::remove(proposal_file);
+    std::filesystem::remove(unet_file);
     return 0;
 }

@@ -85,8 +85,8 @@ TEST(Safetensors, MalformedFilesAreClearErrors) {
     auto too_long = file_of(valid_header, data);
     too_long[0] = 0xff;  // the header length points past the end
     EXPECT_TRUE(has(error_of(too_long), "truncated"));
-    auto cut = file_of(valid_header, data);
-    cut.resize(cut.size() - 4);  // the last tensor's bytes are missing
+    const auto whole = file_of(valid_header, data);
+    const std::vector<std::uint8_t> cut(whole.begin(), whole.end() - 4);  // the last tensor's bytes are missing
     EXPECT_TRUE(has(error_of(cut), "outside"));
     EXPECT_TRUE(has(error_of(file_of("{not json", data)), "not valid JSON"));
     EXPECT_TRUE(has(error_of(file_of(R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}} extra)", floats({1, 2}))), "trailing"));

@@ -1,0 +1,576 @@
+#pragma once
+/// \file
+/// The ego-conditioned occupancy U-Net of HYPE ("Ego-Conditioned Occupancy Prediction"), inference only,
+/// on hype::nn layers, with the parameter names of the PyTorch reference tools/nn/unet.py (EgoUNet), so
+/// that its state_dict() saved as safetensors loads as it is.
+///
+/// Tensors (one sample; CHW floats, the layout of hype::raster_tensor; H x W is the grid):
+///   X  [in_channels, H, W]    pose history and static world, X = [P | S] (26 channels by default)
+///   E  [ego_channels, H, W]   the ego proposal, one binary grid per future step (30 by default)
+///   Y  [out_channels, H, W]   occupancy probabilities in [0, 1] of future steps 1 .. out_channels
+///
+/// Architecture (depth D = widths.size(); level l runs at (H / f) / 2^l x (W / f) / 2^l, f = downsample):
+///   X' = max_pool(X, f)
+///   encoder  F_0 = down[0](X'),  F_l = down[l](max_pool(F_{l-1}, 2)),  l = 1 .. D-1
+///   decoder  G_{D-1} = F_{D-1};  G_l = dec[l](cat[up[l](G_{l+1}), F_l, E_l]),  l = D-2 .. 0,
+///            E_l = max_pool(E, f 2^l) (left out of the concatenation when not conditioned)
+///   Y' = sigmoid(head(G_0))   [out_channels, H / f, W / f]
+///   Y  = nearest upsampling of Y' by f: each coarse cell's probability fills its f x f grid cells
+/// down[l], dec[l]: Conv2d 3x3 (padding 1) + ReLU, twice; up[l]: ConvTranspose2d(w_{l+1}, w_l, 2, stride 2);
+/// head: Conv2d(w_0, out_channels, 1). H and W must be multiples of f 2^(D-1) (see size_multiple()).
+///
+/// Parameters (safetensors names = state_dict keys, with l the level; w_l = widths[l]):
+///   down.<l>.0.weight [w_l, c_l, 3, 3], down.<l>.0.bias [w_l]     c_0 = in_channels, c_l = w_{l-1}
+///   down.<l>.2.weight [w_l, w_l, 3, 3], down.<l>.2.bias [w_l]
+///   up.<l>.weight [w_{l+1}, w_l, 2, 2], up.<l>.bias [w_l]          l = 0 .. D-2
+///   dec.<l>.0.weight [w_l, 2 w_l + e, 3, 3], dec.<l>.0.bias [w_l]  e = ego_channels (0 unconditioned);
+///   dec.<l>.2.weight [w_l, w_l, 3, 3], dec.<l>.2.bias [w_l]        input order: up, skip, E
+///   head.weight [out_channels, w_0, 1, 1], head.bias [out_channels]
+///
+/// Split for the planner: encode(X) runs the encoder once per planning cycle and keeps F_0 .. F_{D-1};
+/// decode(E) runs the decoder and the head for one proposal (any number of times per encode).
+/// unet_occupancy wraps it as a hype::SplitOccupancyModel. Nothing allocates after the first
+/// encode / decode of a given grid size: every intermediate tensor is a kept workspace.
+
+#include <algorithm>
+#include <array>
+#include <cstddef>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "hype/core/error.hpp"
+#include "hype/core/grid.hpp"
+#include "hype/core/rng.hpp"
+#include "hype/cost/occupancy_volume.hpp"
+#include "hype/models/concepts.hpp"
+#include "hype/models/nn/layers.hpp"
+#include "hype/models/nn/safetensors.hpp"
+#include "hype/models/nn/tensor.hpp"
+#include "hype/raster/inputs.hpp"
+
+namespace hype::nn {
+
+/// The configuration of an ego_unet (the paper's by default: 26 input, 30 proposal and 30 output
+/// channels, four levels of 16, 32, 64 and 128 channels, conditioned, at the grid's resolution).
+struct unet_config {
+    std::size_t in_channels = 26;   ///< channels of X
+    std::size_t ego_channels = 30;  ///< channels of E (read only when conditioned)
+    std::size_t out_channels = 30;  ///< occupancy maps, future steps 1 .. out_channels
+    std::vector<std::size_t> widths{16, 32, 64, 128};  ///< channels of each level, top (full resolution) first
+    bool conditioned = true;        ///< concatenate E_l in every decoder stage (false: the paper's M1 ablation)
+    std::size_t downsample = 1;     ///< f: the network runs on X and E max-pooled by f (1, 2 or 4)
+
+    [[nodiscard]] std::size_t depth() const noexcept { return widths.size(); }
+    /// Grid rows and columns must be multiples of this: f 2^(depth - 1).
+    [[nodiscard]] std::size_t size_multiple() const noexcept {
+        return depth() == 0 ? downsample : downsample << (depth() - 1);
+    }
+
+    /// Throws hype::invalid_argument unless: 1 <= channels <= 4096, 2 <= depth <= 8, 1 <= widths <= 4096,
+    /// downsample in {1, 2, 4}.
+    void validate() const {
+        auto count = [](std::size_t v, const char* name) {
+            if (v < 1 || v > 4096) throw invalid_argument(std::string("unet_config.") + name + " must be in [1, 4096], got " + std::to_string(v));
+        };
+        count(in_channels, "in_channels");
+        count(ego_channels, "ego_channels");
+        count(out_channels, "out_channels");
+        if (widths.size() < 2 || widths.size() > 8)
+            throw invalid_argument("unet_config.widths must have 2 to 8 levels, got " + std::to_string(widths.size()));
+        for (std::size_t w : widths) count(w, "widths[]");
+        if (downsample != 1 && downsample != 2 && downsample != 4)
+            throw invalid_argument("unet_config.downsample must be 1, 2 or 4, got " + std::to_string(downsample));
+    }
+
+    /// The configuration stored in a weight file's metadata by tools/nn (keys in_channels, ego_channels,
+    /// out_channels, widths "16,32,64,128", conditioned "1"/"0", downsample). Throws hype::parse_error
+    /// naming the file and key if one is missing or malformed.
+    [[nodiscard]] static unet_config from_metadata(const safetensors_file& f) {
+        const auto& md = f.metadata();
+        auto get = [&](const char* key) -> const std::string& {
+            const auto it = md.find(key);
+            if (it == md.end()) throw parse_error(f.name() + ": metadata lacks '" + key + "' (not a U-Net file from tools/nn?)");
+            return it->second;
+        };
+        auto number = [&](const char* key, const std::string& s) {
+            if (s.empty() || s.size() > 6 || s.find_first_not_of("0123456789") != std::string::npos)
+                throw parse_error(f.name() + ": metadata '" + key + "' is not a count: '" + s + "'");
+            return static_cast<std::size_t>(std::stoul(s));
+        };
+        unet_config c;
+        c.in_channels = number("in_channels", get("in_channels"));
+        c.ego_channels = number("ego_channels", get("ego_channels"));
+        c.out_channels = number("out_channels", get("out_channels"));
+        c.downsample = number("downsample", get("downsample"));
+        const std::string& cond = get("conditioned");
+        if (cond != "0" && cond != "1") throw parse_error(f.name() + ": metadata 'conditioned' must be 0 or 1, got '" + cond + "'");
+        c.conditioned = cond == "1";
+        c.widths.clear();
+        const std::string& w = get("widths");
+        std::size_t at = 0;
+        while (at <= w.size()) {
+            const std::size_t comma = std::min(w.find(',', at), w.size());
+            c.widths.push_back(number("widths", w.substr(at, comma - at)));
+            at = comma + 1;
+        }
+        try {
+            c.validate();
+        } catch (const invalid_argument& e) {
+            throw parse_error(f.name() + ": metadata describes an invalid U-Net: " + e.what());
+        }
+        return c;
+    }
+
+    /// The configuration as safetensors metadata, the inverse of from_metadata (the same keys and
+    /// formats as tools/nn/unet.py's EgoUNet.config()).
+    [[nodiscard]] std::map<std::string, std::string> metadata() const {
+        std::string w;
+        for (std::size_t i = 0; i < widths.size(); ++i) {
+            if (i) w += ',';
+            w += std::to_string(widths[i]);
+        }
+        return {{"in_channels", std::to_string(in_channels)}, {"ego_channels", std::to_string(ego_channels)},
+                {"out_channels", std::to_string(out_channels)}, {"widths", w},
+                {"conditioned", conditioned ? "1" : "0"}, {"downsample", std::to_string(downsample)}};
+    }
+
+    friend bool operator==(const unet_config&, const unet_config&) = default;
+};
+
+/// Every parameter of a U-Net of configuration `cfg`: its name (the state_dict key) and shape, in the
+/// order of the state_dict (levels of the encoder, transposed convolutions, decoder levels, head).
+[[nodiscard]] inline std::vector<std::pair<std::string, shape>> unet_parameter_shapes(const unet_config& cfg) {
+    cfg.validate();
+    std::vector<std::pair<std::string, shape>> out;
+    const std::size_t D = cfg.depth(), e = cfg.conditioned ? cfg.ego_channels : 0;
+    auto conv = [&](const std::string& name, std::size_t o, std::size_t i, std::size_t k) {
+        out.emplace_back(name + ".weight", shape{o, i, k, k});
+        out.emplace_back(name + ".bias", shape{o});
+    };
+    for (std::size_t l = 0; l < D; ++l) {
+        const std::size_t w = cfg.widths[l];
+        conv("down." + std::to_string(l) + ".0", w, l == 0 ? cfg.in_channels : cfg.widths[l - 1], 3);
+        conv("down." + std::to_string(l) + ".2", w, w, 3);
+    }
+    for (std::size_t l = 0; l + 1 < D; ++l) {
+        out.emplace_back("up." + std::to_string(l) + ".weight", shape{cfg.widths[l + 1], cfg.widths[l], 2, 2});
+        out.emplace_back("up." + std::to_string(l) + ".bias", shape{cfg.widths[l]});
+    }
+    for (std::size_t l = 0; l + 1 < D; ++l) {
+        const std::size_t w = cfg.widths[l];
+        conv("dec." + std::to_string(l) + ".0", w, 2 * w + e, 3);
+        conv("dec." + std::to_string(l) + ".2", w, w, 3);
+    }
+    conv("head", cfg.out_channels, cfg.widths[0], 1);
+    return out;
+}
+
+/// Untrained parameters of a U-Net of configuration `cfg`, deterministic in `seed` (for examples, tests
+/// and benchmarks): convolution weights He-normal (sd sqrt(2 / fan_in), fan_in = dim 1 x kernel area, as
+/// PyTorch computes it, also for the transposed ones), biases uniform in [-0.1, 0.1].
+[[nodiscard]] inline std::map<std::string, tensor> random_unet_parameters(const unet_config& cfg, std::uint64_t seed) {
+    rng g(seed);
+    std::map<std::string, tensor> out;
+    for (const auto& [name, s] : unet_parameter_shapes(cfg)) {
+        tensor t(s);
+        if (s.rank == 1) {
+            for (float& v : t.values()) v = static_cast<float>(g.uniform(-0.1, 0.1));
+        } else {
+            const double sd = std::sqrt(2.0 / static_cast<double>(s[1] * s[2] * s[3]));
+            for (float& v : t.values()) v = static_cast<float>(sd * g.normal());
+        }
+        out.emplace(name, std::move(t));
+    }
+    return out;
+}
+
+/// Writes U-Net parameters (names as unet_parameter_shapes(cfg), e.g. from random_unet_parameters or a
+/// training run) to a safetensors file with `cfg` as its metadata, which unet_occupancy and
+/// unet_config::from_metadata read back. Throws hype::invalid_argument if a parameter is missing or has
+/// the wrong shape, or the file cannot be written.
+inline void save_unet(const std::filesystem::path& path, const unet_config& cfg, const std::map<std::string, tensor>& params) {
+    std::map<std::string, const tensor*> refs;
+    for (const auto& [name, s] : unet_parameter_shapes(cfg)) {
+        const auto it = params.find(name);
+        if (it == params.end()) throw invalid_argument("save_unet: parameter '" + name + "' is missing");
+        if (!(it->second.dims() == s)) throw invalid_argument("save_unet: parameter '" + name + "' has the wrong shape");
+        refs.emplace(name, &it->second);
+    }
+    if (refs.size() != params.size()) throw invalid_argument("save_unet: parameters that are not part of the U-Net were given");
+    write_safetensors(path, refs, cfg.metadata());
+}
+
+/// The ego-conditioned U-Net (see the file comment for the architecture and the parameter names).
+///
+/// Threading: set_thread_pool() lets every convolution and pooling split its rows between the pool's
+/// threads. The network is not safe for concurrent calls (its workspaces are shared); use one per thread.
+class ego_unet {
+public:
+    /// A network of configuration `cfg` (validated; throws hype::invalid_argument) with unloaded weights.
+    explicit ego_unet(unet_config cfg) : cfg_(std::move(cfg)) {
+        cfg_.validate();
+        const std::size_t D = cfg_.depth(), e = cfg_.conditioned ? cfg_.ego_channels : 0;
+        levels_.resize(D);
+        for (std::size_t l = 0; l < D; ++l) {
+            level& L = levels_[l];
+            const std::size_t w = cfg_.widths[l];
+            L.down0 = conv2d(l == 0 ? cfg_.in_channels : cfg_.widths[l - 1], w);
+            L.down1 = conv2d(w, w);
+            if (l + 1 < D) {
+                L.up = conv_transpose2d(cfg_.widths[l + 1], w);
+                L.dec0 = conv2d(2 * w + e, w);
+                L.dec1 = conv2d(w, w);
+            }
+        }
+        head_ = conv2d(cfg_.widths[0], cfg_.out_channels, 1, 1, 0);
+    }
+
+    [[nodiscard]] const unet_config& config() const noexcept { return cfg_; }
+    [[nodiscard]] bool loaded() const noexcept { return loaded_; }
+
+    /// Loads every parameter "<prefix><name>" (names in the file comment) from `f`, checking presence,
+    /// shape and dtype (a float type), and that every tensor of the file whose name starts with `prefix`
+    /// belongs to the architecture. Throws hype::parse_error naming the tensor otherwise (the network
+    /// then stays unloaded).
+    void load(const safetensors_file& f, const std::string& prefix = "") {
+        loaded_ = false;
+        std::set<std::string> names;
+        auto conv = [&](conv2d& c, const std::string& name) {
+            c.load(f, prefix + name + ".");
+            names.insert(prefix + name + ".weight");
+            names.insert(prefix + name + ".bias");
+        };
+        for (std::size_t l = 0; l < levels_.size(); ++l) {
+            level& L = levels_[l];
+            const std::string s = std::to_string(l);
+            conv(L.down0, "down." + s + ".0");
+            conv(L.down1, "down." + s + ".2");
+            if (l + 1 < levels_.size()) {
+                L.up.load(f, prefix + "up." + s + ".");
+                names.insert(prefix + "up." + s + ".weight");
+                names.insert(prefix + "up." + s + ".bias");
+                conv(L.dec0, "dec." + s + ".0");
+                conv(L.dec1, "dec." + s + ".2");
+            }
+        }
+        conv(head_, "head");
+        for (const auto& [name, entry] : f.entries())
+            if (name.compare(0, prefix.size(), prefix) == 0 && !names.count(name))
+                throw parse_error(f.name() + ": unexpected tensor '" + name + "' (not part of the U-Net " +
+                                  describe() + ")");
+        loaded_ = true;
+    }
+
+    /// Kernel of every convolution (see hype::nn::conv_simd; automatic by default).
+    void set_simd(conv_simd s) {
+        if (!conv_simd_supported(s)) throw invalid_argument("ego_unet: the SIMD kernel is not supported by this build or CPU");
+        for (level& L : levels_) {
+            L.down0.simd = L.down1.simd = L.dec0.simd = L.dec1.simd = s;
+            L.up.simd = s;
+        }
+        head_.simd = s;
+    }
+    /// Threads for the convolutions and poolings (null: the calling thread only). Not owned.
+    void set_thread_pool(thread_pool* pool) noexcept { pool_ = pool; }
+    [[nodiscard]] thread_pool* pool() const noexcept { return pool_; }
+
+    /// Runs the encoder on X [in_channels, H, W] (CHW floats at the grid's resolution). Throws
+    /// hype::invalid_argument if the weights are not loaded or H, W are not positive multiples of
+    /// config().size_multiple().
+    void encode(const float* x, std::size_t H, std::size_t W) {
+        if (!loaded_) throw invalid_argument("ego_unet: encode before load");
+        if (!x) throw invalid_argument("ego_unet: X is null");
+        check_size(H, W);
+        encoded_ = false;
+        const std::size_t f = cfg_.downsample;
+        H_ = H;
+        W_ = W;
+        const float* in = x;
+        if (f > 1) {
+            xin_.resize({cfg_.in_channels, H / f, W / f});
+            max_pool2d(x, cfg_.in_channels, H, W, f, xin_.data(), pool_);
+            in = xin_.data();
+        }
+        std::size_t h = H / f, w = W / f;
+        for (std::size_t l = 0; l < levels_.size(); ++l) {
+            level& L = levels_[l];
+            if (l > 0) {
+                const tensor& prev = levels_[l - 1].feat;
+                max_pool2d(prev, 2, L.pooled, pool_);
+                in = L.pooled.data();
+                h /= 2;
+                w /= 2;
+            }
+            const conv_part p0{in, L.down0.in};
+            L.down0.forward(std::span<const conv_part>(&p0, 1), h, w, L.mid, pool_, conv_activation::relu);
+            const conv_part p1{L.mid.data(), L.down1.in};
+            L.down1.forward(std::span<const conv_part>(&p1, 1), h, w, L.feat, pool_, conv_activation::relu);
+        }
+        encoded_ = true;
+    }
+    /// encode() of a raster tensor (config().in_channels channels).
+    void encode(const raster_tensor& x) {
+        if (x.channels() != static_cast<int>(cfg_.in_channels))
+            throw invalid_argument("ego_unet: X has " + std::to_string(x.channels()) + " channels, the network expects " +
+                                   std::to_string(cfg_.in_channels));
+        encode(x.data().data(), static_cast<std::size_t>(x.rows()), static_cast<std::size_t>(x.cols()));
+    }
+
+    /// Runs the decoder and the head for the ego proposal E [ego_channels, H, W] (at the grid's
+    /// resolution, the H x W of the last encode; ignored, and may be null, when not conditioned).
+    /// Returns the probabilities at the network's resolution, [out_channels, H / f, W / f], valid until
+    /// the next call. Throws hype::invalid_argument before encode() or for a null E when conditioned.
+    const tensor& decode(const float* e) {
+        if (!encoded_) throw invalid_argument("ego_unet: decode before encode");
+        if (cfg_.conditioned && !e) throw invalid_argument("ego_unet: the conditioned network needs the ego proposal E");
+        const std::size_t D = levels_.size(), f = cfg_.downsample, ec = cfg_.ego_channels;
+        // E_l for every level that reads it (E_0 is E itself when f = 1).
+        const float* e_level = e;
+        if (cfg_.conditioned) {
+            if (f > 1) {
+                levels_[0].epool.resize({ec, H_ / f, W_ / f});
+                max_pool2d(e, ec, H_, W_, f, levels_[0].epool.data(), pool_);
+                e_level = levels_[0].epool.data();
+            }
+            for (std::size_t l = 1; l + 1 < D; ++l) {
+                const tensor* prev = &levels_[l - 1].epool;
+                if (l == 1 && f == 1) {
+                    levels_[1].epool.resize({ec, H_ / 2, W_ / 2});
+                    max_pool2d(e, ec, H_, W_, 2, levels_[1].epool.data(), pool_);
+                } else {
+                    max_pool2d(*prev, 2, levels_[l].epool, pool_);
+                }
+            }
+        }
+        const tensor* g = &levels_[D - 1].feat;
+        for (std::size_t l = D - 1; l-- > 0;) {
+            level& L = levels_[l];
+            const std::size_t h = (H_ / f) >> l, w = (W_ / f) >> l;
+            L.up.forward(*g, L.upsampled, pool_);
+            std::array<conv_part, 3> parts{conv_part{L.upsampled.data(), L.up.out}, conv_part{L.feat.data(), L.feat.dim(0)},
+                                           conv_part{nullptr, 0}};
+            std::size_t n = 2;
+            if (cfg_.conditioned) parts[n++] = conv_part{l == 0 ? e_level : L.epool.data(), ec};
+            L.dec0.forward(std::span<const conv_part>(parts.data(), n), h, w, L.mid, pool_, conv_activation::relu);
+            const conv_part p1{L.mid.data(), L.dec1.in};
+            L.dec1.forward(std::span<const conv_part>(&p1, 1), h, w, L.dec, pool_, conv_activation::relu);
+            g = &L.dec;
+        }
+        const conv_part ph{g->data(), head_.in};
+        head_.forward(std::span<const conv_part>(&ph, 1), g->dim(1), g->dim(2), prob_, pool_, conv_activation::sigmoid);
+        return prob_;
+    }
+    /// decode() of a raster tensor (config().ego_channels channels on the encoded grid size).
+    const tensor& decode(const raster_tensor& e) {
+        if (e.channels() != static_cast<int>(cfg_.ego_channels) || static_cast<std::size_t>(e.rows()) != H_ ||
+            static_cast<std::size_t>(e.cols()) != W_)
+            throw invalid_argument("ego_unet: E is " + std::to_string(e.channels()) + " x " + std::to_string(e.rows()) + " x " +
+                                   std::to_string(e.cols()) + ", the network expects " + std::to_string(cfg_.ego_channels) +
+                                   " x " + std::to_string(H_) + " x " + std::to_string(W_));
+        return decode(e.data().data());
+    }
+
+    /// decode() upsampled to the grid: y [out_channels, H, W] (nearest: each coarse cell fills f x f cells).
+    void decode(const float* e, tensor& y) {
+        const tensor& p = decode(e);
+        const std::size_t f = cfg_.downsample, h = H_ / f, w = W_ / f;
+        y.resize({cfg_.out_channels, H_, W_});
+        for (std::size_t c = 0; c < cfg_.out_channels; ++c)
+            for (std::size_t r = 0; r < H_; ++r) upsample_row(p.data() + (c * h + r / f) * w, w, f, y.data() + (c * H_ + r) * W_);
+    }
+
+    /// encode(x) then decode(e, y): one full forward, y [out_channels, H, W].
+    void forward(const float* x, const float* e, std::size_t H, std::size_t W, tensor& y) {
+        encode(x, H, W);
+        decode(e, y);
+    }
+
+    /// H and W of the last encode (0 before).
+    [[nodiscard]] std::size_t rows() const noexcept { return encoded_ ? H_ : 0; }
+    [[nodiscard]] std::size_t cols() const noexcept { return encoded_ ? W_ : 0; }
+    /// Encoder features F_l [widths[l], (H / f) / 2^l, (W / f) / 2^l] of the last encode.
+    [[nodiscard]] const tensor& features(std::size_t l) const { return levels_.at(l).feat; }
+
+    /// Writes one row of a coarse map upsampled by f (nearest): dst[c] = src[c / f], c < w f.
+    static void upsample_row(const float* src, std::size_t w, std::size_t f, float* dst) noexcept {
+        if (f == 1) {
+            std::copy(src, src + w, dst);
+            return;
+        }
+        for (std::size_t j = 0; j < w; ++j, dst += f) std::fill(dst, dst + f, src[j]);
+    }
+
+    /// The number of parameters (weights and biases).
+    [[nodiscard]] std::size_t parameter_count() const noexcept {
+        std::size_t n = 0;
+        auto conv = [&](const conv2d& c) { n += c.out * c.in * c.kernel * c.kernel + c.out; };
+        for (std::size_t l = 0; l < levels_.size(); ++l) {
+            conv(levels_[l].down0);
+            conv(levels_[l].down1);
+            if (l + 1 < levels_.size()) {
+                n += levels_[l].up.in * levels_[l].up.out * 4 + levels_[l].up.out;
+                conv(levels_[l].dec0);
+                conv(levels_[l].dec1);
+            }
+        }
+        conv(head_);
+        return n;
+    }
+
+private:
+    struct level {
+        conv2d down0, down1, dec0, dec1;
+        conv_transpose2d up;
+        tensor pooled;     // encoder input of the level (l >= 1)
+        tensor mid;        // after the first convolution of a double convolution
+        tensor feat;       // F_l
+        tensor epool;      // E_l (when pooled)
+        tensor upsampled;  // up[l](G_{l+1})
+        tensor dec;        // G_l
+    };
+
+    [[nodiscard]] std::string describe() const {
+        // Appended piece by piece: GCC 12 warns falsely (-Wrestrict) on some chained string concatenations.
+        std::string s = "in ";
+        s.append(std::to_string(cfg_.in_channels)).append(", widths");
+        for (std::size_t w : cfg_.widths) s.append(" ").append(std::to_string(w));
+        s.append(", out ").append(std::to_string(cfg_.out_channels));
+        if (cfg_.conditioned)
+            s.append(", conditioned on ").append(std::to_string(cfg_.ego_channels));
+        else
+            s.append(", unconditioned");
+        return s;
+    }
+    void check_size(std::size_t H, std::size_t W) const {
+        const std::size_t m = cfg_.size_multiple();
+        if (H == 0 || W == 0 || H % m != 0 || W % m != 0)
+            throw invalid_argument("ego_unet: the grid is " + std::to_string(H) + " x " + std::to_string(W) +
+                                   "; rows and columns must be positive multiples of " + std::to_string(m) +
+                                   " (downsample x 2^(depth - 1))");
+    }
+
+    unet_config cfg_;
+    std::vector<level> levels_;
+    conv2d head_;
+    thread_pool* pool_ = nullptr;
+    tensor xin_, prob_;
+    std::size_t H_ = 0, W_ = 0;
+    bool loaded_ = false, encoded_ = false;
+};
+
+}  // namespace hype::nn
+
+namespace hype {
+
+/// The ego-conditioned U-Net as hype's occupancy model (a SplitOccupancyModel): encode() reads the
+/// raster inputs X of the context (ctx.inputs, built by the planner when planner_config::rasterize is
+/// on) once per cycle; decode() reads the proposal's raster E and writes the network's probabilities
+/// for future steps 1 .. ctx.steps (channel t - 1 for step t) into the occupancy volume at the grid's
+/// resolution (nearest upsampling when the network runs downsampled). The volume is reset to ctx.grid
+/// and ctx.steps if it does not have them; every cell of those steps is written (through row(), so
+/// clear() stays exact).
+///
+/// Errors (hype::invalid_argument): X or E missing (rasterize off), with a channel count other than the
+/// network's, or on another grid than ctx.grid; a grid whose size is not a multiple of
+/// config().size_multiple(); ctx.steps above the network's out_channels; decode before encode.
+class unet_occupancy {
+public:
+    /// A model of configuration `cfg` with the weights of `weights` (see nn::ego_unet::load), running
+    /// on `threads` threads (an owned pool; 1: the calling thread).
+    unet_occupancy(const nn::unet_config& cfg, const nn::safetensors_file& weights, unsigned threads = 1)
+        : net_(cfg), pool_(threads > 1 ? std::make_unique<nn::thread_pool>(threads) : nullptr) {
+        net_.load(weights);
+        net_.set_thread_pool(pool_.get());
+    }
+    /// The same with the configuration read from the file's metadata (nn::unet_config::from_metadata).
+    explicit unet_occupancy(const nn::safetensors_file& weights, unsigned threads = 1)
+        : unet_occupancy(nn::unet_config::from_metadata(weights), weights, threads) {}
+    /// The same from a weight file on disk.
+    explicit unet_occupancy(const std::filesystem::path& weights, unsigned threads = 1)
+        : unet_occupancy(nn::safetensors_file::read(weights), threads) {}
+
+    [[nodiscard]] const nn::unet_config& config() const noexcept { return net_.config(); }
+    [[nodiscard]] nn::ego_unet& network() noexcept { return net_; }
+    [[nodiscard]] unsigned threads() const noexcept { return pool_ ? pool_->size() : 1; }
+
+    /// Proposal-independent part: the encoder on X = ctx.inputs.
+    void encode(const occupancy_context& ctx) {
+        if (!ctx.inputs || ctx.inputs->empty())
+            throw invalid_argument("unet_occupancy: the context has no raster inputs X (turn planner_config::rasterize on)");
+        check_raster(*ctx.inputs, config().in_channels, ctx.grid, "X");
+        net_.encode(*ctx.inputs);
+        grid_ = ctx.grid;
+    }
+
+    /// Per-proposal part: the decoder on the proposal's E, written into `out`.
+    void decode(const occupancy_context& ctx, const proposal& /*p*/, const raster_tensor* e, occupancy_volume& out) {
+        if (net_.rows() == 0) throw invalid_argument("unet_occupancy: decode before encode");
+        if (!(ctx.grid == grid_)) throw invalid_argument("unet_occupancy: the context's grid differs from the encoded one");
+        if (ctx.steps > config().out_channels)
+            throw invalid_argument("unet_occupancy: " + std::to_string(ctx.steps) + " steps asked, the network predicts " +
+                                   std::to_string(config().out_channels));
+        const float* ep = nullptr;
+        if (config().conditioned) {
+            if (!e || e->empty())
+                throw invalid_argument("unet_occupancy: the conditioned network needs the proposal raster E (turn planner_config::rasterize on)");
+            check_raster(*e, config().ego_channels, ctx.grid, "E");
+            ep = e->data().data();
+        }
+        const nn::tensor& p = net_.decode(ep);
+        if (out.grid() != ctx.grid || out.steps() != ctx.steps) out.reset(ctx.grid, ctx.steps);
+        const std::size_t f = config().downsample, h = p.dim(1), w = p.dim(2), rows = h * f, cols = w * f;
+        write_job job{&p, &out, f, h, w, rows, cols};
+        const write_job* jp = &job;
+        auto write = [jp](std::size_t q0, std::size_t q1) {  // flattened (step index, grid row)
+            const write_job& j = *jp;
+            for (std::size_t q = q0; q < q1; ++q) {
+                const std::size_t t = q / j.rows, r = q % j.rows;
+                float* dst = j.out->row(t + 1, static_cast<int>(r), 0, static_cast<int>(j.cols));
+                nn::ego_unet::upsample_row(j.p->data() + (t * j.h + r / j.f) * j.w, j.w, j.f, dst);
+            }
+        };
+        const std::size_t n = ctx.steps * rows;
+        if (pool_ && n > 1)
+            pool_->parallel_for(n, write);
+        else
+            write(0, n);
+    }
+
+    /// OccupancyModel: encode then decode.
+    void predict(const occupancy_context& ctx, const proposal& p, const raster_tensor* e, occupancy_volume& out) {
+        encode(ctx);
+        decode(ctx, p, e, out);
+    }
+
+private:
+    struct write_job {
+        const nn::tensor* p;
+        occupancy_volume* out;
+        std::size_t f, h, w, rows, cols;
+    };
+    static void check_raster(const raster_tensor& t, std::size_t channels, const grid_spec& grid, const char* what) {
+        if (t.channels() != static_cast<int>(channels))
+            throw invalid_argument(std::string("unet_occupancy: ") + what + " has " + std::to_string(t.channels()) +
+                                   " channels, the network expects " + std::to_string(channels));
+        if (!(t.grid() == grid))
+            throw invalid_argument(std::string("unet_occupancy: ") + what + " is on a " + std::to_string(t.rows()) + " x " +
+                                   std::to_string(t.cols()) + " grid other than the context's " + std::to_string(grid.rows) +
+                                   " x " + std::to_string(grid.cols));
+    }
+
+    nn::ego_unet net_;
+    std::unique_ptr<nn::thread_pool> pool_;
+    grid_spec grid_{};
+};
+
+static_assert(OccupancyModel<unet_occupancy>);
+static_assert(SplitOccupancyModel<unet_occupancy>);
+
+}  // namespace hype

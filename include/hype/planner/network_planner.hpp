@@ -1,0 +1,79 @@
+#pragma once
+/// \file
+/// The HYPE planner with hype's two reference networks as its plug-ins: the route-conditioned proposal
+/// network (hype::proposal_net_model) proposes the K trajectories and the ego-conditioned U-Net
+/// (hype::unet_occupancy) predicts the occupancy for each, one encoder pass shared by the K decoders.
+///
+///     auto p = hype::make_network_planner("proposal.safetensors", "unet.safetensors");
+///     hype::plan_result r = p.plan(planning_case, route);
+///
+/// Both files carry their network's configuration in the safetensors metadata (as written by tools/nn,
+/// hype::nn::proposal_net::save and hype::nn::save_unet), so the architecture needs no other input.
+/// The planner's configuration must agree with the networks: K proposals at most the proposal network's
+/// modes, the raster layout's channels those of the U-Net, the search horizon at most the U-Net's
+/// output steps; make_network_planner checks this and throws hype::invalid_argument naming the mismatch.
+
+#include <filesystem>
+#include <string>
+#include <utility>
+
+#include "hype/core/error.hpp"
+#include "hype/cost/grid_cost.hpp"
+#include "hype/models/nn/proposal_net.hpp"
+#include "hype/models/nn/unet.hpp"
+#include "hype/planner/planner.hpp"
+
+namespace hype {
+
+/// The planner over the reference networks (the fast grid cost).
+using network_planner = planner<proposal_net_model, unet_occupancy, fast_grid_cost>;
+
+/// Threads of each network's forward pass (the planner's own searches use planner_config::threads).
+struct network_threads {
+    unsigned proposal = 1;
+    unsigned occupancy = 1;
+};
+
+/// Checks that `cfg` can drive networks of these configurations; throws hype::invalid_argument naming
+/// the first mismatch.
+inline void check_network_config(const planner_config& cfg, const nn::proposal_net_config& pn, const nn::unet_config& un) {
+    if (cfg.proposals > pn.modes)
+        throw invalid_argument("network planner: " + std::to_string(cfg.proposals) + " proposals asked, the proposal network has " +
+                               std::to_string(pn.modes) + " modes");
+    if (pn.future_steps < cfg.search.horizon)
+        throw invalid_argument("network planner: the proposal network predicts " + std::to_string(pn.future_steps) +
+                               " steps, the search horizon is " + std::to_string(cfg.search.horizon));
+    if (!cfg.rasterize) throw invalid_argument("network planner: the U-Net needs the raster inputs (planner_config::rasterize)");
+    if (static_cast<std::size_t>(cfg.layout.input_channels()) != un.in_channels)
+        throw invalid_argument("network planner: the raster layout has " + std::to_string(cfg.layout.input_channels()) +
+                               " input channels, the U-Net expects " + std::to_string(un.in_channels));
+    if (un.conditioned && static_cast<std::size_t>(cfg.layout.proposal_channels()) != un.ego_channels)
+        throw invalid_argument("network planner: the raster layout has " + std::to_string(cfg.layout.proposal_channels()) +
+                               " proposal channels, the U-Net expects " + std::to_string(un.ego_channels));
+    if (un.out_channels < cfg.search.horizon)
+        throw invalid_argument("network planner: the U-Net predicts " + std::to_string(un.out_channels) +
+                               " steps, the search horizon is " + std::to_string(cfg.search.horizon));
+    const std::size_t m = un.size_multiple();
+    if (static_cast<std::size_t>(cfg.layout.grid.rows) % m != 0 || static_cast<std::size_t>(cfg.layout.grid.cols) % m != 0)
+        throw invalid_argument("network planner: the grid is " + std::to_string(cfg.layout.grid.rows) + " x " +
+                               std::to_string(cfg.layout.grid.cols) + "; the U-Net needs multiples of " + std::to_string(m));
+}
+
+/// A planner whose proposal network and U-Net are read from safetensors files (configurations from
+/// their metadata). Throws hype::parse_error for unreadable or mismatched weight files and
+/// hype::invalid_argument when `cfg` does not fit the networks (see check_network_config).
+[[nodiscard]] inline network_planner make_network_planner(const std::filesystem::path& proposal_weights,
+                                                          const std::filesystem::path& unet_weights, planner_config cfg = {},
+                                                          proposal_net_model_params proposal_params = {},
+                                                          network_threads threads = {}) {
+    nn::proposal_net net = nn::proposal_net::from_file(proposal_weights);
+    const nn::safetensors_file uf = nn::safetensors_file::read(unet_weights);
+    const nn::unet_config ucfg = nn::unet_config::from_metadata(uf);
+    check_network_config(cfg, net.config(), ucfg);
+    proposal_params.threads = threads.proposal;
+    proposal_params.dt = cfg.search.dt;
+    return network_planner(std::move(cfg), proposal_net_model(std::move(net), proposal_params),
+                           unet_occupancy(ucfg, uf, threads.occupancy));
+}
+
+}  // namespace hype
