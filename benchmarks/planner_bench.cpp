@@ -7,6 +7,11 @@
 //   BM_PlanningCycle/k3_fast_unconditioned   occupancy not conditioned on the proposal
 //   BM_PlanningCycle/k1_fast_conditioned     one proposal
 //   BM_PlanningCycle/k3_fast_conditioned_2threads   the three searches on two threads (not one core)
+//   BM_PlanningCycle/networks_realtime       the reference networks as plug-ins (untrained weights read
+//                                            from files), the CPU real-time configurations of
+//                                            docs/networks.md: proposal net E = 64, U-Net 16-32-64 at 1 m
+//   BM_PlanningCycle/networks_realtime_2threads   the same, each network on two threads (wall clock)
+//   BM_PlanningCycle/networks_paper          the paper's configurations: E = 128, U-Net 16-32-64-128 at 0.25 m
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
@@ -15,23 +20,19 @@
 #include <hype/io/commonroad.hpp>
 
 #include "urban_case.hpp"
+#include <hype/planner/network_planner.hpp>
 #include <hype/planner/planner.hpp>
 
 namespace {
 
 using hype_bench::urban;
 
-template <class Cost>
-void BM_PlanningCycle(benchmark::State& state, std::size_t k, bool conditioned, unsigned threads) {
+// Plans the urban case once (sizing the buffers, building the footprint table), then once per iteration;
+// counters: the mean time of each stage in ms, the plan's cost, the number of other agents.
+template <class Planner>
+void run_cycles(benchmark::State& state, Planner& planner) {
     const auto& u = urban();
-    hype::planner_config cfg;
-    cfg.proposals = k;
-    cfg.threads = threads;
-    hype::constant_velocity_params cv;
-    cv.ego_conditioned = conditioned;
-    hype::planner<hype::lane_following_proposals, hype::constant_velocity_occupancy, Cost> planner(
-        cfg, hype::lane_following_proposals{}, hype::constant_velocity_occupancy(cv));
-    (void)planner.plan(u.pc, u.rt);  // sizes the buffers and builds the footprint table
+    (void)planner.plan(u.pc, u.rt);
     hype::stage_timings sum;
     double cost = 0.0;
     for (auto _ : state) {
@@ -53,16 +54,63 @@ void BM_PlanningCycle(benchmark::State& state, std::size_t k, bool conditioned, 
     state.SetLabel(u.sc.id);
 }
 
+template <class Cost>
+void BM_PlanningCycle(benchmark::State& state, std::size_t k, bool conditioned, unsigned threads) {
+    hype::planner_config cfg;
+    cfg.proposals = k;
+    cfg.threads = threads;
+    hype::constant_velocity_params cv;
+    cv.ego_conditioned = conditioned;
+    hype::planner<hype::lane_following_proposals, hype::constant_velocity_occupancy, Cost> planner(
+        cfg, hype::lane_following_proposals{}, hype::constant_velocity_occupancy(cv));
+    run_cycles(state, planner);
+}
+
+// The reference networks with untrained weights (the timing does not depend on the values), written to
+// files and read back through make_network_planner.
+void BM_NetworkCycle(benchmark::State& state, bool realtime, unsigned threads) {
+    hype::nn::proposal_net_config pn;
+    hype::nn::unet_config un;
+    if (realtime) {
+        pn.embed = 64;
+        pn.heads = 4;
+        pn.temporal_layers = 2;
+        pn.global_layers = 1;
+        un.widths = {16, 32, 64};
+        un.downsample = 4;
+    }
+    const auto dir = std::filesystem::temp_directory_path();
+    const auto pf = dir / "hype_bench_cycle_proposal.safetensors", uf = dir / "hype_bench_cycle_unet.safetensors";
+    {
+        hype::nn::proposal_net net(pn);
+        net.init_random(42);
+        net.save(pf);
+        hype::nn::save_unet(uf, un, hype::nn::random_unet_parameters(un, 42));
+    }
+    hype::network_planner planner = hype::make_network_planner(pf, uf, {}, {}, {threads, threads});
+    std::filesystem::remove(pf);
+    std::filesystem::remove(uf);
+    run_cycles(state, planner);
+}
+
 void k3_fast_conditioned(benchmark::State& s) { BM_PlanningCycle<hype::fast_grid_cost>(s, 3, true, 1); }
 void k3_exact_conditioned(benchmark::State& s) { BM_PlanningCycle<hype::exact_grid_cost>(s, 3, true, 1); }
 void k3_fast_unconditioned(benchmark::State& s) { BM_PlanningCycle<hype::fast_grid_cost>(s, 3, false, 1); }
 void k1_fast_conditioned(benchmark::State& s) { BM_PlanningCycle<hype::fast_grid_cost>(s, 1, true, 1); }
 void k3_fast_conditioned_2threads(benchmark::State& s) { BM_PlanningCycle<hype::fast_grid_cost>(s, 3, true, 2); }
 
+void networks_realtime(benchmark::State& s) { BM_NetworkCycle(s, true, 1); }
+void networks_realtime_2threads(benchmark::State& s) { BM_NetworkCycle(s, true, 2); }
+void networks_paper(benchmark::State& s) { BM_NetworkCycle(s, false, 1); }
+
 BENCHMARK(k3_fast_conditioned)->Name("BM_PlanningCycle/k3_fast_conditioned")->Unit(benchmark::kMillisecond);
 BENCHMARK(k3_exact_conditioned)->Name("BM_PlanningCycle/k3_exact_conditioned")->Unit(benchmark::kMillisecond);
 BENCHMARK(k3_fast_unconditioned)->Name("BM_PlanningCycle/k3_fast_unconditioned")->Unit(benchmark::kMillisecond);
 BENCHMARK(k1_fast_conditioned)->Name("BM_PlanningCycle/k1_fast_conditioned")->Unit(benchmark::kMillisecond);
 BENCHMARK(k3_fast_conditioned_2threads)->Name("BM_PlanningCycle/k3_fast_conditioned_2threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+
+BENCHMARK(networks_realtime)->Name("BM_PlanningCycle/networks_realtime")->Unit(benchmark::kMillisecond);
+BENCHMARK(networks_realtime_2threads)->Name("BM_PlanningCycle/networks_realtime_2threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(networks_paper)->Name("BM_PlanningCycle/networks_paper")->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -50,6 +50,10 @@ if(TARGET hype::io)
   target_link_libraries(hype_header_check PRIVATE hype::io)
 endif()
 hype_target_defaults(hype_header_check)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  # A compile-only check: no code generation worth optimizing (the tests compile every header optimized).
+  target_compile_options(hype_header_check PRIVATE -O0)
+endif()
 endif()
 
 # A tiny consumer project, built through add_subdirectory and through find_package on a staged install.
