@@ -35,7 +35,8 @@ struct weight_files {
     fs::path proposal, unet;
     weight_files() {
         const fs::path dir = fs::temp_directory_path();
-        const std::string tag = std::to_string(reinterpret_cast<std::uintptr_t>(this));
+        // One pair of files per test: ctest runs the tests of this executable as parallel processes.
+        const std::string tag = ::testing::UnitTest::GetInstance()->current_test_info()->name();
         proposal = dir / ("hype_networks_test_p" + tag + ".safetensors");
         unet = dir / ("hype_networks_test_u" + tag + ".safetensors");
         hype::nn::proposal_net net(small_proposal_config());
