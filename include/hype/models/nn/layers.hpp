@@ -376,7 +376,11 @@ void conv_block_portable(const conv_block_args& a) {
         for (std::size_t o = 0; o < OB; ++o)
             for (std::size_t v = 0; v < NV; ++v) acc[o][v] = ei::pmax(acc[o][v], zero);
     }
-    for (std::size_t o = 0; o < a.no; ++o) {
+    // Constant indices into acc (OB is a constant, the break is the tail) keep it in registers: an
+    // index bounded by a run-time count makes some compilers (Clang) spill the accumulators to memory.
+#pragma GCC unroll 8
+    for (std::size_t o = 0; o < OB; ++o) {
+        if (o >= a.no) break;
         float* y = a.y + o * a.ps;
         if (a.nx == NV * PS) {
             for (std::size_t v = 0; v < NV; ++v) ei::pstoreu(y + v * PS, acc[o][v]);
@@ -442,7 +446,11 @@ __attribute__((target("avx512f"))) void conv_block_avx512(const conv_block_args&
 #pragma GCC unroll 4
             for (std::size_t v = 0; v < NV; ++v) acc[o][v] = _mm512_maskz_max_ps(static_cast<__mmask16>(0xffffu), acc[o][v], zero);  // (maskz: GCC 12 warns on max_ps)
     }
-    for (std::size_t o = 0; o < a.no; ++o) {
+    // Constant indices into acc (OB is a constant, the break is the tail) keep it in registers: an
+    // index bounded by a run-time count makes some compilers (Clang) spill the accumulators to memory.
+#pragma GCC unroll 8
+    for (std::size_t o = 0; o < OB; ++o) {
+        if (o >= a.no) break;
         float* y = a.y + o * a.ps;
 #pragma GCC unroll 4
         for (std::size_t v = 0; v < NV; ++v) {
@@ -489,7 +497,11 @@ __attribute__((target("avx2,fma"))) void conv_block_avx2(const conv_block_args& 
 #pragma GCC unroll 4
             for (std::size_t v = 0; v < NV; ++v) acc[o][v] = _mm256_max_ps(acc[o][v], zero);
     }
-    for (std::size_t o = 0; o < a.no; ++o) {
+    // Constant indices into acc (OB is a constant, the break is the tail) keep it in registers: an
+    // index bounded by a run-time count makes some compilers (Clang) spill the accumulators to memory.
+#pragma GCC unroll 8
+    for (std::size_t o = 0; o < OB; ++o) {
+        if (o >= a.no) break;
         float* y = a.y + o * a.ps;
         if (a.nx == NV * PS) {
 #pragma GCC unroll 4
