@@ -10,6 +10,8 @@
 #include <hype/models/constant_velocity.hpp>
 #include <hype/models/lane_following.hpp>
 
+#include "../support/proposals.hpp"
+
 namespace {
 
 std::vector<std::filesystem::path> bundled() {
@@ -26,15 +28,7 @@ TEST(RealScenes, LaneFollowingProposalsStartAtTheEgoAndStayOnTheRoad) {
                 const auto pc = hype::make_case(sc, ego, step);
                 const auto props = model.propose(pc, hype::logged_route(pc), 3);
                 ASSERT_EQ(props.size(), 3u) << file;
-                double total = 0.0;
-                for (const auto& p : props) {
-                    total += p.score;
-                    ASSERT_EQ(p.traj.states.size(), 31u);
-                    EXPECT_EQ(p.traj.states[0].x, 0.0);
-                    EXPECT_EQ(p.traj.states[0].y, 0.0);
-                    for (const auto& s : p.traj.states) ASSERT_TRUE(s.is_finite());
-                }
-                EXPECT_NEAR(total, 1.0, 1e-9);
+                ASSERT_NO_FATAL_FAILURE(hype_test::expect_ego_frame_proposals(props)) << file;
                 // The best proposal follows lane centerlines: at most a few of its points leave the
                 // drivable area (lane polygons of real maps have gaps at junctions).
                 int off = 0;

@@ -15,6 +15,8 @@
 
 #include <hype/models/nn/proposal_net.hpp>
 
+#include "../support/proposals.hpp"
+
 #if __has_include(<hype/io/commonroad.hpp>) && __has_include(<pugixml.hpp>)
 #include <hype/io/commonroad.hpp>
 #define HYPE_PROPOSAL_TEST_IO 1
@@ -338,17 +340,11 @@ TEST(NnProposalNet, AdapterOnARealSceneReturnsKProposalsFromTheOrigin) {
         for (std::size_t k = 1; k <= 3; ++k) {
             const auto props = model.propose(pc, rt, k);
             ASSERT_EQ(props.size(), k);
-            double total = 0.0;
+            ASSERT_NO_FATAL_FAILURE(hype_test::expect_ego_frame_proposals(props));
             for (const auto& pr : props) {
-                total += pr.score;
-                ASSERT_EQ(pr.traj.states.size(), 31u);
-                EXPECT_EQ(pr.traj.states[0].x, 0.0);
-                EXPECT_EQ(pr.traj.states[0].y, 0.0);
                 EXPECT_EQ(pr.traj.states[0].heading, 0.0);
                 EXPECT_DOUBLE_EQ(pr.traj.dt, 0.1);
-                for (const auto& s : pr.traj.states) ASSERT_TRUE(s.is_finite());
             }
-            EXPECT_NEAR(total, 1.0, 1e-9);
             for (std::size_t i = 1; i < k; ++i) EXPECT_GE(props[i - 1].score, props[i].score);
             // Deterministic.
             const auto again = model.propose(pc, rt, k);
