@@ -25,7 +25,7 @@ import time
 import torch
 
 from proposal_net import ProposalNet, ProposalNetConfig
-from safetensors_io import save
+from safetensors_io import save, save_module
 
 CONFIGS = {
     "paper": (ProposalNetConfig(), 50, 100),
@@ -105,10 +105,8 @@ def main() -> None:
         args = synthetic_scene(cfg, N, M)
         if a.export:
             os.makedirs(a.export, exist_ok=True)
-            meta = cfg.metadata()
-            meta["generator"] = "tools/nn/bench_proposal_torch.py"
-            save({k: v.detach().float() for k, v in net.state_dict().items()},
-                 os.path.join(a.export, f"proposal_bench_{name}.safetensors"), meta)
+            save_module(net, os.path.join(a.export, f"proposal_bench_{name}.safetensors"), cfg.metadata(),
+                        generator="tools/nn/bench_proposal_torch.py")
             with torch.no_grad():
                 traj, logits = net(*args)
             save({"traj": traj[0], "logits": logits[0]}, os.path.join(a.export, f"proposal_bench_{name}_out.safetensors"))

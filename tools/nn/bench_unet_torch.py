@@ -20,7 +20,7 @@ import time
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from safetensors_io import save  # noqa: E402
+from safetensors_io import save_module  # noqa: E402
 from unet import EgoUNet  # noqa: E402
 
 # The configurations of benchmarks/unet_bench.cpp: name -> (widths, downsample).
@@ -62,10 +62,8 @@ def main() -> None:
         net = EgoUNet(26, 30, 30, widths, True, f).eval()
         if args.export_dir:
             os.makedirs(args.export_dir, exist_ok=True)
-            meta = net.config()
-            meta["generator"] = "tools/nn/bench_unet_torch.py"
-            save({k: v.float().contiguous() for k, v in net.state_dict().items()},
-                 os.path.join(args.export_dir, f"unet_bench_{name}.safetensors"), meta)
+            save_module(net, os.path.join(args.export_dir, f"unet_bench_{name}.safetensors"), net.config(),
+                        generator="tools/nn/bench_unet_torch.py")
         for threads in (int(t) for t in args.threads.split(",")):
             torch.set_num_threads(threads)
             for k in (int(v) for v in args.ks.split(",")):

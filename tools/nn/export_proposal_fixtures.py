@@ -25,7 +25,7 @@ import torch
 import torch.nn as nn
 
 from proposal_net import ProposalNet, ProposalNetConfig, init_for_tests
-from safetensors_io import save
+from safetensors_io import save, save_module
 
 
 def case_a(cfg: ProposalNetConfig, g: torch.Generator) -> dict:
@@ -109,10 +109,8 @@ def export_proposal(out_dir: str, name: str, cfg: ProposalNetConfig, seed: int) 
     g = torch.Generator().manual_seed(seed)
     net = ProposalNet(cfg).eval()
     init_for_tests(net, g)
-    meta = cfg.metadata()
-    meta["generator"] = "tools/nn/export_proposal_fixtures.py"
-    meta["torch"] = torch.__version__
-    save({k: v.detach().float() for k, v in net.state_dict().items()}, os.path.join(out_dir, f"{name}.safetensors"), meta)
+    save_module(net, os.path.join(out_dir, f"{name}.safetensors"), cfg.metadata(),
+                generator="tools/nn/export_proposal_fixtures.py", torch=torch.__version__)
     io = {}
     for case, make in (("a", case_a), ("b", case_b)):
         inp = make(cfg, g)

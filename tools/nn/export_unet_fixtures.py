@@ -16,7 +16,7 @@ import sys
 
 import torch
 
-from safetensors_io import save
+from safetensors_io import save, save_module
 from unet import EgoUNet
 
 # name: (in, ego, out, widths, conditioned, downsample, H, W)
@@ -52,18 +52,14 @@ def main(folder: str) -> None:
             if cond:
                 assert (y0 - y1).abs().max().item() > 1e-3, f"{name}: E has no effect"
             assert torch.allclose(net(x, e0), y0)
-        meta = net.config()
-        meta["generator"] = "tools/nn/export_unet_fixtures.py"
-        meta["torch"] = torch.__version__
-        weights = {k: v.float().contiguous() for k, v in net.state_dict().items()}
         wpath = os.path.join(folder, f"unet_{name}.safetensors")
-        save(weights, wpath, meta)
+        save_module(net, wpath, net.config(), generator="tools/nn/export_unet_fixtures.py", torch=torch.__version__)
         io = {"x": x[0].half(), "e0": e0[0].to(torch.uint8), "e1": e1[0].to(torch.uint8), "y0": y0[0], "y1": y1[0]}
         iopath = os.path.join(folder, f"unet_{name}_io.safetensors")
         save(io, iopath, {"generator": "tools/nn/export_unet_fixtures.py", "config": name})
         size = os.path.getsize(wpath) + os.path.getsize(iopath)
         total += size
-        print(f"{name}: {sum(v.numel() for v in weights.values())} parameters, y0 mean {y0.mean():.3f} std "
+        print(f"{name}: {sum(v.numel() for v in net.state_dict().values())} parameters, y0 mean {y0.mean():.3f} std "
               f"{y0.std():.3f}, {size} bytes")
     print(f"total {total} bytes")
 

@@ -52,6 +52,12 @@ def save(tensors: dict, path: str, metadata: dict | None = None) -> None:
             f.write(b)
 
 
+def save_module(module: torch.nn.Module, path: str, config: dict, **metadata: str) -> None:
+    """Writes a module's state_dict() as float32 with its configuration (the strings hype reads back,
+    e.g. EgoUNet.config() or ProposalNetConfig.metadata()) and any further `metadata` entries, in order."""
+    save({k: v.detach().float() for k, v in module.state_dict().items()}, path, {**config, **metadata})
+
+
 def load(path: str) -> dict:
     """Reads a file written by save() back into torch tensors (float and integer dtypes)."""
     with open(path, "rb") as f:
