@@ -125,4 +125,150 @@ TEST(Metrics, SummaryAverages) {
     EXPECT_DOUBLE_EQ(s.mean_progress(), 0.75);
 }
 
+// ---- Collision classes (nuPlan's no_ego_at_fault_collisions) with hand-made boxes.
+
+TEST(CollisionClasses, ClassifyKnownGeometries) {
+    using hype::collision_type;
+    const pose2 ego{0.0, 0.0, 0.0};
+    // Stopped ego first, whatever the geometry.
+    EXPECT_EQ(hype::classify_collision(ego, 4, 2, 0.0, {3.9, 0, 0}, 4, 2, 10.0), collision_type::stopped_ego);
+    EXPECT_EQ(hype::classify_collision(ego, 4, 2, 0.05, {3.9, 0, 0}, 4, 2, 10.0), collision_type::stopped_ego);
+    // Then a stopped track.
+    EXPECT_EQ(hype::classify_collision(ego, 4, 2, 5.0, {3.9, 0, 0}, 4, 2, 0.0), collision_type::stopped_track);
+    // An agent whose centre is behind (seen from the rear axle, 0.28 x 4 = 1.12 m behind the centre).
+    EXPECT_EQ(hype::classify_collision(ego, 4, 2, 5.0, {-3.9, 0, 0}, 4, 2, 8.0), collision_type::active_rear);
+    // Straight ahead: the front edge (x = 2, y in [-1, 1]) meets the box.
+    EXPECT_EQ(hype::classify_collision(ego, 4, 2, 5.0, {3.9, 0, 0}, 4, 2, 3.0), collision_type::active_front);
+    // Alongside: overlaps the side, not the front edge.
+    EXPECT_EQ(hype::classify_collision(ego, 4, 2, 5.0, {-0.5, 1.9, 0}, 4, 2, 5.0), collision_type::active_lateral);
+    // Beside and slightly behind, but not more than 150 degrees off the heading: lateral, not rear.
+    EXPECT_EQ(hype::classify_collision(ego, 4, 2, 5.0, {-1.5, 1.9, 0}, 4, 2, 5.0), collision_type::active_lateral);
+    // The front edge touches a box at its corner: front.
+    EXPECT_EQ(hype::classify_collision(ego, 4, 2, 5.0, {3.0, 1.9, 0}, 2, 2, 5.0), collision_type::active_front);
+    // The rear-angle threshold: an agent at 160 degrees is behind, at 140 degrees it is not.
+    const double r = 6.0;
+    const double d160 = 160.0 * std::numbers::pi / 180.0, d140 = 140.0 * std::numbers::pi / 180.0;
+    const pose2 at160{-1.12 + r * std::cos(d160), r * std::sin(d160), 0.0}, at140{-1.12 + r * std::cos(d140), r * std::sin(d140), 0.0};
+    EXPECT_EQ(hype::classify_collision(ego, 4, 2, 5.0, at160, 4, 2, 5.0), collision_type::active_rear);
+    EXPECT_NE(hype::classify_collision(ego, 4, 2, 5.0, at140, 4, 2, 5.0), collision_type::active_rear);
+}
+
+TEST(CollisionClasses, SegmentMeetsBox) {
+    EXPECT_TRUE(hype::segment_meets_box({-5, 0}, {5, 0}, {0, 0, 0}, 2, 2));          // crosses
+    EXPECT_TRUE(hype::segment_meets_box({0, 0}, {0.1, 0}, {0, 0, 0}, 2, 2));        // inside
+    EXPECT_FALSE(hype::segment_meets_box({-5, 1.5}, {5, 1.5}, {0, 0, 0}, 2, 2));    // passes above
+    EXPECT_TRUE(hype::segment_meets_box({-5, 1.0}, {5, 1.0}, {0, 0, 0}, 2, 2));     // touches the edge
+    EXPECT_FALSE(hype::segment_meets_box({2, 2}, {3, -3}, {0, 0, 0}, 2, 2));        // beside
+    EXPECT_TRUE(hype::segment_meets_box({1.2, 0}, {1.6, 0}, {0, 0, std::numbers::pi / 4}, 2, 2));  // a diamond reaches 1.414
+    EXPECT_FALSE(hype::segment_meets_box({1.5, 0}, {1.6, 0}, {0, 0, std::numbers::pi / 4}, 2, 2));
+}
+
+TEST(CollisionClasses, LanesConnectedOrNot) {
+    const hype::scene sc = road();  // lanes 1 (y in [-1.75, 1.75]) and 2 (y in [1.75, 5.25]), neighbours
+    EXPECT_TRUE(hype::ego_within_connected_lanes(sc.map, {0, 0, 0}, 4, 2));
+    EXPECT_FALSE(hype::ego_within_connected_lanes(sc.map, {0, 1.75, 0}, 4, 2));   // straddles the marking
+    EXPECT_FALSE(hype::ego_within_connected_lanes(sc.map, {0, -1.5, 0}, 4, 2));   // a corner off the road
+    // Two lanes in a row (successor) count as one.
+    hype::scene chain;
+    for (int k = 0; k < 2; ++k) {
+        hype::lane l;
+        l.id = k + 1;
+        for (double x = 50.0 * k; x <= 50.0 * (k + 1) + 1e-9; x += 25.0) {
+            l.left.push_back({x, 1.75});
+            l.right.push_back({x, -1.75});
+        }
+        if (k == 0) l.successors = {2};
+        if (k == 1) l.predecessors = {1};
+        chain.map.add(l);
+    }
+    chain.map.build_index();
+    EXPECT_TRUE(hype::ego_within_connected_lanes(chain.map, {50.0, 0, 0}, 4, 2));
+}
+
+TEST(CollisionClasses, EvaluateChargesOnlyAtFaultCollisionsThatTheRecordingHasNot) {
+    // Rear: the ego brakes to a stop, the follower (logged at 10 m/s) drives into it: not at fault.
+    {
+        hype::scene sc = road();
+        sc.agents.push_back(mover(1, 0.0, 0.0, 10.0));
+        sc.agents.push_back(mover(2, -8.0, 0.0, 10.0));  // 8 m behind, same speed
+        const auto c = hype::make_case(sc, 0, 10);
+        std::vector<pose2> p;
+        for (int t = 0; t <= 30; ++t) p.push_back({c.current().x + 3.0 * 0.1 * t, 0.0, 0.0});  // 3 m/s
+        const auto m = hype::evaluate_open_loop(c, p);
+        ASSERT_TRUE(m.collision);
+        ASSERT_EQ(m.collisions.size(), 1u);
+        EXPECT_EQ(m.collisions[0].type, hype::collision_type::active_rear);
+        EXPECT_FALSE(m.collisions[0].at_fault);
+        EXPECT_FALSE(m.at_fault_collision);
+        EXPECT_EQ(m.first_at_fault_step, -1);
+    }
+    // Front into a slower car: at fault, at the first step of contact, counted once per agent.
+    {
+        hype::scene sc = road();
+        sc.agents.push_back(mover(1, 0.0, 0.0, 10.0));
+        sc.agents.push_back(mover(2, 60.0, 0.0, 2.0));
+        const auto c = hype::make_case(sc, 0, 10);
+        const auto m = hype::evaluate_open_loop(c, straight_plan(c, 20.0));
+        ASSERT_EQ(m.collisions.size(), 1u);
+        EXPECT_EQ(m.collisions[0].type, hype::collision_type::active_front);
+        EXPECT_TRUE(m.at_fault_collision);
+        EXPECT_EQ(m.first_at_fault_step, m.first_collision_step);
+        EXPECT_FALSE(m.recorded_collision);
+    }
+    // Lateral in the own lane (a car cutting in from the side): not at fault; the same contact while the
+    // ego straddles two lanes: at fault.
+    {
+        hype::scene sc = road();
+        sc.agents.push_back(mover(1, 0.0, 0.0, 10.0));
+        hype::agent cutter = mover(2, -0.5, 3.5, 10.0);  // alongside, its centre 0.5 m behind the ego's
+        for (auto& s : cutter.track) s.y = 3.5 - std::min(2.0, 0.1 * std::max(0, s.step - 10));
+        sc.agents.push_back(cutter);
+        const auto c = hype::make_case(sc, 0, 10);
+        const auto in_lane = hype::evaluate_open_loop(c, straight_plan(c, 10.0));
+        ASSERT_EQ(in_lane.collisions.size(), 1u);
+        EXPECT_EQ(in_lane.collisions[0].type, hype::collision_type::active_lateral);
+        EXPECT_FALSE(in_lane.at_fault_collision);
+        const auto changing = hype::evaluate_open_loop(c, straight_plan(c, 10.0, 1.0, 0.05));
+        ASSERT_FALSE(changing.collisions.empty());
+        EXPECT_EQ(changing.collisions[0].type, hype::collision_type::active_lateral);
+        EXPECT_TRUE(changing.at_fault_collision);
+    }
+    // A stopped car ahead that the recording's ego also overlaps: in the recording, not charged.
+    {
+        hype::scene sc = road();
+        sc.agents.push_back(mover(1, 0.0, 0.0, 10.0));
+        hype::agent overlap = mover(3, 0.0, 0.0, 10.0);   // a box that overlaps the logged ego all the time
+        overlap.track.erase(overlap.track.begin(), overlap.track.begin() + 15);
+        for (auto& s : overlap.track) s.x += 3.0;
+        sc.agents.push_back(overlap);
+        const auto c = hype::make_case(sc, 0, 10);
+        const auto m = hype::evaluate_open_loop(c, straight_plan(c, 10.0));
+        ASSERT_EQ(m.collisions.size(), 1u);
+        EXPECT_EQ(m.collisions[0].agent, 3);
+        EXPECT_EQ(m.collisions[0].step, 5);  // present from step 15 = future step 5
+        EXPECT_TRUE(m.collisions[0].at_fault);
+        EXPECT_TRUE(m.collisions[0].in_recording);
+        EXPECT_TRUE(m.recorded_collision);
+        EXPECT_FALSE(m.at_fault_collision);
+    }
+}
+
+TEST(CollisionClasses, SummaryCountsClassesAndRates) {
+    hype::metric_summary s;
+    hype::open_loop_metrics a, b;
+    a.collision = a.at_fault_collision = true;
+    a.collisions = {{3, 7, hype::collision_type::active_front, true, false}, {5, 8, hype::collision_type::active_rear, false, false}};
+    b.collision = b.recorded_collision = true;
+    b.collisions = {{2, 9, hype::collision_type::active_front, true, true}};
+    s.add(a);
+    s.add(b);
+    s.add(hype::open_loop_metrics{});
+    EXPECT_DOUBLE_EQ(s.collision_rate(), 2.0 / 3.0);
+    EXPECT_DOUBLE_EQ(s.at_fault_rate(), 1.0 / 3.0);
+    EXPECT_DOUBLE_EQ(s.recorded_rate(), 1.0 / 3.0);
+    EXPECT_EQ(s.by_type[static_cast<std::size_t>(hype::collision_type::active_front)], 2u);
+    EXPECT_EQ(s.by_type[static_cast<std::size_t>(hype::collision_type::active_rear)], 1u);
+    EXPECT_EQ(s.by_type[static_cast<std::size_t>(hype::collision_type::active_lateral)], 0u);
+}
+
 }  // namespace

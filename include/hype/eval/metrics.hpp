@@ -14,6 +14,21 @@
 ///    moves (lane changes, wiggles) add nothing. When the logged trajectory progresses less than
 ///    `min_logged_progress` (a standing ego) the ratio is 1.
 /// Also reported: the average and final displacement from the logged positions (ADE, FDE).
+///
+/// Collision classes (nuPlan's no_ego_at_fault_collisions, see classify_collision). Every agent the ego
+/// touches is one collision_event, at the first step of contact, classified in this order:
+///  - stopped ego: the ego's speed (from the plan's positions) is at most `stopped_speed`;
+///  - stopped track: the agent's logged speed is at most `stopped_speed`;
+///  - active rear: the agent's centre lies more than `rear_angle` from the ego's heading, seen from the
+///    ego's rear axle (`rear_axle_offset` x length behind the box centre);
+///  - active front: the ego's front edge (front-left to front-right corner) meets the agent's box;
+///  - active lateral: otherwise.
+/// At fault: active front, stopped track, and active lateral when the ego is not within one lane or a
+/// chain of connected lanes (predecessor / successor) at that step: a corner in no lane (off the map),
+/// or corners in lanes that are not connected (changing lanes). Stopped-ego and rear collisions are not
+/// the ego's fault. A collision that the recording itself has (the logged ego box overlaps the same
+/// agent at the same step: NGSIM boxes overlap now and then) is flagged `in_recording` and not charged
+/// to the plan: `at_fault_collision` counts only at-fault events that are not in the recording.
 
 #include <algorithm>
 #include <array>
@@ -59,7 +74,108 @@ namespace hype {
 
 struct open_loop_options {
     double min_logged_progress = 1.0;  ///< m: below, the progress ratio is 1
+    double stopped_speed = 5e-2;       ///< m/s: nuPlan's "stopped" threshold for the ego and the agents
+    double rear_angle = 150.0 * std::numbers::pi / 180.0;  ///< rad: an agent farther off the heading is behind
+    double rear_axle_offset = 0.28;    ///< rear axle behind the box centre, as a share of the ego length
 };
+
+/// nuPlan's collision classes (no_ego_at_fault_collisions).
+enum class collision_type { stopped_ego, stopped_track, active_rear, active_front, active_lateral };
+
+[[nodiscard]] inline const char* to_string(collision_type t) noexcept {
+    switch (t) {
+        case collision_type::stopped_ego: return "stopped_ego";
+        case collision_type::stopped_track: return "stopped_track";
+        case collision_type::active_rear: return "active_rear";
+        case collision_type::active_front: return "active_front";
+        case collision_type::active_lateral: return "active_lateral";
+    }
+    return "unknown";
+}
+
+/// One agent touched by the plan, at the first step of contact.
+struct collision_event {
+    int step = 0;                 ///< 1-based future step
+    std::int64_t agent = -1;      ///< the agent's id
+    collision_type type = collision_type::active_front;
+    bool at_fault = false;        ///< by the class (and, for lateral ones, the ego's lane situation)
+    bool in_recording = false;    ///< the logged ego overlaps the same agent at the same step
+    [[nodiscard]] bool charged() const noexcept { return at_fault && !in_recording; }
+};
+
+/// True if the segment a-b meets the closed oriented box (an endpoint inside or an edge crossed).
+[[nodiscard]] inline bool segment_meets_box(const vec2& a, const vec2& b, const pose2& box, double length,
+                                            double width) noexcept {
+    // In the box frame the box is [-l/2, l/2] x [-w/2, w/2]: clip the segment against it (Liang-Barsky).
+    const double c = std::cos(box.heading), s = std::sin(box.heading);
+    const auto local = [&](const vec2& p) {
+        const double dx = p.x() - box.x, dy = p.y() - box.y;
+        return vec2{c * dx + s * dy, -s * dx + c * dy};
+    };
+    const vec2 p = local(a), d = local(b) - p;
+    const double hl = 0.5 * length, hw = 0.5 * width;
+    double t0 = 0.0, t1 = 1.0;
+    const double q[4][2] = {{-d.x(), p.x() + hl}, {d.x(), hl - p.x()}, {-d.y(), p.y() + hw}, {d.y(), hw - p.y()}};
+    for (const auto& e : q) {
+        if (e[0] == 0.0) {
+            if (e[1] < 0.0) return false;
+            continue;
+        }
+        const double r = e[1] / e[0];
+        if (e[0] < 0.0)
+            t0 = std::max(t0, r);
+        else
+            t1 = std::min(t1, r);
+        if (t0 > t1) return false;
+    }
+    return true;
+}
+
+/// True if the ego box lies within one lane or a chain of connected lanes (every corner in some lane,
+/// and the lanes of every two corners equal or predecessor / successor of each other). False when a
+/// corner is off the lanes or the corners straddle lanes that are not connected (a lane change).
+[[nodiscard]] inline bool ego_within_connected_lanes(const lane_map& map, const pose2& ego, double length,
+                                                     double width) {
+    const auto corners = box_corners(ego, length, width);
+    std::array<std::vector<std::size_t>, 4> in;
+    for (std::size_t k = 0; k < 4; ++k) {
+        in[k] = map.lanes_containing(corners[k]);
+        if (in[k].empty()) return false;
+    }
+    const auto linked = [&](std::size_t i, std::size_t j) {
+        if (i == j) return true;
+        const lane& a = map[i];
+        const std::int64_t bid = map[j].id;
+        return std::find(a.successors.begin(), a.successors.end(), bid) != a.successors.end() ||
+               std::find(a.predecessors.begin(), a.predecessors.end(), bid) != a.predecessors.end();
+    };
+    for (std::size_t k = 0; k < 4; ++k)
+        for (std::size_t m = k + 1; m < 4; ++m) {
+            bool ok = false;
+            for (std::size_t i : in[k])
+                for (std::size_t j : in[m]) ok = ok || linked(i, j);
+            if (!ok) return false;
+        }
+    return true;
+}
+
+/// The class of a collision between the ego (box `ego`, `ego_length` x `ego_width`, speed `ego_speed`)
+/// and an agent (box `other`, logged speed `other_speed`), as nuPlan's _get_collision_type.
+[[nodiscard]] inline collision_type classify_collision(const pose2& ego, double ego_length, double ego_width,
+                                                       double ego_speed, const pose2& other, double other_length,
+                                                       double other_width, double other_speed,
+                                                       const open_loop_options& opt = {}) noexcept {
+    if (ego_speed <= opt.stopped_speed) return collision_type::stopped_ego;
+    if (other_speed <= opt.stopped_speed) return collision_type::stopped_track;
+    const double ch = std::cos(ego.heading), sh = std::sin(ego.heading);
+    const double back = opt.rear_axle_offset * ego_length;
+    const double ax = ego.x - back * ch, ay = ego.y - back * sh;
+    const double bearing = std::atan2(other.y - ay, other.x - ax);
+    if (std::abs(wrap_angle(bearing - ego.heading)) > opt.rear_angle) return collision_type::active_rear;
+    const auto corners = box_corners(ego, ego_length, ego_width);  // rear-right, front-right, front-left, rear-left
+    if (segment_meets_box(corners[1], corners[2], other, other_length, other_width)) return collision_type::active_front;
+    return collision_type::active_lateral;
+}
 
 struct open_loop_metrics {
     bool collision = false;
@@ -71,6 +187,16 @@ struct open_loop_metrics {
     double logged_progress = 0.0;    ///< m along the centerlines
     double ade = 0.0;                ///< m, mean distance to the logged positions over steps 1..T
     double fde = 0.0;                ///< m, at step T
+    std::vector<collision_event> collisions;  ///< every agent touched, at its first step of contact, in step order
+    bool at_fault_collision = false;  ///< some collision is at fault and not in the recording
+    bool recorded_collision = false;  ///< some collision is one the recording has too
+    int first_at_fault_step = -1;     ///< step of the first charged collision, -1 if none
+
+    /// Number of collisions of class t.
+    [[nodiscard]] std::size_t count(collision_type t) const noexcept {
+        return static_cast<std::size_t>(
+            std::count_if(collisions.begin(), collisions.end(), [t](const collision_event& e) { return e.type == t; }));
+    }
 };
 
 /// The metrics of a plan given in the world frame as poses for steps 0..T (plan[0] = now) against the
@@ -90,28 +216,49 @@ struct open_loop_metrics {
     const agent& ego = c.ego_agent();
     open_loop_metrics m;
     int off = 0;
+    std::vector<bool> hit(sc.agents.size(), false);
     for (std::size_t t = 1; t <= T; ++t) {
         const pose2& p = plan[t];
         if (!sc.map.is_drivable({p.x, p.y})) ++off;
         const double d = std::hypot(p.x - c.future[t - 1].x, p.y - c.future[t - 1].y);
         m.ade += d;
         if (t == T) m.fde = d;
-        if (m.collision) continue;
         const int step = c.step + static_cast<int>(t);
+        const double ego_speed = std::hypot(p.x - plan[t - 1].x, p.y - plan[t - 1].y) / sc.dt;
+        const pose2 logged_ego = c.future[t - 1].pose();
+        int lanes_ok = -1;  // the ego's lane situation at this step, computed on demand
         for (std::size_t i = 0; i < sc.agents.size(); ++i) {
-            if (i == c.ego) continue;
+            if (i == c.ego || hit[i]) continue;
             const agent& a = sc.agents[i];
             const agent_state* s = a.state_at(step);
             if (!s) continue;
             // Cheap rejection by centre distance before the separating axis test.
             const double reach = 0.5 * (std::hypot(ego.length, ego.width) + std::hypot(a.length, a.width));
             if (std::abs(s->x - p.x) > reach || std::abs(s->y - p.y) > reach) continue;
-            if (boxes_intersect(p, ego.length, ego.width, s->pose(), a.length, a.width)) {
-                m.collision = true;
-                m.first_collision_step = static_cast<int>(t);
-                m.collided_with = a.id;
-                break;
+            if (!boxes_intersect(p, ego.length, ego.width, s->pose(), a.length, a.width)) continue;
+            hit[i] = true;
+            collision_event e;
+            e.step = static_cast<int>(t);
+            e.agent = a.id;
+            e.type = classify_collision(p, ego.length, ego.width, ego_speed, s->pose(), a.length, a.width, s->speed, opt);
+            if (e.type == collision_type::active_lateral) {
+                if (lanes_ok < 0) lanes_ok = ego_within_connected_lanes(sc.map, p, ego.length, ego.width) ? 1 : 0;
+                e.at_fault = lanes_ok == 0;
+            } else {
+                e.at_fault = e.type == collision_type::active_front || e.type == collision_type::stopped_track;
             }
+            e.in_recording = boxes_intersect(logged_ego, ego.length, ego.width, s->pose(), a.length, a.width);
+            if (!m.collision) {
+                m.collision = true;
+                m.first_collision_step = e.step;
+                m.collided_with = e.agent;
+            }
+            m.recorded_collision = m.recorded_collision || e.in_recording;
+            if (e.charged() && !m.at_fault_collision) {
+                m.at_fault_collision = true;
+                m.first_at_fault_step = e.step;
+            }
+            m.collisions.push_back(e);
         }
     }
     m.off_road = T ? static_cast<double>(off) / static_cast<double>(T) : 0.0;
@@ -130,15 +277,23 @@ struct open_loop_metrics {
 struct metric_summary {
     std::size_t cases = 0;
     double collisions = 0.0, off_road = 0.0, progress = 0.0, ade = 0.0, fde = 0.0;
+    double at_fault = 0.0;  ///< cases with a charged collision
+    double recorded = 0.0;  ///< cases with a collision the recording has too
+    std::array<std::size_t, 5> by_type{};  ///< collision events per collision_type
     void add(const open_loop_metrics& m) {
         ++cases;
         collisions += m.collision ? 1.0 : 0.0;
+        at_fault += m.at_fault_collision ? 1.0 : 0.0;
+        recorded += m.recorded_collision ? 1.0 : 0.0;
+        for (const collision_event& e : m.collisions) ++by_type[static_cast<std::size_t>(e.type)];
         off_road += m.off_road;
         progress += m.progress;
         ade += m.ade;
         fde += m.fde;
     }
     [[nodiscard]] double collision_rate() const noexcept { return cases ? collisions / static_cast<double>(cases) : 0.0; }
+    [[nodiscard]] double at_fault_rate() const noexcept { return cases ? at_fault / static_cast<double>(cases) : 0.0; }
+    [[nodiscard]] double recorded_rate() const noexcept { return cases ? recorded / static_cast<double>(cases) : 0.0; }
     [[nodiscard]] double mean_off_road() const noexcept { return cases ? off_road / static_cast<double>(cases) : 0.0; }
     [[nodiscard]] double mean_progress() const noexcept { return cases ? progress / static_cast<double>(cases) : 0.0; }
     [[nodiscard]] double mean_ade() const noexcept { return cases ? ade / static_cast<double>(cases) : 0.0; }
