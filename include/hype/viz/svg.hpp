@@ -133,9 +133,13 @@ private:
     return b;
 }
 
+/// The scene helpers below are templates over the canvas: svg_canvas here, raster_canvas
+/// (hype/viz/raster_canvas.hpp) for PNG pictures.
+
 /// Draws the lanes of the map in the ego frame: drivable area, bounds (solid where marked solid or
 /// where a bound has no neighbour, dashed otherwise), skipping lanes far from the view.
-inline void draw_lanes(svg_canvas& canvas, const lane_map& map, const frame2& ego_frame) {
+template <class Canvas>
+void draw_lanes(Canvas& canvas, const lane_map& map, const frame2& ego_frame) {
     const aabb& v = canvas.view();
     std::vector<vec2> pts;
     for (const lane& l : map.lanes()) {
@@ -166,7 +170,8 @@ inline void draw_lanes(svg_canvas& canvas, const lane_map& map, const frame2& eg
 }
 
 /// Draws the agents of the case at its current step (boxes) and the ego (highlighted).
-inline void draw_agents(svg_canvas& canvas, const planning_case& c) {
+template <class Canvas>
+void draw_agents(Canvas& canvas, const planning_case& c) {
     for (std::size_t i : c.others) {
         const agent& a = c.source->agents[i];
         const agent_state* st = a.state_at(c.step);
@@ -178,8 +183,8 @@ inline void draw_agents(svg_canvas& canvas, const planning_case& c) {
 }
 
 /// Draws a trajectory given in the ego frame as a polyline with dots at every `mark_every` states.
-template <class State>
-void draw_trajectory(svg_canvas& canvas, std::span<const State> states, const std::string& color, double width_px = 2.0,
+template <class Canvas, class State>
+void draw_trajectory(Canvas& canvas, std::span<const State> states, const std::string& color, double width_px = 2.0,
                      int mark_every = 10) {
     std::vector<vec2> pts;
     for (const State& s : states) pts.push_back({s.x, s.y});
@@ -190,7 +195,8 @@ void draw_trajectory(svg_canvas& canvas, std::span<const State> states, const st
 
 /// Draws the occupancy of steps 1..T as one heat map: each cell's colour encodes when it is most
 /// likely occupied (red early, green mid, blue late) and its opacity the largest probability.
-inline void draw_occupancy(svg_canvas& canvas, const occupancy_view& occ) {
+template <class Canvas>
+void draw_occupancy(Canvas& canvas, const occupancy_view& occ) {
     const grid_spec& g = occ.grid;
     std::vector<std::uint8_t> rgba(g.cells() * 4, 0);
     for (int r = 0; r < g.rows; ++r)
@@ -214,6 +220,29 @@ inline void draw_occupancy(svg_canvas& canvas, const occupancy_view& occ) {
             rgba[o + 3] = static_cast<std::uint8_t>(std::lround(255.0 * std::min(1.0f, best)));
         }
     canvas.image(rgba, g.cols, g.rows, grid_area(g), 0.85);
+}
+
+/// Draws the occupancy of one future step t (1-based) as a heat map in `rgb` ("#rrggbb"), each cell's
+/// opacity its probability.
+template <class Canvas>
+void draw_occupancy_step(Canvas& canvas, const occupancy_view& occ, std::size_t t, const std::string& rgb = "#d62728") {
+    if (t < 1 || t > occ.steps) throw invalid_argument("draw_occupancy_step: step " + std::to_string(t) + " outside the volume");
+    unsigned red = 0, green = 0, blue = 0;
+    if (rgb.size() != 7 || std::sscanf(rgb.c_str(), "#%2x%2x%2x", &red, &green, &blue) != 3)
+        throw invalid_argument("draw_occupancy_step: colour '" + rgb + "' is not #rrggbb");
+    const grid_spec& g = occ.grid;
+    std::vector<std::uint8_t> rgba(g.cells() * 4, 0);
+    for (int r = 0; r < g.rows; ++r)
+        for (int c = 0; c < g.cols; ++c) {
+            const float v = occ.at(t, r, c);
+            if (!(v > 0.0f)) continue;
+            const std::size_t o = (static_cast<std::size_t>(g.rows - 1 - r) * static_cast<std::size_t>(g.cols) + static_cast<std::size_t>(c)) * 4;
+            rgba[o + 0] = static_cast<std::uint8_t>(red);
+            rgba[o + 1] = static_cast<std::uint8_t>(green);
+            rgba[o + 2] = static_cast<std::uint8_t>(blue);
+            rgba[o + 3] = static_cast<std::uint8_t>(std::lround(255.0 * std::min(1.0f, v)));
+        }
+    canvas.image(rgba, g.cols, g.rows, grid_area(g), 0.8);
 }
 
 }  // namespace hype::viz
