@@ -5,6 +5,7 @@
 #include <vector>
 
 #include <hype/viz/png.hpp>
+#include <hype/viz/raster_canvas.hpp>
 #include <hype/viz/svg.hpp>
 
 namespace {
@@ -86,6 +87,59 @@ TEST(Svg, DrawsShapesInMetricCoordinatesWithYUp) {
     EXPECT_NE(s.find("a &lt; b &amp; c"), std::string::npos);
     EXPECT_EQ(s.rfind("</svg>"), s.size() - 7);
     EXPECT_THROW((hype::viz::svg_canvas{hype::aabb{}, 1.0}), hype::invalid_argument);
+}
+
+TEST(RasterCanvas, FillsStrokesAndBlendsAtThePixelsTheGeometryCovers) {
+    // 20 x 10 m at 2 px/m: 40 x 20 pixels, white; image row 0 is the top (y = 10).
+    hype::aabb view;
+    view.extend({0.0, 0.0});
+    view.extend({20.0, 10.0});
+    hype::viz::raster_canvas c(view, 2.0);
+    ASSERT_EQ(c.width(), 40);
+    ASSERT_EQ(c.height(), 20);
+    auto px = [&](int col, int row) {
+        const auto p = c.pixels();
+        const std::size_t o = (static_cast<std::size_t>(row) * 40 + static_cast<std::size_t>(col)) * 3;
+        return std::vector<int>{p[o], p[o + 1], p[o + 2]};
+    };
+    EXPECT_EQ(px(0, 0), (std::vector<int>{255, 255, 255}));
+    // An opaque red box of 4 x 2 m centred at (5, 5), no stroke: pixels (8..11, 8..11) are red.
+    c.box({5.0, 5.0, 0.0}, 4.0, 2.0, {"#ff0000", "none", 0.0, 1.0, ""});
+    EXPECT_EQ(px(10, 10), (std::vector<int>{255, 0, 0}));
+    EXPECT_EQ(px(6, 10), (std::vector<int>{255, 0, 0}));   // x = 3.25: inside [3, 7]
+    EXPECT_EQ(px(5, 10), (std::vector<int>{255, 255, 255}));  // x = 2.75: outside
+    EXPECT_EQ(px(10, 7), (std::vector<int>{255, 255, 255}));  // y = 6.25: above the box
+    // Half-transparent blue over it blends.
+    c.box({5.0, 5.0, 0.0}, 1.0, 1.0, {"#0000ff", "none", 0.0, 0.5, ""});
+    EXPECT_EQ(px(10, 10), (std::vector<int>{128, 0, 128}));
+    // A stroke of one pixel along y = 2.25 from x = 12 to 18.
+    const std::vector<hype::vec2> line{{12.0, 2.25}, {18.0, 2.25}};
+    c.polyline(line, {"none", "#00ff00", 1.0, 1.0, ""});
+    EXPECT_EQ(px(30, 15), (std::vector<int>{0, 255, 0}));
+    EXPECT_EQ(px(30, 13), (std::vector<int>{255, 255, 255}));
+    // An RGBA image over the whole view: its alpha scales the opacity.
+    std::vector<std::uint8_t> rgba(4 * 4 * 2, 0);
+    for (std::size_t i = 0; i < 8; ++i) {
+        rgba[4 * i + 1] = 255;
+        rgba[4 * i + 3] = i == 0 ? 255 : 0;  // only the top-left sample is opaque
+    }
+    c.image(rgba, 4, 2, view, 1.0);
+    EXPECT_EQ(px(0, 0), (std::vector<int>{0, 255, 0}));  // top-left quarter of the view is the first sample
+    EXPECT_EQ(px(39, 19), (std::vector<int>{255, 255, 255}));
+    // The PNG has the size and the signature.
+    const auto png = c.png();
+    ASSERT_GT(png.size(), 24u);
+    EXPECT_EQ(png[1], 'P');
+    EXPECT_EQ(be32(png, 16), 40u);
+    EXPECT_EQ(be32(png, 20), 20u);
+    // Bad colours are ignored (no fill), bad sizes refused.
+    c.box({15.0, 5.0, 0.0}, 2.0, 2.0, {"red", "none", 0.0, 1.0, ""});
+    EXPECT_EQ(px(30, 10), (std::vector<int>{255, 255, 255}));
+    hype::aabb huge;
+    huge.extend({0.0, 0.0});
+    huge.extend({1e4, 10.0});
+    EXPECT_THROW(hype::viz::raster_canvas(huge, 8.0), hype::invalid_argument);
+    EXPECT_THROW(c.image(rgba, 3, 2, view, 1.0), hype::invalid_argument);
 }
 
 }  // namespace
