@@ -2,7 +2,9 @@
 // rasterization, occupancy per proposal, one MCTS of 200 iterations per proposal, plan selection.
 // Counters: the mean time of each stage in ms.
 //
-//   BM_PlanningCycle/k3_fast_conditioned     the default: K = 3, fast cost, ego-conditioned occupancy
+//   BM_PlanningCycle/k3_fast_conditioned     the default: K = 3, fast cost, ego-conditioned occupancy, hype's preset
+//   BM_PlanningCycle/k3_fast_conditioned_paper      the same with planner_config::paper() (no extensions)
+//   BM_PlanningCycle/k3_fast_conditioned_off_road   hype's preset plus the drivable-area term
 //   BM_PlanningCycle/k3_exact_conditioned    the exact cost policy
 //   BM_PlanningCycle/k3_fast_unconditioned   occupancy not conditioned on the proposal
 //   BM_PlanningCycle/k1_fast_conditioned     one proposal
@@ -55,8 +57,8 @@ void run_cycles(benchmark::State& state, Planner& planner) {
 }
 
 template <class Cost>
-void BM_PlanningCycle(benchmark::State& state, std::size_t k, bool conditioned, unsigned threads) {
-    hype::planner_config cfg;
+void BM_PlanningCycle(benchmark::State& state, std::size_t k, bool conditioned, unsigned threads, bool paper = false) {
+    hype::planner_config cfg = paper ? hype::planner_config::paper() : hype::planner_config{};
     cfg.proposals = k;
     cfg.threads = threads;
     hype::constant_velocity_params cv;
@@ -98,12 +100,24 @@ void k3_exact_conditioned(benchmark::State& s) { BM_PlanningCycle<hype::exact_gr
 void k3_fast_unconditioned(benchmark::State& s) { BM_PlanningCycle<hype::fast_grid_cost>(s, 3, false, 1); }
 void k1_fast_conditioned(benchmark::State& s) { BM_PlanningCycle<hype::fast_grid_cost>(s, 1, true, 1); }
 void k3_fast_conditioned_2threads(benchmark::State& s) { BM_PlanningCycle<hype::fast_grid_cost>(s, 3, true, 2); }
+void k3_fast_conditioned_paper(benchmark::State& s) { BM_PlanningCycle<hype::fast_grid_cost>(s, 3, true, 1, true); }
+void k3_fast_conditioned_off_road(benchmark::State& s) {
+    // hype's preset plus the drivable-area term (a drivable mask rasterized every cycle).
+    hype::planner_config cfg;
+    cfg.cost.off_road_weight = 10.0;
+    hype::constant_velocity_params cv;
+    cv.ego_conditioned = true;
+    hype::hype_planner planner(cfg, hype::lane_following_proposals{}, hype::constant_velocity_occupancy(cv));
+    run_cycles(s, planner);
+}
 
 void networks_realtime(benchmark::State& s) { BM_NetworkCycle(s, true, 1); }
 void networks_realtime_2threads(benchmark::State& s) { BM_NetworkCycle(s, true, 2); }
 void networks_paper(benchmark::State& s) { BM_NetworkCycle(s, false, 1); }
 
 BENCHMARK(k3_fast_conditioned)->Name("BM_PlanningCycle/k3_fast_conditioned")->Unit(benchmark::kMillisecond);
+BENCHMARK(k3_fast_conditioned_paper)->Name("BM_PlanningCycle/k3_fast_conditioned_paper")->Unit(benchmark::kMillisecond);
+BENCHMARK(k3_fast_conditioned_off_road)->Name("BM_PlanningCycle/k3_fast_conditioned_off_road")->Unit(benchmark::kMillisecond);
 BENCHMARK(k3_exact_conditioned)->Name("BM_PlanningCycle/k3_exact_conditioned")->Unit(benchmark::kMillisecond);
 BENCHMARK(k3_fast_unconditioned)->Name("BM_PlanningCycle/k3_fast_unconditioned")->Unit(benchmark::kMillisecond);
 BENCHMARK(k1_fast_conditioned)->Name("BM_PlanningCycle/k1_fast_conditioned")->Unit(benchmark::kMillisecond);

@@ -438,4 +438,70 @@ TEST(OccupancyVolume, ClearZeroesExactlyWhatWasWrittenAndAssignCopiesIt) {
     EXPECT_THROW(b.assign(other), hype::invalid_argument);
 }
 
+TEST(GridCost, DeviationCapBoundsTheDeviationTermOnBothPolicies) {
+    grid_spec g;
+    hype::occupancy_volume occ(g, 1);
+    hype::grid_cost_params p;
+    p.alpha = 0.0;
+    p.beta = 1.0;
+    p.footprint = {4.0, 2.0, 0.0};
+    hype::grid_cost_params capped = p;
+    capped.deviation_cap = 3.0;
+    const std::vector<hype::ego_state> ref{{}, {0.0, 0.0, 0.0, 0, 0, 0}};
+    hype::exact_grid_cost e0(p), e1(capped);
+    hype::fast_grid_cost f1(capped);
+    for (auto* c : {static_cast<hype::detail::grid_cost_base*>(&e0), static_cast<hype::detail::grid_cost_base*>(&e1),
+                    static_cast<hype::detail::grid_cost_base*>(&f1)})
+        c->set_reference(std::span<const hype::ego_state>(ref));
+    e0.set_occupancy(occ.view());
+    e1.set_occupancy(occ.view());
+    f1.set_occupancy(occ.view());
+    // Near the reference the cap does not bind; 1.5 m off it does (the uncapped term is m2 + 2.25 > 3).
+    EXPECT_DOUBLE_EQ(e1.footprint_cost({0.5, 0.0, 0.0}, 1), e0.footprint_cost({0.5, 0.0, 0.0}, 1));
+    EXPECT_GT(e0.footprint_cost({0.0, 1.5, 0.0}, 1), 3.0);
+    EXPECT_DOUBLE_EQ(e1.footprint_cost({0.0, 1.5, 0.0}, 1), 3.0);
+    EXPECT_DOUBLE_EQ(f1.footprint_cost({0.0, 10.0, 0.0}, 1), 3.0);
+    capped.deviation_cap = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_THROW(hype::exact_grid_cost{capped}, hype::invalid_argument);
+}
+
+TEST(GridCost, OffRoadTermIsTheWeightedShareOfCornersOutsideTheMask) {
+    grid_spec g;
+    hype::occupancy_volume occ(g, 1);
+    // Drivable: the strip |y| <= 2 m.
+    std::vector<float> mask(g.cells(), 0.0f);
+    for (int r = 0; r < g.rows; ++r)
+        for (int c = 0; c < g.cols; ++c)
+            if (std::abs(g.row_center(r)) <= 2.0) mask[g.index(r, c)] = 1.0f;
+    hype::grid_cost_params p;
+    p.alpha = 0.0;
+    p.beta = 0.0;
+    p.off_road_weight = 8.0;
+    p.footprint = {4.0, 2.0, 0.0};
+    const std::vector<hype::ego_state> ref(2);
+    hype::exact_grid_cost exact(p);
+    hype::fast_grid_cost fast(p);
+    exact.set_occupancy(occ.view());
+    fast.set_occupancy(occ.view());
+    exact.set_reference(std::span<const hype::ego_state>(ref));
+    fast.set_reference(std::span<const hype::ego_state>(ref));
+    // Without a mask there is no term.
+    EXPECT_EQ(exact.footprint_terms({0.0, 1.8, 0.0}, 1).off_road, 0.0);
+    exact.set_drivable_area(mask, g);
+    fast.set_drivable_area(mask, g);
+    // Inside the strip: 0. Two corners beyond y = 2 (the box's upper edge at 2.8): half the weight.
+    // All four out: the weight. Corners off the grid count as drivable.
+    EXPECT_EQ(exact.footprint_terms({0.0, 0.0, 0.0}, 1).off_road, 0.0);
+    EXPECT_DOUBLE_EQ(exact.footprint_terms({0.0, 1.8, 0.0}, 1).off_road, 4.0);
+    EXPECT_DOUBLE_EQ(fast.footprint_terms({0.0, 1.8, 0.0}, 1).off_road, 4.0);
+    EXPECT_DOUBLE_EQ(exact.footprint_terms({0.0, 10.0, 0.0}, 1).off_road, 8.0);
+    EXPECT_DOUBLE_EQ(fast.footprint_terms({0.0, 10.0, 0.0}, 1).off_road, 8.0);
+    EXPECT_DOUBLE_EQ(exact.footprint_cost({0.0, 10.0, 0.0}, 1), 8.0);  // it enters the total
+    EXPECT_EQ(exact.footprint_terms({500.0, 10.0, 0.0}, 1).off_road, 0.0);
+    // A mask of the wrong size is refused, an empty one unbinds.
+    EXPECT_THROW(exact.set_drivable_area(std::span<const float>(mask).first(10), g), hype::invalid_argument);
+    exact.set_drivable_area({}, g);
+    EXPECT_EQ(exact.footprint_terms({0.0, 10.0, 0.0}, 1).off_road, 0.0);
+}
+
 }  // namespace

@@ -8,6 +8,8 @@
 
 #include <hype/models/constant_velocity.hpp>
 #include <hype/models/lane_following.hpp>
+#include <hype/models/oracle_occupancy.hpp>
+#include <hype/cost/footprint.hpp>
 
 namespace {
 
@@ -227,11 +229,13 @@ TEST(ConstantVelocity, EgoConditionedAgentYieldsOnlyWhenTheProposalIsOnItsPathAh
     EXPECT_TRUE(cond.conditioned_agents().empty());
     plain.predict(context_for(c), slow, nullptr, d);
     // Unconditioned agent: at 10 m/s for 3 s it would end 30 m ahead, through the ego. Conditioned, it keeps
-    // its speed for the 1 s reaction time, then brakes at no more than 3 m/s^2 and stays behind the ego.
+    // its speed for the reaction time (0.5 s by default), then brakes at no more than 4 m/s^2 and stays
+    // behind the ego.
     const vec2 start = c.ego_frame.to_local(sc.agents[1].state_at(10)->position());
     EXPECT_NEAR(centroid(d, 30).x(), start.x() + 30.0, 0.3);
     EXPECT_LT(centroid(a, 30).x(), slow.traj.states[30].x - 4.5);
-    EXPECT_NEAR(centroid(a, 10).x(), centroid(d, 10).x(), 0.3);  // no reaction within the first second
+    EXPECT_NEAR(centroid(a, 5).x(), centroid(d, 5).x(), 0.3);  // no reaction within the reaction time
+    EXPECT_LT(centroid(a, 10).x(), centroid(d, 10).x() - 0.3);  // a reaction right after it
     // With the ego out of its way the prediction equals the unconditioned one.
     for (std::size_t t = 1; t <= 30; ++t)
         for (std::size_t i = 0; i < b.grid().cells(); i += 97) ASSERT_EQ(b.step(t)[i], std::as_const(d).step(t)[i]);
@@ -251,6 +255,63 @@ TEST(ConstantVelocity, RejectsMisuse) {
     hype::constant_velocity_params p;
     p.sigma0_long = 0.0;
     EXPECT_THROW(hype::constant_velocity_occupancy{p}, hype::invalid_argument);
+}
+
+TEST(OracleOccupancy, WritesEveryOtherAgentsLoggedBoxAndNothingElse) {
+    hype::scene sc = two_lane_road();
+    sc.agents.push_back(straight_agent(7, 0.0, 0.0, 10.0, 60));       // ego
+    sc.agents.push_back(straight_agent(8, 15.0, 3.5, 6.0, 60));       // left lane, slower
+    sc.agents.push_back(straight_agent(9, 30.0, 0.0, 0.0, 25));       // stopped ahead, leaves the log at step 24
+    hype::agent turning = straight_agent(10, -20.0, 0.0, 12.0, 60, 0.3);
+    sc.agents.push_back(turning);
+    const auto c = hype::make_case(sc, 0, 10);
+    hype::oracle_occupancy model;
+    hype::occupancy_volume out(hype::grid_spec{}, 30);
+    hype::proposal p;
+    model.predict(context_for(c), p, nullptr, out);
+    const hype::grid_spec& g = out.grid();
+    for (std::size_t t : {1u, 7u, 14u, 15u, 30u}) {
+        // The expected cells: those whose centres lie in some logged box at step 10 + t (brute force).
+        std::vector<float> want(g.cells(), 0.0f);
+        for (std::size_t i = 1; i < sc.agents.size(); ++i) {
+            const hype::agent_state* s = sc.agents[i].state_at(10 + static_cast<int>(t));
+            if (!s) continue;
+            const hype::pose2 q = c.ego_frame.to_local(s->pose());
+            for (int r = 0; r < g.rows; ++r)
+                for (int k = 0; k < g.cols; ++k) {
+                    const double dx = g.col_center(k) - q.x, dy = g.row_center(r) - q.y;
+                    const double u = dx * std::cos(q.heading) + dy * std::sin(q.heading);
+                    const double v = -dx * std::sin(q.heading) + dy * std::cos(q.heading);
+                    if (std::abs(u) <= 2.25 + 1e-9 && std::abs(v) <= 0.9 + 1e-9) want[g.index(r, k)] = 1.0f;
+                }
+        }
+        std::size_t differ = 0, ones = 0;
+        const auto got = out.step(t);
+        for (std::size_t k = 0; k < want.size(); ++k) {
+            differ += (got[k] != want[k]);
+            ones += got[k] > 0.0f;
+        }
+        EXPECT_LE(differ, 2u) << "step " << t;  // cell centres exactly on a box edge may go either way
+        // The stopped car is there until step 24 (future step 14), gone from step 25 on.
+        const std::size_t boxes = t <= 14 ? 3 : 2;
+        EXPECT_NEAR(static_cast<double>(ones) * g.cell_area(), boxes * 4.5 * 1.8, 0.1 * boxes * 4.5 * 1.8) << "step " << t;
+    }
+    // The ego's own box is never written: the cells at the ego's logged position at step 11 are free.
+    const hype::pose2 ego1 = c.ego_frame.to_local(sc.agents[0].state_at(11)->pose());
+    EXPECT_EQ(out.at(1, g.row_of(ego1.y), g.col_of(ego1.x)), 0.0f);
+    // A margin grows every box, and the value is what was asked for.
+    hype::oracle_occupancy wide({0.5, 0.7f});
+    hype::occupancy_volume out2(hype::grid_spec{}, 30);
+    wide.predict(context_for(c), p, nullptr, out2);
+    // Three boxes grown by 0.5 m on each side: (4.5 + 1) x (1.8 + 1) m each, written with the value 0.7.
+    EXPECT_NEAR(out2.mass(1), 0.7 * 3 * 5.5 * 2.8, 0.07 * 0.7 * 3 * 5.5 * 2.8);  // up to the grid's discretization
+    float peak = 0.0f;
+    for (float v : out2.step(1)) peak = std::max(peak, v);
+    EXPECT_EQ(peak, 0.7f);
+    EXPECT_THROW(hype::oracle_occupancy({-1.0, 1.0f}), hype::invalid_argument);
+    EXPECT_THROW(hype::oracle_occupancy({0.0, 0.0f}), hype::invalid_argument);
+    hype::oracle_occupancy fresh;
+    EXPECT_THROW(fresh.decode(context_for(c), p, nullptr, out), hype::invalid_argument);
 }
 
 }  // namespace

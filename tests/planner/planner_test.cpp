@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <vector>
@@ -9,6 +10,7 @@
 #include <hype/eval/metrics.hpp>
 #include <hype/planner/methods.hpp>
 #include <hype/planner/planner.hpp>
+#include <hype/models/oracle_occupancy.hpp>
 
 #include "../support/scenes.hpp"
 
@@ -179,6 +181,127 @@ TEST(Methods, EveryBaselinePlansTheHorizon) {
     const auto cv = set.methods[3]->plan(c, rt);
     EXPECT_EQ(set.methods[3]->name(), "constant-velocity");
     EXPECT_NEAR(cv.plan.states.back().x, 30.0, 1e-9);
+}
+
+// A single-lane road that a 15 m truck crosses 27 m ahead of the ego (along +y at 8 m/s): it blocks
+// the lane from 1.5 s to 3.6 s. The ego's proposals, at 10 m/s, reach it at about 2.35 s; only braking
+// at 1.5 m/s^2 or more from the start stays clear, and swerving cannot pass it.
+hype::scene crossing_scene() {
+    hype::scene sc = road(1);
+    sc.agents.push_back(mover(1, 0.0, 0.0, 10.0));
+    hype::agent truck;
+    truck.id = 2;
+    truck.length = 15.0;
+    truck.width = 2.5;
+    for (int k = 0; k < 60; ++k) truck.track.push_back({k, 37.0, -20.4 + 0.8 * (k - 10), std::numbers::pi / 2, 8.0, 0.0, true});
+    sc.agents.push_back(truck);
+    return sc;
+}
+
+using oracle_planner = hype::planner<hype::lane_following_proposals, hype::oracle_occupancy, hype::fast_grid_cost>;
+
+TEST(PlannerOptions, PaperPresetTurnsEveryExtensionOff) {
+    const hype::planner_config d, p = hype::planner_config::paper();
+    EXPECT_GT(d.footprint_margin, 0.0);
+    EXPECT_FALSE(d.brake_offsets.empty());
+    EXPECT_TRUE(d.stop_decels.empty());  // implemented, measured, not worth it (docs/evaluation.md)
+    EXPECT_GT(d.search.mean_weight, 0.0);
+    EXPECT_TRUE(std::isfinite(d.cost.deviation_cap));
+    EXPECT_EQ(p.footprint_margin, 0.0);
+    EXPECT_TRUE(p.brake_offsets.empty());
+    EXPECT_TRUE(p.stop_decels.empty());
+    EXPECT_EQ(p.search.mean_weight, 0.0);
+    EXPECT_TRUE(std::isinf(p.cost.deviation_cap));
+    EXPECT_EQ(p.cost.off_road_weight, 0.0);
+    // The paper's values themselves are shared.
+    EXPECT_EQ(p.proposals, 3u);
+    EXPECT_EQ(p.search.iterations, 200u);
+    EXPECT_EQ(p.accel_step, 0.5);
+    EXPECT_EQ(p.steer_step, 0.1);
+    // Bad option values are refused by name.
+    for (auto bad : {std::function<void(hype::planner_config&)>([](auto& c) { c.footprint_margin = -0.1; }),
+                     std::function<void(hype::planner_config&)>([](auto& c) { c.brake_offsets = {1.0}; }),
+                     std::function<void(hype::planner_config&)>([](auto& c) { c.stop_decels = {std::nan("")}; }),
+                     std::function<void(hype::planner_config&)>([](auto& c) { c.cost.off_road_weight = -1.0; }),
+                     std::function<void(hype::planner_config&)>([](auto& c) { c.search.mean_weight = -1.0; })}) {
+        hype::planner_config c;
+        bad(c);
+        EXPECT_THROW(c.validate(), hype::invalid_argument);
+    }
+}
+
+TEST(PlannerOptions, WithOracleOccupancyTheDefaultStopsForCrossingTrafficAndThePaperDoesNot) {
+    const hype::scene sc = crossing_scene();
+    const auto c = hype::make_case(sc, 0, 10);
+    const auto rt = route_of(c);
+    // One "keep lane, keep speed" proposal (the lane-following model would otherwise offer a slower,
+    // safe one): the search alone has to avoid the truck.
+    hype::planner_config d, p = hype::planner_config::paper();
+    d.proposals = p.proposals = 1;
+    const hype::lane_following_proposals keep(hype::keep_lane_keep_speed_params());
+    oracle_planner hype_default{d, keep};
+    const auto r = hype_default.plan(c, rt);
+    const auto m = hype::evaluate_open_loop(c, r.world_poses(c));
+    EXPECT_FALSE(m.collision) << "first collision at step " << m.first_collision_step;
+    // It slows down: its final speed is below the proposal's 10 m/s.
+    EXPECT_LT(r.plan.states.back().speed, 8.0);
+    // The paper's search (+-0.5 m/s^2 around proposals that drive on) cannot brake enough.
+    oracle_planner paper{p, keep};
+    const auto rp = paper.plan(c, rt);
+    EXPECT_TRUE(hype::evaluate_open_loop(c, rp.world_poses(c)).collision);
+    EXPECT_GT(rp.cost, r.cost);
+}
+
+TEST(PlannerOptions, StopFallbackReplacesARefinementThatCostsMore) {
+    const hype::scene sc = crossing_scene();
+    const auto c = hype::make_case(sc, 0, 10);
+    hype::planner_config cfg = hype::planner_config::paper();
+    cfg.proposals = 1;
+    cfg.stop_decels = {-4.0};
+    cfg.cost.deviation_cap = 5.0;  // stopping deviates by 17 m from the proposal: without a cap it costs 29
+    cfg.search.iterations = 1;     // a search that cannot find a way out: the refinement is the proposal
+    oracle_planner planner{cfg, hype::lane_following_proposals(hype::keep_lane_keep_speed_params())};
+    const auto r = planner.plan(c, route_of(c));
+    bool any = false;
+    for (const auto& cand : r.candidates) {
+        EXPECT_LE(cand.refined.cost, cand.refined.nominal_cost);
+        if (!cand.stopped) continue;
+        any = true;
+        // A stop: the speed never rises, and it ends at rest (4 m/s^2 stops 10 m/s within 3 s).
+        for (std::size_t t = 1; t < cand.refined.states.size(); ++t)
+            EXPECT_LE(cand.refined.states[t].speed, cand.refined.states[t - 1].speed + 1e-12);
+        EXPECT_NEAR(cand.refined.states.back().speed, 0.0, 1e-9);
+        EXPECT_EQ(cand.refined.states.size(), 31u);
+        EXPECT_EQ(cand.refined.controls.size(), 30u);
+        EXPECT_LT(cand.refined.cost, 5.0 + 1e-9);  // the capped deviation, no occupancy
+    }
+    EXPECT_TRUE(any) << "refined cost " << r.candidates[0].refined.cost << ", nominal " << r.candidates[0].refined.nominal_cost;
+    EXPECT_FALSE(hype::evaluate_open_loop(c, r.world_poses(c)).collision);
+}
+
+TEST(PlannerOptions, FootprintMarginAndOffRoadTermReachTheCost) {
+    // A car driving alongside, 0.2 m from the ego's box: without a margin the grid does not see it (it
+    // covers no cell under the ego's box); with a margin of 0.3 m it does, and the cost rises.
+    hype::scene sc = road(1);
+    sc.agents.push_back(mover(1, 0.0, 0.0, 10.0));
+    sc.agents.push_back(mover(2, 0.0, 2.0, 10.0));  // alongside, its box 0.2 m left of the ego's (1.8 m wide)
+    const auto c = hype::make_case(sc, 0, 10);
+    hype::planner_config a = hype::planner_config::paper(), b = a;
+    b.footprint_margin = 0.3;
+    oracle_planner pa{a}, pb{b};
+    const auto ra = pa.plan(c, route_of(c)), rb = pb.plan(c, route_of(c));
+    EXPECT_LT(ra.candidates[0].refined.nominal_cost, 0.5);
+    EXPECT_GT(rb.candidates[0].refined.nominal_cost, ra.candidates[0].refined.nominal_cost + 1.0);
+    // The off-road term: an ego whose box starts half off the lane (y = 1.5: its left corners at 2.4 m,
+    // the lane ends at 1.75 m) pays half the weight at the first steps, where the proposal re-centres it.
+    hype::scene edge = road(1);
+    edge.agents.push_back(mover(1, 0.0, 1.5, 10.0));
+    const auto ce = hype::make_case(edge, 0, 10);
+    hype::planner_config o = hype::planner_config::paper();
+    o.cost.off_road_weight = 10.0;
+    oracle_planner po{o}, pn{hype::planner_config::paper()};
+    const auto ro = po.plan(ce, route_of(ce)), rn = pn.plan(ce, route_of(ce));
+    EXPECT_GE(ro.candidates[0].refined.nominal_cost, rn.candidates[0].refined.nominal_cost + 4.0);
 }
 
 }  // namespace

@@ -284,4 +284,30 @@ TEST(Mcts, WideningLimitFormula) {
     EXPECT_EQ(hype::widening_limit(1.0, 1.0, 7), 7u);
 }
 
+TYPED_TEST(MctsBothPolicies, MeanWeightAddsTheMeanStepCostToTheMaximum) {
+    blob_scene s(true);
+    const auto cost = s.template make_cost<TypeParam>();
+    hype::mcts_config cfg = s.cfg;
+    cfg.mean_weight = 2.0;
+    search_t<TypeParam> search(s.bicycle, cfg);
+    const rollout_t rollout(s.heuristic, {});
+    hype::rng g(3);
+    const auto r = search.search(s.start, s.heuristic, cost, rollout, g);
+    // Both the nominal and the refined cost are max_t c_t + 2 mean_t c_t of their own trajectories.
+    auto combined = [&](const std::vector<ego_state>& states) {
+        double worst = 0.0, sum = 0.0;
+        for (std::size_t t = 1; t <= cfg.horizon; ++t) {
+            const double c = cost.step_cost(states[t], t);
+            worst = std::max(worst, c);
+            sum += c;
+        }
+        return worst + 2.0 * sum / static_cast<double>(cfg.horizon);
+    };
+    EXPECT_NEAR(r.nominal_cost, combined(s.proposal), 1e-9 * r.nominal_cost);
+    EXPECT_NEAR(r.cost, combined(r.states), 1e-9 * std::max(1.0, r.cost));
+    EXPECT_LT(r.cost, r.nominal_cost);
+    cfg.mean_weight = -1.0;
+    EXPECT_THROW((search_t<TypeParam>(s.bicycle, cfg)), hype::invalid_argument);
+}
+
 }  // namespace

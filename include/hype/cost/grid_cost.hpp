@@ -34,6 +34,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <span>
 #include <string>
@@ -41,6 +42,7 @@
 
 #include "hype/core/concepts.hpp"
 #include "hype/core/error.hpp"
+#include "hype/core/geometry.hpp"
 #include "hype/core/grid.hpp"
 #include "hype/core/types.hpp"
 #include "hype/cost/footprint.hpp"
@@ -68,6 +70,13 @@ struct grid_cost_params {
     double beta = 0.1;             ///< weight of the deviation term, 1/m^2
     vehicle_footprint footprint{};  ///< the ego's box
     float outside_occupancy = 0.0f; ///< occupancy of cells outside the grid, in [0, 1]
+    /// Upper bound of the weighted deviation term of one step (infinity: the paper's unbounded term). A
+    /// bound keeps a large deviation, such as braking to a stop behind a proposal that drives on, cheaper
+    /// than a likely collision.
+    double deviation_cap = std::numeric_limits<double>::infinity();
+    /// Weight of the drivable-area term: off_road_weight times the share of the box's four corners that
+    /// lie on cells outside the drivable area (see set_drivable_area). 0: the paper's cost, no such term.
+    double off_road_weight = 0.0;
 
     void validate() const {
         detail::require_non_negative(alpha, "grid_cost_params.alpha");
@@ -75,14 +84,19 @@ struct grid_cost_params {
         footprint.validate();
         detail::require(outside_occupancy >= 0.0f && outside_occupancy <= 1.0f,
                         "grid_cost_params.outside_occupancy must be in [0, 1]");
+        detail::require(!std::isnan(deviation_cap) && deviation_cap >= 0.0,
+                        "grid_cost_params.deviation_cap must be >= 0 (infinity: no cap)");
+        detail::require_non_negative(off_road_weight, "grid_cost_params.off_road_weight");
     }
 };
 
-/// The two terms of a footprint cost, each already weighted (occupancy: alpha * ..., deviation: beta * ...).
+/// The terms of a footprint cost, each already weighted (occupancy: alpha * ..., deviation: beta * ...,
+/// off-road: off_road_weight * ...; the last is 0 unless a drivable-area mask is bound).
 struct cost_terms {
     double occupancy = 0.0;
     double deviation = 0.0;
-    [[nodiscard]] double total() const noexcept { return occupancy + deviation; }
+    double off_road = 0.0;
+    [[nodiscard]] double total() const noexcept { return occupancy + deviation + off_road; }
 };
 
 namespace detail {
@@ -140,6 +154,22 @@ protected:
         occ_ = occ;
     }
 
+    [[nodiscard]] double capped(double deviation_term) const noexcept { return std::min(deviation_term, p_.deviation_cap); }
+
+    // off_road_weight x the share of the box corners on non-drivable cells of the mask (corners off the
+    // grid count as drivable: the grid has no map there); 0 without a mask.
+    [[nodiscard]] double off_road_term(const pose2& centre) const noexcept {
+        if (drivable_.empty() || p_.off_road_weight == 0.0) return 0.0;
+        const grid_spec& g = drivable_grid_;
+        const auto corners = box_corners(centre, p_.footprint.length, p_.footprint.width);
+        int off = 0;
+        for (const vec2& q : corners) {
+            if (!g.contains_point(q.x(), q.y())) continue;
+            off += drivable_[g.index(g.row_of(q.y()), g.col_of(q.x()))] < 0.5f ? 1 : 0;
+        }
+        return p_.off_road_weight * 0.25 * off;
+    }
+
     void check_step(std::size_t t) const {
         if (t < 1 || t > steps()) [[unlikely]]
             bad_step(t);
@@ -155,6 +185,22 @@ protected:
     occupancy_view occ_{};
     std::vector<point> ref_;
     double second_moment_ = 0.0;
+    std::span<const float> drivable_{};
+    grid_spec drivable_grid_{};
+
+public:
+    /// Binds a drivable-area mask for the off-road term: one value per cell of `grid` (row-major, >= 0.5
+    /// drivable), not copied (it must outlive the uses of this object). An empty span unbinds it.
+    void set_drivable_area(std::span<const float> mask, const grid_spec& grid) {
+        if (!mask.empty()) {
+            grid.validate();
+            if (mask.size() != grid.cells())
+                throw invalid_argument("grid cost: the drivable-area mask has " + std::to_string(mask.size()) +
+                                       " cells, the grid " + std::to_string(grid.cells()));
+        }
+        drivable_ = mask;
+        drivable_grid_ = grid;
+    }
 };
 
 }  // namespace detail
@@ -207,7 +253,7 @@ public:
             }
         });
         const double w = 1.0 / std::max(cells, 1);
-        return {p_.alpha * w * occ_sum, p_.beta * w * dev_sum};
+        return {p_.alpha * w * occ_sum, capped(p_.beta * w * dev_sum), off_road_term(c)};
     }
 
     [[nodiscard]] double footprint_cost(const pose2& pose, std::size_t t) const { return footprint_terms(pose, t).total(); }
@@ -311,7 +357,7 @@ public:
         const double w = 1.0 / std::max(pat.n, 1.0);
         // Fast path: a footprint that lies inside the grid over tiles without any occupancy has no occupancy term.
         if (inside_and_empty(t, lk.row + pat.dr_min, lk.row + pat.dr_max, lk.col + pat.dc_min, lk.col + pat.dc_max))
-            return {0.0, p_.beta * w * dev_sum};
+            return {0.0, capped(p_.beta * w * dev_sum), off_road_term(centre)};
         // Locals, so that the compiler need not reload members after the cache writes below.
         const int rows = g.rows, cols = g.cols;
         const std::size_t bpr = static_cast<std::size_t>(blocks_per_row_);
@@ -355,7 +401,7 @@ public:
             }
         }
         const double occ_total = static_cast<double>(occ_sum) + off_grid * outside;
-        return {p_.alpha * w * occ_total, p_.beta * w * dev_sum};
+        return {p_.alpha * w * occ_total, capped(p_.beta * w * dev_sum), off_road_term(centre)};
     }
 
     [[nodiscard]] double footprint_cost(const pose2& pose, std::size_t t) const { return footprint_terms(pose, t).total(); }

@@ -54,8 +54,8 @@ struct constant_velocity_params {
     double yield_margin = 0.5;     ///< m added to the half widths for "on the path"
     double ego_length = 4.5;       ///< m
     double ego_width = 1.8;        ///< m
-    double reaction_time = 1.0;    ///< s before a conditioned agent starts to react
-    double max_yield_decel = 3.0;  ///< m/s^2: a conditioned agent brakes no harder than this
+    double reaction_time = 0.5;    ///< s before a conditioned agent starts to react
+    double max_yield_decel = 4.0;  ///< m/s^2: a conditioned agent brakes no harder than this
     idm_params idm{};
 
     void validate() const {

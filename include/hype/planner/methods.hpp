@@ -18,9 +18,11 @@
 #include <memory>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "hype/models/constant_velocity.hpp"
 #include "hype/models/lane_following.hpp"
+#include "hype/models/oracle_occupancy.hpp"
 #include "hype/planner/planner.hpp"
 
 namespace hype {
@@ -38,6 +40,11 @@ public:
     virtual ~planning_method() = default;
     [[nodiscard]] virtual std::string name() const = 0;
     [[nodiscard]] virtual method_output plan(const planning_case& c, const route& r) = 0;
+    /// What the last plan() saw and chose, for methods built on hype::planner (proposals, refined
+    /// candidates, costs); null for the others. Valid until the next plan().
+    [[nodiscard]] virtual const plan_result* last_result() const noexcept { return nullptr; }
+    /// The occupancy predicted for candidate k in the last plan(); null for methods without one.
+    [[nodiscard]] virtual const occupancy_volume* last_occupancy(std::size_t /*k*/) const { return nullptr; }
 };
 
 /// Any planner<...> as a method.
@@ -47,14 +54,19 @@ public:
     planner_method(std::string name, Planner p) : name_(std::move(name)), planner_(std::move(p)) {}
     [[nodiscard]] std::string name() const override { return name_; }
     [[nodiscard]] method_output plan(const planning_case& c, const route& r) override {
-        plan_result res = planner_.plan(c, r);
-        return {std::move(res.plan), res.timings, res.cost};
+        last_ = planner_.plan(c, r);
+        return {last_.plan, last_.timings, last_.cost};
+    }
+    [[nodiscard]] const plan_result* last_result() const noexcept override { return &last_; }
+    [[nodiscard]] const occupancy_volume* last_occupancy(std::size_t k) const override {
+        return k < last_.candidates.size() ? &planner_.occupancy(k) : nullptr;
     }
     [[nodiscard]] Planner& inner() noexcept { return planner_; }
 
 private:
     std::string name_;
     Planner planner_;
+    plan_result last_;
 };
 
 /// The best proposal of a proposal model, unrefined.
@@ -148,6 +160,59 @@ struct method_set {
         s.methods.push_back(std::make_unique<constant_velocity_method>(cfg.search.horizon, cfg.search.dt));
         s.methods.push_back(std::make_unique<proposal_only_method<>>(lane_following_proposals(idm_lane_following_params()), 1,
                                                                      "idm-lane-following"));
+        return s;
+    }
+
+    /// HYPE's ablations, each from configuration `cfg` (hype's preset by default): the paper's method
+    /// (planner_config::paper()), each of hype's extensions turned off alone, the options that are off by
+    /// default turned on (the drivable-area term, the stop fallback), other proposal counts, and the
+    /// occupancy not conditioned on the proposal. With `oracle`, the same variants plan with the oracle
+    /// occupancy (names "hype-oracle-..."; no conditioning variant).
+    static method_set ablations(const planner_config& cfg, bool oracle = false) {
+        using oracle_planner = planner<lane_following_proposals, oracle_occupancy, fast_grid_cost>;
+        method_set s;
+        const std::string prefix = oracle ? "hype-oracle-" : "hype-";
+        auto add = [&](const std::string& name, const planner_config& c, bool conditioned = true) {
+            if (oracle) {
+                s.methods.push_back(std::make_unique<planner_method<oracle_planner>>(prefix + name, oracle_planner(c)));
+                return;
+            }
+            constant_velocity_params p;
+            p.ego_conditioned = conditioned;
+            s.methods.push_back(std::make_unique<planner_method<hype_planner>>(
+                prefix + name, hype_planner(c, lane_following_proposals{}, constant_velocity_occupancy(p))));
+        };
+        planner_config paper = planner_config::paper();
+        paper.seed = cfg.seed;
+        paper.threads = cfg.threads;
+        add("paper", paper);
+        planner_config c = cfg;
+        c.footprint_margin = 0.0;
+        add("no-margin", c);
+        c = cfg;
+        c.brake_offsets.clear();
+        add("no-brake-candidates", c);
+        c = cfg;
+        c.search.mean_weight = 0.0;
+        add("max-only", c);
+        c = cfg;
+        c.cost.deviation_cap = std::numeric_limits<double>::infinity();
+        add("no-deviation-cap", c);
+        c = cfg;
+        c.tie_margin = planner_config::paper().tie_margin;
+        add("tight-ties", c);
+        c = cfg;
+        c.cost.off_road_weight = 10.0;
+        add("off-road-term", c);
+        c = cfg;
+        c.stop_decels = {-2.0, -4.0};
+        add("stop-fallback", c);
+        for (std::size_t k : {std::size_t{1}, std::size_t{2}, std::size_t{6}}) {
+            c = cfg;
+            c.proposals = k;
+            add("K" + std::to_string(k), c);
+        }
+        if (!oracle) add("unconditioned", cfg, false);
         return s;
     }
 };

@@ -22,6 +22,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <thread>
@@ -38,16 +39,32 @@
 #include "hype/models/lane_following.hpp"
 #include "hype/planner/bicycle_search.hpp"
 #include "hype/raster/inputs.hpp"
+#include "hype/raster/rasterize.hpp"
 #include "hype/scene/route.hpp"
 #include "hype/scene/scene.hpp"
 
 namespace hype {
 
-/// Configuration of the planner (the paper's values by default).
+/// Configuration of the planner. The defaults are hype's preset: the paper's method and values plus the
+/// named extensions that fix its failures on real traffic (docs/evaluation.md, "Why the refinement made
+/// proposals worse"): a footprint margin, braking candidates, a mean-over-time term, a cap on the
+/// deviation term and a wider tie margin. planner_config::paper() turns every extension off. The
+/// drivable-area term (cost.off_road_weight) and the stop fallbacks (stop_decels) are off in both.
 struct planner_config {
+    [[nodiscard]] static mcts_config default_search() {
+        mcts_config m;
+        m.mean_weight = 0.3;
+        return m;
+    }
+    [[nodiscard]] static grid_cost_params default_cost() {
+        grid_cost_params p;
+        p.deviation_cap = 5.0;
+        return p;
+    }
+
     std::size_t proposals = 3;             ///< K
-    mcts_config search{};                  ///< 200 iterations, 30 steps of 0.1 s, 5 steps per level
-    grid_cost_params cost{};               ///< alpha, beta, footprint (overwritten by the ego's box), outside rule
+    mcts_config search = default_search();  ///< 200 iterations, 30 steps of 0.1 s, 5 steps per level; mean weight 0.3
+    grid_cost_params cost = default_cost();  ///< alpha, beta, footprint (overwritten by the ego's box), outside rule, caps
     kinematic_bicycle::params vehicle{};   ///< wheelbase and limits; the box centre is the reference point
     double accel_step = 0.5;               ///< candidate perturbation of the acceleration, m/s^2
     double steer_step = 0.1;               ///< candidate perturbation of the steering, rad
@@ -57,11 +74,48 @@ struct planner_config {
     bool rasterize = true;                 ///< build X and E (needed by raster-based occupancy models)
     bool use_ego_size = true;              ///< footprint = the ego agent's box (else cost.footprint)
     double max_map_distance = 10.0;        ///< m: an ego farther from every lane centerline is "off the map"
-    double tie_margin = 0.05;              ///< refined costs this close to the best count as ties, broken by proposal score
+    /// Refined costs this close to the lowest count as ties, broken by the proposal's score (2: about 2% of
+    /// the footprint occupied; the paper preset: 0.05, i.e. the lowest cost up to rounding).
+    double tie_margin = 2.0;
+    /// m added to each side of the ego box in the cost (a safety buffer: the grid sees an overlap only
+    /// where it covers cell centres, so a box that grazes another by less than a cell costs nothing).
+    double footprint_margin = 0.3;
+    /// Extra acceleration offsets (m/s^2) of the search's candidates, tried right after the zero offset
+    /// (e.g. {-2, -4}: braking beyond the paper's +-0.5 m/s^2, which cannot stop a proposal that drives
+    /// into a standing queue). Empty: the paper's candidates.
+    std::vector<double> brake_offsets{-2.0, -4.0};
+    /// Stop fallbacks: for each proposal and each deceleration here (m/s^2, < 0), the trajectory that
+    /// brakes at it (jerk-limited) along the proposal's steering is scored with the proposal's cost; when
+    /// one costs less than the refined trajectory it replaces it. So a plan is never worse, by its own
+    /// cost, than stopping. Empty: none (the paper).
+    std::vector<double> stop_decels{};
     std::uint64_t seed = 0;                ///< searches draw from rng::derive(seed, k)
     unsigned threads = 1;                  ///< > 1: run the K searches in parallel
 
+    /// The paper's method as published: every hype extension off (no footprint margin, the nine
+    /// candidates of +-0.5 m/s^2 x +-0.1 rad, the maximum-over-time cost with an unbounded deviation term,
+    /// no drivable-area term).
+    [[nodiscard]] static planner_config paper() {
+        planner_config c;
+        c.footprint_margin = 0.0;
+        c.brake_offsets.clear();
+        c.stop_decels.clear();
+        c.search.mean_weight = 0.0;
+        c.cost.deviation_cap = std::numeric_limits<double>::infinity();
+        c.cost.off_road_weight = 0.0;
+        c.tie_margin = 0.05;
+        return c;
+    }
+
     void validate() const {
+        detail::require_non_negative(footprint_margin, "planner_config.footprint_margin");
+        detail::require(footprint_margin <= 5.0, "planner_config.footprint_margin must be at most 5 m");
+        detail::require(brake_offsets.size() <= 16, "planner_config.brake_offsets has more than 16 entries");
+        for (double b : brake_offsets)
+            detail::require(std::isfinite(b) && b < 0.0 && b >= -20.0, "planner_config.brake_offsets must be in [-20, 0) m/s^2");
+        detail::require(stop_decels.size() <= 16, "planner_config.stop_decels has more than 16 entries");
+        for (double b : stop_decels)
+            detail::require(std::isfinite(b) && b < 0.0 && b >= -20.0, "planner_config.stop_decels must be in [-20, 0) m/s^2");
         detail::require(proposals >= 1 && proposals <= 64, "planner_config.proposals must be in [1, 64]");
         search.validate();
         cost.validate();
@@ -93,6 +147,7 @@ struct plan_candidate {
     proposal prop;                   ///< as proposed (ego frame)
     std::vector<control> nominal;    ///< its controls recovered by the bicycle's inverse
     bicycle_search_result refined;   ///< the MCTS result: states (ego frame), controls, cost, stats
+    bool stopped = false;            ///< `refined` is a stop fallback (planner_config::stop_decels), not the search's
 };
 
 /// The result of a planning cycle.
@@ -149,6 +204,9 @@ public:
           bicycle_(cfg_.vehicle) {
         cfg_.validate();
         offsets_ = control_perturbations(cfg_.accel_step, cfg_.steer_step, cfg_.perturbation_levels);
+        std::vector<control> brakes;
+        for (double b : cfg_.brake_offsets) brakes.push_back({b, 0.0});
+        offsets_.insert(offsets_.begin() + 1, brakes.begin(), brakes.end());
     }
 
     [[nodiscard]] const planner_config& config() const noexcept { return cfg_; }
@@ -202,6 +260,7 @@ public:
                 build_ego_proposal(sl.poses, ego_agent.length, ego_agent.width, cfg_.layout, sl.e);
             }
         }
+        if (cfg_.cost.off_road_weight > 0.0) build_drivable_area(c);
         out.timings.rasterization = seconds_since(t);
 
         // 4. Occupancy per proposal.
@@ -237,7 +296,9 @@ public:
             sl.nominal = controls_from_states(bicycle_, out.candidates[i].prop.traj.states, cfg_.search.dt);
             sl.heuristic.set_offsets(offsets_);
             sl.heuristic.set_nominal(sl.nominal);
-            if (cfg_.use_ego_size) sl.footprint = {ego_agent.length, ego_agent.width, 0.0};
+            sl.footprint = cfg_.use_ego_size ? vehicle_footprint{ego_agent.length, ego_agent.width, 0.0} : cfg_.cost.footprint;
+            sl.footprint.length += 2.0 * cfg_.footprint_margin;
+            sl.footprint.width += 2.0 * cfg_.footprint_margin;
             prepare_cost(sl, out.candidates[i].prop);
         }
         auto search_one = [&](std::size_t i) {
@@ -246,6 +307,7 @@ public:
             rng g = rng::derive(cfg_.seed, i);
             sl.search->search_into(root, sl.heuristic, *sl.cost, rollout, g, out.candidates[i].refined);
             out.candidates[i].nominal = sl.nominal;
+            out.candidates[i].stopped = try_stops(sl, root, out.candidates[i].refined);
         };
         if (cfg_.threads > 1 && k > 1) {
             std::vector<std::thread> pool;
@@ -289,6 +351,8 @@ private:
         raster_tensor e;
         std::vector<pose2> poses;
         vehicle_footprint footprint{};
+        std::vector<ego_state> stop_states;
+        std::vector<control> stop_controls;
     };
 
     static double seconds_since(std::chrono::steady_clock::time_point t) {
@@ -309,6 +373,57 @@ private:
             throw invalid_argument("planner: the ego at (" + std::to_string(e.x) + ", " + std::to_string(e.y) +
                                    ") is off the map (no lane centerline within " +
                                    std::to_string(cfg_.max_map_distance) + " m)");
+    }
+
+    // Scores the stop fallbacks of a slot; replaces `best` (and returns true) when one costs less.
+    bool try_stops(slot& sl, const ego_state& root, bicycle_search_result& best) {
+        bool replaced = false;
+        const std::size_t T = cfg_.search.horizon;
+        const double mean_scale = cfg_.search.mean_weight / static_cast<double>(T);
+        for (double decel : cfg_.stop_decels) {
+            sl.stop_states.resize(T + 1);
+            sl.stop_controls.resize(T);
+            sl.stop_states[0] = root;
+            double worst = 0.0, sum = 0.0;
+            for (std::size_t t = 0; t < T; ++t) {
+                const control want{decel, sl.heuristic.nominal(t).steer};
+                const control u = bicycle_.constrain(sl.stop_states[t], want, cfg_.search.dt);
+                sl.stop_controls[t] = u;
+                sl.stop_states[t + 1] = bicycle_.step(sl.stop_states[t], u, cfg_.search.dt);
+                const double c = sl.cost->step_cost(sl.stop_states[t + 1], t + 1);
+                worst = std::max(worst, c);
+                sum += c;
+            }
+            const double total = worst + mean_scale * sum;
+            if (total < best.cost) {
+                best.states.assign(sl.stop_states.begin(), sl.stop_states.end());
+                best.controls.assign(sl.stop_controls.begin(), sl.stop_controls.end());
+                best.cost = total;
+                replaced = true;
+            }
+        }
+        return replaced;
+    }
+
+    // The drivable area (the union of the lane polygons) on the planning grid, for the off-road term.
+    void build_drivable_area(const planning_case& c) {
+        const grid_spec& g = cfg_.layout.grid;
+        drivable_.assign(g.cells(), 0.0f);
+        const aabb view = [&] {
+            aabb b;
+            b.extend({g.x_min, g.y_min});
+            b.extend({g.x_max(), g.y_max()});
+            return b;
+        }();
+        for (const lane& l : c.source->map.lanes()) {
+            aabb lb;
+            for (const vec2& corner : {l.box.min, l.box.max, vec2{l.box.min.x(), l.box.max.y()}, vec2{l.box.max.x(), l.box.min.y()}})
+                lb.extend(c.ego_frame.to_local(corner));
+            if (!lb.intersects(view) || l.polygon.size() < 3) continue;
+            poly_.clear();
+            for (const vec2& q : l.polygon) poly_.push_back(c.ego_frame.to_local(q));
+            fill_polygon(g, poly_, drivable_, 1.0f, raster_op::assign);
+        }
     }
 
     void ensure_slots(std::size_t k) {
@@ -344,6 +459,9 @@ private:
         } else {
             sl.cost->set_occupancy(sl.occ.view());
         }
+        if constexpr (requires(Cost& a) { a.set_drivable_area(std::span<const float>{}, grid_spec{}); }) {
+            if (cfg_.cost.off_road_weight > 0.0) sl.cost->set_drivable_area(drivable_, cfg_.layout.grid);
+        }
         sl.cost->set_reference(std::span<const ego_state>(p.traj.states));
     }
 
@@ -356,6 +474,8 @@ private:
     raster_tensor x_;
     raster_workspace ws_;
     std::vector<std::shared_ptr<const footprint_table>> tables_;
+    std::vector<float> drivable_;
+    std::vector<vec2> poly_;
 };
 
 /// The default HYPE planner: lane-following proposals, ego-conditioned constant-velocity occupancy,

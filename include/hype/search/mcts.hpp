@@ -23,8 +23,9 @@
 /// recorded controls respect the actuation limits.
 ///
 /// Cost and reward. The cost of a complete trajectory is the maximum of the cost volume's step costs
-/// over steps 1..horizon (the HYPE cost). Nodes cache the running maximum over their path, so a rollout
-/// only evaluates the steps below its node. The reward of a trajectory of cost C >= 0 is
+/// over steps 1..horizon (the HYPE cost), plus `mean_weight` times their mean (0 by default: the
+/// paper's cost). Nodes cache the running maximum and sum over their path, so a rollout only evaluates
+/// the steps below its node. The reward of a trajectory of cost C >= 0 is
 ///     r = cost_scale / (cost_scale + C)  in (0, 1],
 /// which is 1 for a free trajectory, 1/2 at C = cost_scale and tends to 0 as C grows. Rewards in [0, 1]
 /// are what UCB1's exploration constant c = sqrt(2) presumes; `cost_scale` sets which cost differences
@@ -68,6 +69,9 @@ struct mcts_config {
     double widening_k = 2.0;            ///< progressive widening k
     double widening_gamma = 0.5;        ///< progressive widening gamma
     double cost_scale = 1.0;            ///< reward = cost_scale / (cost_scale + cost)
+    /// Weight of the mean step cost added to the maximum: C = max_t c_t + mean_weight * mean_t c_t.
+    /// 0 is the paper's cost (the maximum alone); > 0 keeps a signal once the worst step is fixed.
+    double mean_weight = 0.0;
 
     /// Throws hype::invalid_argument naming the first bad field.
     void validate() const {
@@ -85,6 +89,7 @@ struct mcts_config {
         detail::require(std::isfinite(widening_gamma) && widening_gamma >= 0.0 && widening_gamma <= 1.0,
                         "mcts_config.widening_gamma must be in [0, 1]");
         detail::require_positive(cost_scale, "mcts_config.cost_scale");
+        detail::require_non_negative(mean_weight, "mcts_config.mean_weight");
     }
 
     /// Number of tree levels below the root.
@@ -136,6 +141,7 @@ public:
     struct node {
         state_type state{};        ///< state at the end of this node's level (root: the initial state)
         double prefix_cost = 0.0;  ///< max step cost over steps 1 .. end of this node's level
+        double prefix_sum = 0.0;   ///< sum of the step costs over the same steps
         double total_reward = 0.0; ///< Q: sum of backed-up rewards
         double mean_reward = 0.0;  ///< Q / V, kept up to date by the backup
         double inv_sqrt_visits = 0.0;  ///< 1 / sqrt(V), kept up to date by the backup
@@ -191,12 +197,16 @@ public:
 
         // The guiding proposal itself: nominal actions, no noise. It is the initial best.
         out.states[0] = root;
-        double nominal = 0.0;
+        double nominal_max = 0.0, nominal_sum = 0.0;
         for (std::size_t t = 0; t < horizon; ++t) {
             const action_type a = apply(out.states[t], heuristic.nominal(t), out.states[t + 1]);
             out.controls[t] = a;
-            nominal = std::max(nominal, static_cast<double>(cost.step_cost(out.states[t + 1], t + 1)));
+            const double ct = static_cast<double>(cost.step_cost(out.states[t + 1], t + 1));
+            nominal_max = std::max(nominal_max, ct);
+            nominal_sum += ct;
         }
+        const double mean_scale = cfg_.mean_weight / static_cast<double>(horizon);
+        const double nominal = nominal_max + mean_scale * nominal_sum;
         out.nominal_cost = nominal;
         out.cost = nominal;
 
@@ -232,7 +242,7 @@ public:
             }
             // 3. Simulation.
             const node& leaf = nodes_[cur];
-            double total = leaf.prefix_cost;
+            double worst = leaf.prefix_cost, sum = leaf.prefix_sum;
             const std::size_t start = std::min(horizon, static_cast<std::size_t>(leaf.depth) * cfg_.steps_per_level);
             if (start < horizon) {
                 ++out.stats.rollouts;
@@ -240,9 +250,12 @@ public:
                 for (std::size_t t = start; t < horizon; ++t) {
                     const action_type want = rollout.action(scratch_states_[t], t, g);
                     scratch_actions_[t] = apply(scratch_states_[t], want, scratch_states_[t + 1]);
-                    total = std::max(total, static_cast<double>(cost.step_cost(scratch_states_[t + 1], t + 1)));
+                    const double ct = static_cast<double>(cost.step_cost(scratch_states_[t + 1], t + 1));
+                    worst = std::max(worst, ct);
+                    sum += ct;
                 }
             }
+            const double total = worst + mean_scale * sum;
             // 4. Backup.
             const double reward = cfg_.cost_scale / (cfg_.cost_scale + total);
             for (std::uint32_t k = cur; k != npos; k = nodes_[k].parent) {
@@ -317,15 +330,18 @@ private:
         const std::size_t t0 = static_cast<std::size_t>(parent.depth) * cfg_.steps_per_level;
         const std::size_t t1 = std::min(cfg_.horizon, t0 + cfg_.steps_per_level);
         state_type s = parent.state;
-        double prefix = parent.prefix_cost;
+        double prefix = parent.prefix_cost, prefix_sum = parent.prefix_sum;
         for (std::size_t t = t0; t < t1; ++t) {
             state_type next;
             apply(s, heuristic.candidate(ch.candidate, t), next);
             s = next;
-            prefix = std::max(prefix, static_cast<double>(cost.step_cost(s, t + 1)));
+            const double ct = static_cast<double>(cost.step_cost(s, t + 1));
+            prefix = std::max(prefix, ct);
+            prefix_sum += ct;
         }
         ch.state = s;
         ch.prefix_cost = prefix;
+        ch.prefix_sum = prefix_sum;
         return idx;
     }
 
