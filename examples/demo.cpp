@@ -74,9 +74,14 @@ int main(int argc, char** argv) try {
     for (const auto& s : res.candidates[0].prop.traj.states) top.push_back(pc.ego_frame.to_world(s.pose()));
     const auto unrefined = hype::evaluate_open_loop(pc, top);
     auto show = [](const char* what, const hype::open_loop_metrics& m) {
-        std::printf("  %-26s collision %-3s  off-road %4.1f%%  progress %.3f (%.1f of %.1f m)  ADE %.2f m  FDE %.2f m\n", what,
-                    m.collision ? "yes" : "no", 100.0 * m.off_road, m.progress, m.planned_progress, m.logged_progress, m.ade,
-                    m.fde);
+        std::string classes;
+        for (const auto& e : m.collisions)
+            classes += std::string(classes.empty() ? " (" : ", ") + hype::to_string(e.type) + (e.charged() ? ", at fault" : "") +
+                       (e.in_recording ? ", in the recording" : "");
+        if (!classes.empty()) classes += ")";
+        std::printf("  %-26s collision %-3s%s  off-road %4.1f%%  progress %.3f (%.1f of %.1f m)  ADE %.2f m  FDE %.2f m\n", what,
+                    m.collision ? "yes" : "no", classes.c_str(), 100.0 * m.off_road, m.progress, m.planned_progress,
+                    m.logged_progress, m.ade, m.fde);
     };
     std::printf("\nagainst the logged future:\n");
     show("hype plan", planned);

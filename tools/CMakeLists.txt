@@ -12,4 +12,8 @@ if(HYPE_BUILD_TESTS)
   add_test(NAME tool.evaluate_smoke
     COMMAND hype_evaluate --max-cases 4 --ablations --quiet --csv ${CMAKE_CURRENT_BINARY_DIR}/smoke.csv)
   set_tests_properties(tool.evaluate_smoke PROPERTIES PASS_REGULAR_EXPRESSION "hype-unconditioned")
+  # The per-site tables, the summary and per-case files, and a bad file skipped with a message.
+  add_test(NAME tool.evaluate_outputs
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_evaluate> -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad
+            -DOUT=${CMAKE_CURRENT_BINARY_DIR}/evaluate_outputs -P ${CMAKE_CURRENT_SOURCE_DIR}/check_evaluate.cmake)
 endif()

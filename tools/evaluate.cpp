@@ -1,10 +1,12 @@
 // hype_evaluate: open-loop evaluation of HYPE and the baselines on recorded CommonRoad scenes, the way
-// the paper evaluates on DeepUrban (collision rate, off-road share, progress ratio), with the per-stage
-// runtime of each method.
+// the paper evaluates on DeepUrban (collision rate, off-road share, progress ratio), with collisions
+// classified the way nuPlan charges them (at fault or not, and whether the recording has them too), per
+// site and overall, with the per-stage runtime of each method.
 //
 // Cases: in every file, every agent that has 1 s of history and 3 s of logged future at a planning
 // time, at planning times `--stride` steps apart (1 s by default), is an ego; every other agent is
 // traffic, replayed from the log. The route is the lanes the ego's logged trajectory drives through.
+// The site of a case is its file name up to the first '-' (e.g. USA_US101 for USA_US101-3_3_T-1.xml).
 //
 //   hype_evaluate [DIR_OR_FILE ...] [options]      (default: the bundled scenarios)
 //     --stride N         steps between planning times (default 10)
@@ -12,16 +14,29 @@
 //     --max-cases N      stop after N cases of this shard
 //     --csv FILE         one line per case and method
 //     --jsonl FILE       one JSON object per case and method
-//     --ablations        also HYPE with K = 1, 2, 3, 6 proposals and with ego conditioning off
-//     --no-baselines     HYPE only
+//     --summary-csv FILE the tables: one line per group (site, then "all") and method
+//     --summary-jsonl FILE  the same as JSON objects
+//     --ablations        also the HYPE variants (the paper preset, each planner option on and off,
+//                        proposal counts, unconditioned occupancy)
+//     --oracle-ablations the same variants with the oracle occupancy
+//     --no-baselines     HYPE only (and its oracle)
+//     --paper            HYPE with the paper's settings (planner_config::paper()) instead of the default
+//     --gallery DIR      pictures (SVG and PNG) of the cases where the gallery method has a charged
+//                        collision and the unrefined best proposal (proposal-only) has none
+//     --gallery-method M the method pictured (default hype)
+//     --gallery-max N    at most N pictures (default 50)
 //     --seed S           seed of the searches (default 0)
 //     --threads N        parallel searches inside HYPE (results are identical)
-//     --quiet            no progress bar
+//     --quiet            no progress bar, no per-case messages
+#include <algorithm>
+#include <cstdarg>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
+#include <set>
 #include <string>
 #include <unistd.h>
 #include <vector>
@@ -29,7 +44,10 @@
 #include <hype/eval/metrics.hpp>
 #include <hype/hype.hpp>
 #include <hype/io/commonroad.hpp>
+#include <hype/models/oracle_occupancy.hpp>
 #include <hype/planner/methods.hpp>
+#include <hype/viz/raster_canvas.hpp>
+#include <hype/viz/svg.hpp>
 
 namespace {
 
@@ -38,15 +56,19 @@ struct options {
     int stride = 10;
     std::size_t shard = 0, shards = 1;
     std::size_t max_cases = 0;
-    std::string csv, jsonl;
-    bool ablations = false, baselines = true, quiet = false;
+    std::string csv, jsonl, summary_csv, summary_jsonl;
+    bool ablations = false, oracle_ablations = false, baselines = true, quiet = false, paper = false;
+    std::string gallery, gallery_method = "hype";
+    std::size_t gallery_max = 50;
     std::uint64_t seed = 0;
     unsigned threads = 1;
 };
 
 [[noreturn]] void usage(const char* msg) {
-    std::fprintf(stderr, "hype_evaluate: %s\nusage: hype_evaluate [DIR_OR_FILE ...] [--stride N] [--shard I/N] [--max-cases N] "
-                         "[--csv FILE] [--jsonl FILE] [--ablations] [--no-baselines] [--seed S] [--threads N] [--quiet]\n",
+    std::fprintf(stderr,
+                 "hype_evaluate: %s\nusage: hype_evaluate [DIR_OR_FILE ...] [--stride N] [--shard I/N] [--max-cases N] "
+                 "[--csv FILE] [--jsonl FILE] [--summary-csv FILE] [--summary-jsonl FILE] [--ablations] [--oracle-ablations] [--no-baselines] "
+                 "[--paper] [--gallery DIR] [--gallery-method M] [--gallery-max N] [--seed S] [--threads N] [--quiet]\n",
                  msg);
     std::exit(2);
 }
@@ -57,10 +79,17 @@ options parse(int argc, char** argv) {
         if (i + 1 >= argc) usage((std::string("missing value after ") + argv[i]).c_str());
         return argv[++i];
     };
+    auto count = [&](int& i, unsigned long long max) {
+        const std::string v = need(i);
+        std::size_t used = 0;
+        const unsigned long long n = std::stoull(v, &used);
+        if (used != v.size() || v[0] == '-' || n > max) usage(("bad value " + v + " for " + argv[i - 1]).c_str());
+        return n;
+    };
     try {
         for (int i = 1; i < argc; ++i) {
             const std::string a = argv[i];
-            if (a == "--stride") o.stride = std::stoi(need(i));
+            if (a == "--stride") o.stride = static_cast<int>(count(i, 1000));
             else if (a == "--shard") {
                 const std::string v = need(i);
                 const auto slash = v.find('/');
@@ -68,13 +97,20 @@ options parse(int argc, char** argv) {
                 o.shard = std::stoul(v.substr(0, slash));
                 o.shards = std::stoul(v.substr(slash + 1));
                 if (o.shards == 0 || o.shard >= o.shards) usage("--shard I/N needs 0 <= I < N");
-            } else if (a == "--max-cases") o.max_cases = std::stoul(need(i));
+            } else if (a == "--max-cases") o.max_cases = count(i, 100'000'000);
             else if (a == "--csv") o.csv = need(i);
             else if (a == "--jsonl") o.jsonl = need(i);
+            else if (a == "--summary-csv") o.summary_csv = need(i);
+            else if (a == "--summary-jsonl") o.summary_jsonl = need(i);
             else if (a == "--ablations") o.ablations = true;
+            else if (a == "--oracle-ablations") o.oracle_ablations = true;
             else if (a == "--no-baselines") o.baselines = false;
-            else if (a == "--seed") o.seed = std::stoull(need(i));
-            else if (a == "--threads") o.threads = static_cast<unsigned>(std::stoul(need(i)));
+            else if (a == "--paper") o.paper = true;
+            else if (a == "--gallery") o.gallery = need(i);
+            else if (a == "--gallery-method") o.gallery_method = need(i);
+            else if (a == "--gallery-max") o.gallery_max = count(i, 100'000);
+            else if (a == "--seed") o.seed = count(i, ~0ull);
+            else if (a == "--threads") o.threads = static_cast<unsigned>(count(i, 256));
             else if (a == "--quiet") o.quiet = true;
             else if (a == "--help" || a == "-h") usage("help");
             else if (!a.empty() && a[0] == '-') usage(("unknown option " + a).c_str());
@@ -84,6 +120,7 @@ options parse(int argc, char** argv) {
         usage("a numeric option has a bad value");
     }
     if (o.stride < 1) usage("--stride must be >= 1");
+    if (o.threads < 1) usage("--threads must be >= 1");
     if (o.inputs.empty()) o.inputs.emplace_back(std::filesystem::path(HYPE_DATA_DIR) / "commonroad");
     return o;
 }
@@ -91,9 +128,14 @@ options parse(int argc, char** argv) {
 std::vector<std::filesystem::path> files_of(const std::vector<std::filesystem::path>& inputs) {
     std::vector<std::filesystem::path> out;
     for (const auto& in : inputs) {
-        if (std::filesystem::is_directory(in)) {
-            for (const auto& f : hype::io::list_commonroad_files(in)) out.push_back(f);
-        } else if (std::filesystem::exists(in)) {
+        std::error_code ec;
+        if (std::filesystem::is_directory(in, ec)) {
+            try {
+                for (const auto& f : hype::io::list_commonroad_files(in)) out.push_back(f);
+            } catch (const std::exception& e) {
+                std::fprintf(stderr, "hype_evaluate: %s\n", e.what());
+            }
+        } else if (std::filesystem::exists(in, ec)) {
             out.push_back(in);
         } else {
             std::fprintf(stderr, "hype_evaluate: %s does not exist\n", in.string().c_str());
@@ -101,6 +143,13 @@ std::vector<std::filesystem::path> files_of(const std::vector<std::filesystem::p
         }
     }
     return out;
+}
+
+// The site of a file: its name up to the first '-' (USA_US101-3_3_T-1.xml -> USA_US101).
+std::string site_of(const std::filesystem::path& file) {
+    const std::string stem = file.stem().string();
+    const auto dash = stem.find('-');
+    return dash == std::string::npos || dash == 0 ? stem : stem.substr(0, dash);
 }
 
 struct totals {
@@ -117,6 +166,110 @@ void progress_bar(std::size_t done, std::size_t total, const std::string& what) 
     std::fflush(stderr);
 }
 
+// printf into a std::string of any length.
+[[gnu::format(printf, 1, 2)]] std::string format(const char* fmt, ...) {
+    va_list a, b;
+    va_start(a, fmt);
+    va_copy(b, a);
+    const int n = std::vsnprintf(nullptr, 0, fmt, a);
+    va_end(a);
+    std::string out(n > 0 ? static_cast<std::size_t>(n) : 0, '\0');
+    if (n > 0) std::vsnprintf(out.data(), out.size() + 1, fmt, b);
+    va_end(b);
+    return out;
+}
+
+std::string json_escape(const std::string& s) {
+    std::string o;
+    for (char ch : s) {
+        if (ch == '"' || ch == '\\') o += '\\';
+        if (static_cast<unsigned char>(ch) < 0x20) continue;
+        o += ch;
+    }
+    return o;
+}
+
+// Collision classes of a case, e.g. "active_front;active_rear*" (* = the recording has it too).
+std::string collision_classes(const hype::open_loop_metrics& m) {
+    std::string out;
+    for (const auto& e : m.collisions) {
+        if (!out.empty()) out += ';';
+        out += hype::to_string(e.type);
+        if (e.in_recording) out += '*';
+    }
+    return out;
+}
+
+// One picture of a case: lanes, the predicted occupancy of the plan's candidate at the first charged
+// collision step, every agent's logged box at that step (the one hit outlined in red), the ego's planned
+// and logged boxes there, the proposals (purple, dashed where unrefined), the refined candidates (thin
+// orange), the plan (red) and the logged ego future (black).
+template <class Canvas>
+void draw_case(Canvas& canvas, const hype::planning_case& pc, const hype::plan_result& res, const hype::occupancy_volume* occ,
+               const hype::open_loop_metrics& m, const std::string& title) {
+    namespace viz = hype::viz;
+    const hype::scene& sc = *pc.source;
+    const int t = m.first_at_fault_step > 0 ? m.first_at_fault_step : std::max(1, m.first_collision_step);
+    viz::draw_lanes(canvas, sc.map, pc.ego_frame);
+    if (occ && static_cast<std::size_t>(t) <= occ->steps()) viz::draw_occupancy_step(canvas, occ->view(), static_cast<std::size_t>(t));
+    std::int64_t hit = -1;
+    for (const auto& e : m.collisions)
+        if (e.step == t && e.charged()) hit = e.agent;
+    for (std::size_t i = 0; i < sc.agents.size(); ++i) {
+        if (i == pc.ego) continue;
+        const hype::agent& a = sc.agents[i];
+        if (const hype::agent_state* s = a.state_at(pc.step); s)
+            canvas.box(pc.ego_frame.to_local(s->pose()), a.length, a.width, {"#c9d6f2", "#7f93c0", 0.8, 0.6, ""});
+        if (const hype::agent_state* s = a.state_at(pc.step + t); s)
+            canvas.box(pc.ego_frame.to_local(s->pose()), a.length, a.width,
+                       {"none", a.id == hit ? "#d62728" : "#1f3f88", a.id == hit ? 2.5 : 1.2, 1.0, ""});
+    }
+    const hype::agent& ego = pc.ego_agent();
+    canvas.box({0.0, 0.0, 0.0}, ego.length, ego.width, {"#f2c230", "#8a6a00", 1.5, 1.0, ""});
+    std::vector<hype::ego_state> logged{hype::ego_state{}};
+    for (const auto& s : pc.future) {
+        const hype::pose2 q = pc.ego_frame.to_local(s.pose());
+        logged.push_back({q.x, q.y, q.heading, s.speed, 0.0, 0.0});
+    }
+    for (std::size_t k = 0; k < res.candidates.size(); ++k) {
+        viz::draw_trajectory(canvas, std::span<const hype::ego_state>(res.candidates[k].prop.traj.states), "#9467bd", 1.5);
+        viz::draw_trajectory(canvas, std::span<const hype::ego_state>(res.candidates[k].refined.states), "#ff7f0e", 1.0);
+    }
+    viz::draw_trajectory(canvas, std::span<const hype::ego_state>(logged), "#000000", 1.5);
+    viz::draw_trajectory(canvas, std::span<const hype::ego_state>(res.plan.states), "#d62728", 3.0);
+    const auto& ps = res.plan.states[std::min<std::size_t>(static_cast<std::size_t>(t), res.plan.states.size() - 1)];
+    canvas.box(ps.pose(), ego.length, ego.width, {"none", "#d62728", 2.0, 1.0, "4,3"});
+    const auto& ls = logged[std::min<std::size_t>(static_cast<std::size_t>(t), logged.size() - 1)];
+    canvas.box(ls.pose(), ego.length, ego.width, {"none", "#000000", 1.5, 1.0, "4,3"});
+    const hype::aabb& v = canvas.view();
+    double y = v.max.y() - 2.0;
+    canvas.text({v.min.x() + 1.0, y}, title, 13.0);
+    for (std::size_t k = 0; k < res.candidates.size(); ++k) {
+        y -= 2.0;
+        char line[256];
+        const auto& cand = res.candidates[k];
+        std::snprintf(line, sizeof line, "%s%zu %s: score %.2f, nominal cost %.3f, refined cost %.3f", k == res.best ? "* " : "  ", k,
+                      cand.prop.label.c_str(), cand.prop.score, cand.refined.nominal_cost, cand.refined.cost);
+        canvas.text({v.min.x() + 1.0, y}, line, 11.0);
+    }
+    y -= 2.0;
+    canvas.text({v.min.x() + 1.0, y}, "collision step " + std::to_string(t) + " (" + std::to_string(0.1 * t).substr(0, 3) +
+                                          " s): " + collision_classes(m), 11.0);
+}
+
+// The view of a picture: the part of the grid the plan, the log and the hit agent span, with a margin.
+hype::aabb picture_view(const hype::planning_case& pc, const hype::plan_result& res, const hype::grid_spec& g) {
+    hype::aabb b;
+    b.extend({-15.0, -15.0});
+    b.extend({15.0, 15.0});
+    for (const auto& c : res.candidates)
+        for (const auto& s : c.prop.traj.states) b.extend({s.x, s.y});
+    for (const auto& s : pc.future) b.extend(pc.ego_frame.to_local(hype::vec2{s.x, s.y}));
+    b.min = (b.min - hype::vec2{10.0, 10.0}).cwiseMax(hype::vec2{g.x_min, g.y_min});
+    b.max = (b.max + hype::vec2{10.0, 10.0}).cwiseMin(hype::vec2{g.x_max(), g.y_max()});
+    return b;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -124,7 +277,7 @@ int main(int argc, char** argv) {
     const auto files = files_of(opt.inputs);
 
     // The methods.
-    hype::planner_config cfg;
+    hype::planner_config cfg = opt.paper ? hype::planner_config::paper() : hype::planner_config{};
     cfg.seed = opt.seed;
     cfg.threads = opt.threads;
     std::vector<std::unique_ptr<hype::planning_method>> methods;
@@ -133,30 +286,46 @@ int main(int argc, char** argv) {
         for (auto& m : base.methods)
             if (opt.baselines || m->name() == "hype") methods.push_back(std::move(m));
     }
-    if (opt.ablations) {
-        for (std::size_t k : {1u, 2u, 6u}) {
-            hype::planner_config c = cfg;
-            c.proposals = k;
-            hype::constant_velocity_params cv;
-            cv.ego_conditioned = true;
-            methods.push_back(std::make_unique<hype::planner_method<hype::hype_planner>>(
-                "hype-K" + std::to_string(k), hype::hype_planner(c, {}, hype::constant_velocity_occupancy(cv))));
-        }
-        methods.push_back(std::make_unique<hype::planner_method<hype::hype_planner>>(
-            "hype-unconditioned", hype::hype_planner(cfg, {}, hype::constant_velocity_occupancy{})));
+    using oracle_planner = hype::planner<hype::lane_following_proposals, hype::oracle_occupancy, hype::fast_grid_cost>;
+    methods.push_back(std::make_unique<hype::planner_method<oracle_planner>>("hype-oracle", oracle_planner(cfg)));
+    if (opt.ablations)
+        for (auto& m : hype::method_set::ablations(cfg).methods) methods.push_back(std::move(m));
+    if (opt.oracle_ablations)
+        for (auto& m : hype::method_set::ablations(cfg, true).methods) methods.push_back(std::move(m));
+    hype::planning_method* pictured = nullptr;
+    hype::planning_method* proposal_only = nullptr;
+    for (auto& m : methods) {
+        if (m->name() == opt.gallery_method) pictured = m.get();
+        if (m->name() == "proposal-only") proposal_only = m.get();
+    }
+    if (!opt.gallery.empty()) {
+        if (!pictured || !pictured->last_result()) usage(("--gallery-method " + opt.gallery_method + " is not a planner method of this run").c_str());
+        std::error_code ec;
+        std::filesystem::create_directories(opt.gallery, ec);
+        if (ec) usage(("cannot create " + opt.gallery + ": " + ec.message()).c_str());
     }
 
-    // Enumerate the cases (deterministically, so that shards partition them).
+    // Read the scenes (a bad file is reported and skipped) and enumerate the cases deterministically,
+    // so that shards partition them.
     struct case_ref {
         std::size_t file, ego;
         int step;
     };
     std::vector<hype::scene> scenes;
+    std::vector<std::string> sites;
     std::vector<case_ref> cases;
-    std::size_t index = 0;
-    for (std::size_t f = 0; f < files.size(); ++f) {
-        scenes.push_back(hype::io::read_commonroad(files[f]));
+    std::size_t index = 0, bad_files = 0;
+    for (const auto& file : files) {
+        try {
+            scenes.push_back(hype::io::read_commonroad(file));
+        } catch (const std::exception& e) {
+            ++bad_files;
+            std::fprintf(stderr, "hype_evaluate: skipping %s: %s\n", file.string().c_str(), e.what());
+            continue;
+        }
+        sites.push_back(site_of(file));
         const hype::scene& sc = scenes.back();
+        const std::size_t f = scenes.size() - 1;
         for (std::size_t e = 0; e < sc.agents.size(); ++e)
             for (int step : hype::planning_steps(sc, e, 10, 30, opt.stride)) {
                 if (index++ % opt.shards == opt.shard) cases.push_back({f, e, step});
@@ -168,7 +337,8 @@ int main(int argc, char** argv) {
     if (!opt.csv.empty()) {
         csv.open(opt.csv);
         if (!csv) usage(("cannot write " + opt.csv).c_str());
-        csv << "scene,ego,step,method,collision,first_collision_step,off_road,progress,planned_progress_m,logged_progress_m,"
+        csv << "scene,site,ego,step,method,collision,at_fault_collision,recorded_collision,first_collision_step,"
+               "first_at_fault_step,collision_classes,off_road,progress,planned_progress_m,logged_progress_m,"
                "ade_m,fde_m,cost,proposal_s,rasterization_s,occupancy_s,mcts_s,total_s\n";
     }
     if (!opt.jsonl.empty()) {
@@ -176,59 +346,98 @@ int main(int argc, char** argv) {
         if (!jsonl) usage(("cannot write " + opt.jsonl).c_str());
     }
 
-    std::map<std::string, totals> results;
+    // Totals per group (each site, and "all") and method.
+    std::map<std::string, std::map<std::string, totals>> results;
+    std::set<std::string> site_names(sites.begin(), sites.end());
+    std::vector<std::string> groups(site_names.begin(), site_names.end());
+    groups.push_back("all");
     std::vector<std::string> order{"log-replay"};
     for (const auto& m : methods) order.push_back(m->name());
     const bool bar = !opt.quiet && isatty(fileno(stderr));
-    std::size_t skipped = 0;
+    std::size_t skipped = 0, pictures = 0;
     for (std::size_t ci = 0; ci < cases.size(); ++ci) {
         const case_ref& cr = cases[ci];
         const hype::scene& sc = scenes[cr.file];
+        const std::string& site = sites[cr.file];
         if (bar && (ci % 4 == 0 || ci + 1 == cases.size())) progress_bar(ci, cases.size(), sc.id);
         const hype::planning_case pc = hype::make_case(sc, cr.ego, cr.step);
         const hype::route rt = hype::logged_route(pc);
         auto record = [&](const std::string& name, const hype::open_loop_metrics& m, const hype::stage_timings& tm, double cost) {
-            totals& tot = results[name];
-            tot.metrics.add(m);
-            tot.time.proposal += tm.proposal;
-            tot.time.rasterization += tm.rasterization;
-            tot.time.occupancy += tm.occupancy;
-            tot.time.mcts += tm.mcts;
-            tot.time.total += tm.total;
-            char line[512];
+            for (const std::string& g : {site, std::string("all")}) {
+                totals& tot = results[g][name];
+                tot.metrics.add(m);
+                tot.time.proposal += tm.proposal;
+                tot.time.rasterization += tm.rasterization;
+                tot.time.occupancy += tm.occupancy;
+                tot.time.mcts += tm.mcts;
+                tot.time.total += tm.total;
+            }
+            const std::string classes = collision_classes(m);
             if (csv) {
-                std::snprintf(line, sizeof line, "%s,%lld,%d,%s,%d,%d,%.4f,%.4f,%.3f,%.3f,%.3f,%.3f,%.5g,%.6f,%.6f,%.6f,%.6f,%.6f\n",
-                              sc.id.c_str(), static_cast<long long>(sc.agents[cr.ego].id), cr.step, name.c_str(),
-                              m.collision ? 1 : 0, m.first_collision_step, m.off_road, m.progress, m.planned_progress,
-                              m.logged_progress, m.ade, m.fde, cost, tm.proposal, tm.rasterization, tm.occupancy, tm.mcts,
-                              tm.total);
-                csv << line;
+                csv << format("%s,%s,%lld,%d,%s,%d,%d,%d,%d,%d,%s,%.4f,%.4f,%.3f,%.3f,%.3f,%.3f,%.5g,%.6f,%.6f,%.6f,%.6f,%.6f\n",
+                              sc.id.c_str(), site.c_str(), static_cast<long long>(sc.agents[cr.ego].id), cr.step, name.c_str(),
+                              m.collision ? 1 : 0, m.at_fault_collision ? 1 : 0, m.recorded_collision ? 1 : 0,
+                              m.first_collision_step, m.first_at_fault_step, classes.c_str(), m.off_road, m.progress,
+                              m.planned_progress, m.logged_progress, m.ade, m.fde, cost, tm.proposal, tm.rasterization,
+                              tm.occupancy, tm.mcts, tm.total);
             }
             if (jsonl) {
-                std::snprintf(line, sizeof line,
-                              "{\"scene\":\"%s\",\"ego\":%lld,\"step\":%d,\"method\":\"%s\",\"collision\":%s,\"off_road\":%.4f,"
-                              "\"progress\":%.4f,\"ade\":%.3f,\"fde\":%.3f,\"cost\":%s,\"total_s\":%.6f}\n",
-                              sc.id.c_str(), static_cast<long long>(sc.agents[cr.ego].id), cr.step, name.c_str(),
-                              m.collision ? "true" : "false", m.off_road, m.progress, m.ade, m.fde,
+                jsonl << format("{\"scene\":\"%s\",\"site\":\"%s\",\"ego\":%lld,\"step\":%d,\"method\":\"%s\",\"collision\":%s,"
+                              "\"at_fault_collision\":%s,\"recorded_collision\":%s,\"collision_classes\":\"%s\","
+                              "\"off_road\":%.4f,\"progress\":%.4f,\"ade\":%.3f,\"fde\":%.3f,\"cost\":%s,\"total_s\":%.6f}\n",
+                              json_escape(sc.id).c_str(), json_escape(site).c_str(), static_cast<long long>(sc.agents[cr.ego].id),
+                              cr.step, name.c_str(), m.collision ? "true" : "false", m.at_fault_collision ? "true" : "false",
+                              m.recorded_collision ? "true" : "false", classes.c_str(), m.off_road, m.progress, m.ade, m.fde,
                               std::isfinite(cost) ? std::to_string(cost).c_str() : "null", tm.total);
-                jsonl << line;
             }
         };
         // The logged future itself, for reference (its collisions are overlaps in the recording).
         std::vector<hype::pose2> logged{pc.current().pose()};
         for (const auto& s : pc.future) logged.push_back(s.pose());
         record("log-replay", hype::evaluate_open_loop(pc, logged), {}, std::numeric_limits<double>::quiet_NaN());
-        for (auto& m : methods) {
+        std::vector<std::optional<hype::open_loop_metrics>> met(methods.size());
+        for (std::size_t mi = 0; mi < methods.size(); ++mi) {
+            hype::planning_method& m = *methods[mi];
             try {
-                const hype::method_output out = m->plan(pc, rt);
+                const hype::method_output out = m.plan(pc, rt);
                 std::vector<hype::pose2> world;
                 for (const auto& s : out.plan.states) world.push_back(pc.ego_frame.to_world(s.pose()));
-                record(m->name(), hype::evaluate_open_loop(pc, world), out.timings, out.cost);
+                met[mi] = hype::evaluate_open_loop(pc, world);
+                record(m.name(), *met[mi], out.timings, out.cost);
             } catch (const hype::invalid_argument& e) {
-                ++results[m->name()].failures;
-                if (m->name() == "hype") ++skipped;
+                for (const std::string& g : {site, std::string("all")}) ++results[g][m.name()].failures;
+                if (m.name() == "hype") ++skipped;
                 if (!opt.quiet) std::fprintf(stderr, "%s%s ego %lld step %d: %s: %s\n", bar ? "\n" : "", sc.id.c_str(),
-                                             static_cast<long long>(sc.agents[cr.ego].id), cr.step, m->name().c_str(), e.what());
+                                             static_cast<long long>(sc.agents[cr.ego].id), cr.step, m.name().c_str(), e.what());
+            }
+        }
+        // The gallery: a charged collision of the pictured method where the unrefined best proposal has none.
+        if (!opt.gallery.empty() && pictures < opt.gallery_max) {
+            const std::optional<hype::open_loop_metrics>* mp = nullptr;
+            bool proposal_charged = false;
+            for (std::size_t mi = 0; mi < methods.size(); ++mi) {
+                if (methods[mi].get() == pictured) mp = &met[mi];
+                if (methods[mi].get() == proposal_only && met[mi]) proposal_charged = met[mi]->at_fault_collision;
+            }
+            if (mp && *mp && (*mp)->at_fault_collision && !proposal_charged) {
+                const hype::plan_result& res = *pictured->last_result();
+                const hype::occupancy_volume* occ = pictured->last_occupancy(res.best);
+                char name[256];
+                std::snprintf(name, sizeof name, "%s_ego%lld_step%d_%s", sc.id.c_str(), static_cast<long long>(sc.agents[cr.ego].id),
+                              cr.step, pictured->name().c_str());
+                const std::string title = std::string(name) + " (" + site + ")";
+                const hype::aabb view = picture_view(pc, res, cfg.layout.grid);
+                try {
+                    hype::viz::svg_canvas svg(view, 8.0);
+                    draw_case(svg, pc, res, occ, **mp, title);
+                    svg.save(std::filesystem::path(opt.gallery) / (std::string(name) + ".svg"));
+                    hype::viz::raster_canvas png(view, 8.0);
+                    draw_case(png, pc, res, occ, **mp, title);
+                    png.save(std::filesystem::path(opt.gallery) / (std::string(name) + ".png"));
+                    ++pictures;
+                } catch (const hype::invalid_argument& e) {
+                    std::fprintf(stderr, "hype_evaluate: picture %s: %s\n", name, e.what());
+                }
             }
         }
     }
@@ -237,22 +446,79 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "\n");
     }
 
-    std::printf("Open-loop evaluation: %zu files, %zu cases (shard %zu/%zu, stride %d steps), 3 s horizon\n\n", files.size(),
-                cases.size(), opt.shard, opt.shards, opt.stride);
-    std::printf("%-20s %6s %10s %9s %9s %7s %7s | %9s %8s %9s %8s %8s\n", "method", "cases", "collision", "off-road",
-                "progress", "ADE m", "FDE m", "proposal", "raster", "occupancy", "mcts", "total");
-    std::printf("%-20s %6s %10s %9s %9s %7s %7s | %9s %8s %9s %8s %8s\n", "", "", "(rate)", "(share)", "(ratio)", "", "",
-                "ms", "ms", "ms", "ms", "ms");
-    for (const std::string& name : order) {
-        const totals& t = results[name];
-        const double n = t.metrics.cases ? static_cast<double>(t.metrics.cases) : 1.0;
-        std::printf("%-20s %6zu %10.4f %9.4f %9.4f %7.2f %7.2f | %9.3f %8.3f %9.3f %8.3f %8.3f", name.c_str(), t.metrics.cases,
-                    t.metrics.collision_rate(), t.metrics.mean_off_road(), t.metrics.mean_progress(), t.metrics.mean_ade(),
-                    t.metrics.mean_fde(), 1e3 * t.time.proposal / n, 1e3 * t.time.rasterization / n,
-                    1e3 * t.time.occupancy / n, 1e3 * t.time.mcts / n, 1e3 * t.time.total / n);
-        if (t.failures) std::printf("  (%zu failed)", t.failures);
-        std::printf("\n");
+    std::printf("Open-loop evaluation: %zu files (%zu unreadable), %zu cases (shard %zu/%zu, stride %d steps), 3 s horizon\n",
+                files.size(), bad_files, cases.size(), opt.shard, opt.shards, opt.stride);
+    std::printf("collision: any overlap with a logged box; at-fault: nuPlan's at-fault classes, less the collisions the\n"
+                "recording has too (recorded); classes: front / lateral / rear / stopped ego / stopped track events\n");
+    for (const std::string& g : groups) {
+        const auto& tab = results[g];
+        std::size_t n_cases = 0;
+        if (auto it = tab.find("log-replay"); it != tab.end()) n_cases = it->second.metrics.cases;
+        std::printf("\n== %s (%zu cases)\n", g.c_str(), n_cases);
+        std::printf("%-22s %6s %9s %9s %9s %8s %8s %6s %6s %6s | %21s | %8s\n", "method", "cases", "collision", "at-fault",
+                    "recorded", "off-road", "progress", "ADE m", "FDE m", "", "front/lat/rear/sE/sT", "total ms");
+        for (const std::string& name : order) {
+            auto it = tab.find(name);
+            if (it == tab.end()) continue;
+            const totals& t = it->second;
+            const double n = t.metrics.cases ? static_cast<double>(t.metrics.cases) : 1.0;
+            const auto& b = t.metrics.by_type;
+            char classes[64];
+            std::snprintf(classes, sizeof classes, "%zu/%zu/%zu/%zu/%zu", b[3], b[4], b[2], b[0], b[1]);
+            std::printf("%-22s %6zu %9.4f %9.4f %9.4f %8.4f %8.4f %6.2f %6.2f %6s | %21s | %8.3f", name.c_str(), t.metrics.cases,
+                        t.metrics.collision_rate(), t.metrics.at_fault_rate(), t.metrics.recorded_rate(), t.metrics.mean_off_road(),
+                        t.metrics.mean_progress(), t.metrics.mean_ade(), t.metrics.mean_fde(), "", classes, 1e3 * t.time.total / n);
+            if (t.failures) std::printf("  (%zu failed)", t.failures);
+            std::printf("\n");
+        }
+    }
+    {
+        const auto& tab = results["all"];
+        std::printf("\nStage times, ms per case (all):\n%-22s %9s %8s %9s %8s %8s\n", "method", "proposal", "raster", "occupancy",
+                    "mcts", "total");
+        for (const std::string& name : order) {
+            auto it = tab.find(name);
+            if (it == tab.end() || name == "log-replay") continue;
+            const totals& t = it->second;
+            const double n = t.metrics.cases ? static_cast<double>(t.metrics.cases) : 1.0;
+            std::printf("%-22s %9.3f %8.3f %9.3f %8.3f %8.3f\n", name.c_str(), 1e3 * t.time.proposal / n,
+                        1e3 * t.time.rasterization / n, 1e3 * t.time.occupancy / n, 1e3 * t.time.mcts / n, 1e3 * t.time.total / n);
+        }
     }
     if (skipped) std::printf("\n%zu case(s) could not be planned by hype (see the messages above)\n", skipped);
+    if (!opt.gallery.empty()) std::printf("\n%zu picture(s) written to %s\n", pictures, opt.gallery.c_str());
+
+    auto write_summary = [&](const std::string& path, bool as_json) {
+        std::ofstream f(path);
+        if (!f) usage(("cannot write " + path).c_str());
+        if (!as_json)
+            f << "group,method,cases,collision_rate,at_fault_rate,recorded_rate,active_front,active_lateral,active_rear,"
+                 "stopped_ego,stopped_track,off_road,progress,ade_m,fde_m,total_ms,failures\n";
+        for (const std::string& g : groups)
+            for (const std::string& name : order) {
+                auto it = results[g].find(name);
+                if (it == results[g].end()) continue;
+                const totals& t = it->second;
+                const auto& b = t.metrics.by_type;
+                const double n = t.metrics.cases ? static_cast<double>(t.metrics.cases) : 1.0;
+                if (as_json)
+                    f << format("{\"group\":\"%s\",\"method\":\"%s\",\"cases\":%zu,\"collision_rate\":%.5f,\"at_fault_rate\":%.5f,"
+                                  "\"recorded_rate\":%.5f,\"active_front\":%zu,\"active_lateral\":%zu,\"active_rear\":%zu,"
+                                  "\"stopped_ego\":%zu,\"stopped_track\":%zu,\"off_road\":%.5f,\"progress\":%.5f,\"ade_m\":%.4f,"
+                                  "\"fde_m\":%.4f,\"total_ms\":%.4f,\"failures\":%zu}\n",
+                                  json_escape(g).c_str(), name.c_str(), t.metrics.cases, t.metrics.collision_rate(),
+                                  t.metrics.at_fault_rate(), t.metrics.recorded_rate(), b[3], b[4], b[2], b[0], b[1],
+                                  t.metrics.mean_off_road(), t.metrics.mean_progress(), t.metrics.mean_ade(), t.metrics.mean_fde(),
+                                  1e3 * t.time.total / n, t.failures);
+                else
+                    f << format("%s,%s,%zu,%.5f,%.5f,%.5f,%zu,%zu,%zu,%zu,%zu,%.5f,%.5f,%.4f,%.4f,%.4f,%zu\n",
+                                  g.c_str(), name.c_str(), t.metrics.cases, t.metrics.collision_rate(), t.metrics.at_fault_rate(),
+                                  t.metrics.recorded_rate(), b[3], b[4], b[2], b[0], b[1], t.metrics.mean_off_road(),
+                                  t.metrics.mean_progress(), t.metrics.mean_ade(), t.metrics.mean_fde(), 1e3 * t.time.total / n,
+                                  t.failures);
+            }
+    };
+    if (!opt.summary_csv.empty()) write_summary(opt.summary_csv, false);
+    if (!opt.summary_jsonl.empty()) write_summary(opt.summary_jsonl, true);
     return 0;
 }
