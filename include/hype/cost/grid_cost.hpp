@@ -19,6 +19,11 @@
 ///    which is therefore the minimum of the deviation term, reached when following the proposal.
 ///  - Off-grid rule: a cell outside the grid has occupancy `outside_occupancy` (default 0: the grid
 ///    has no prediction there); D is analytic and defined everywhere. No policy reads outside the grid.
+///  - Options beyond the paper (both off by default here; hype's planner preset sets the first): the
+///    weighted deviation term of a step is bounded by `deviation_cap`, and an optional drivable-area
+///    term adds `off_road_weight` times the share of the box's four corners on non-drivable cells of a
+///    mask bound with set_drivable_area. The aggregation over time (max, plus an optional mean) is the
+///    search's (hype::mcts_config::mean_weight); a cost volume gives the cost of one step.
 ///
 /// Policies (both satisfy CostVolume<P, ego_state>; any type with .x, .y, .heading works as a state):
 ///  - exact_grid_cost: the reference. Computes the exact cell set of the box row by row, sums O cell
