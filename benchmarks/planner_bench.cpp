@@ -102,7 +102,7 @@ void k1_fast_conditioned(benchmark::State& s) { BM_PlanningCycle<hype::fast_grid
 void k3_fast_conditioned_2threads(benchmark::State& s) { BM_PlanningCycle<hype::fast_grid_cost>(s, 3, true, 2); }
 void k3_fast_conditioned_paper(benchmark::State& s) { BM_PlanningCycle<hype::fast_grid_cost>(s, 3, true, 1, true); }
 void k3_fast_conditioned_off_road(benchmark::State& s) {
-    // hype's preset plus the drivable-area term (a drivable mask rasterized every cycle).
+    // hype's preset plus the drivable-area term (the cost reads the drivable channel of S).
     hype::planner_config cfg;
     cfg.cost.off_road_weight = 10.0;
     hype::constant_velocity_params cv;

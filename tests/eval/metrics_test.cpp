@@ -157,6 +157,7 @@ TEST(CollisionClasses, SegmentMeetsBox) {
     EXPECT_TRUE(hype::segment_meets_box({-5, 0}, {5, 0}, {0, 0, 0}, 2, 2));          // crosses
     EXPECT_TRUE(hype::segment_meets_box({0, 0}, {0.1, 0}, {0, 0, 0}, 2, 2));        // inside
     EXPECT_FALSE(hype::segment_meets_box({-5, 1.5}, {5, 1.5}, {0, 0, 0}, 2, 2));    // passes above
+    EXPECT_FALSE(hype::segment_meets_box({-5, 1.05}, {5, 1.05}, {0, 0, 0}, 2, 2));  // 5 cm above: a segment has no width
     EXPECT_TRUE(hype::segment_meets_box({-5, 1.0}, {5, 1.0}, {0, 0, 0}, 2, 2));     // touches the edge
     EXPECT_FALSE(hype::segment_meets_box({2, 2}, {3, -3}, {0, 0, 0}, 2, 2));        // beside
     EXPECT_TRUE(hype::segment_meets_box({1.2, 0}, {1.6, 0}, {0, 0, std::numbers::pi / 4}, 2, 2));  // a diamond reaches 1.414

@@ -103,32 +103,12 @@ struct collision_event {
     [[nodiscard]] bool charged() const noexcept { return at_fault && !in_recording; }
 };
 
-/// True if the segment a-b meets the closed oriented box (an endpoint inside or an edge crossed).
+/// True if the segment a-b meets the closed oriented box: the separating axis test of a box of zero
+/// width along the segment.
 [[nodiscard]] inline bool segment_meets_box(const vec2& a, const vec2& b, const pose2& box, double length,
                                             double width) noexcept {
-    // In the box frame the box is [-l/2, l/2] x [-w/2, w/2]: clip the segment against it (Liang-Barsky).
-    const double c = std::cos(box.heading), s = std::sin(box.heading);
-    const auto local = [&](const vec2& p) {
-        const double dx = p.x() - box.x, dy = p.y() - box.y;
-        return vec2{c * dx + s * dy, -s * dx + c * dy};
-    };
-    const vec2 p = local(a), d = local(b) - p;
-    const double hl = 0.5 * length, hw = 0.5 * width;
-    double t0 = 0.0, t1 = 1.0;
-    const double q[4][2] = {{-d.x(), p.x() + hl}, {d.x(), hl - p.x()}, {-d.y(), p.y() + hw}, {d.y(), hw - p.y()}};
-    for (const auto& e : q) {
-        if (e[0] == 0.0) {
-            if (e[1] < 0.0) return false;
-            continue;
-        }
-        const double r = e[1] / e[0];
-        if (e[0] < 0.0)
-            t0 = std::max(t0, r);
-        else
-            t1 = std::min(t1, r);
-        if (t0 > t1) return false;
-    }
-    return true;
+    const vec2 d = b - a, mid = 0.5 * (a + b);
+    return boxes_intersect({mid.x(), mid.y(), std::atan2(d.y(), d.x())}, d.norm(), 0.0, box, length, width);
 }
 
 /// True if the ego box lies within one lane or a chain of connected lanes (every corner in some lane,

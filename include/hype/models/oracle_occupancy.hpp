@@ -17,9 +17,9 @@
 
 #include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
-#include "hype/cost/footprint.hpp"
 #include "hype/cost/occupancy_volume.hpp"
 #include "hype/models/concepts.hpp"
+#include "hype/raster/rasterize.hpp"
 #include "hype/scene/scene.hpp"
 
 namespace hype {
@@ -52,7 +52,6 @@ public:
             base_.reset(ctx.grid, ctx.steps);
         else
             base_.clear();
-        const grid_spec& g = ctx.grid;
         for (std::size_t i = 0; i < sc.agents.size(); ++i) {
             if (i == c.ego) continue;
             const agent& a = sc.agents[i];
@@ -62,17 +61,11 @@ public:
                 if (!(std::isfinite(s->x) && std::isfinite(s->y) && std::isfinite(s->heading)))
                     throw invalid_argument("oracle_occupancy: agent " + std::to_string(a.id) + " has a NaN state at step " +
                                            std::to_string(s->step));
-                const pose2 q = c.ego_frame.to_local(s->pose());
-                const double reach = 0.5 * std::hypot(a.length, a.width) + p_.margin;
-                if (q.x + reach < g.x_min || q.x - reach > g.x_max() || q.y + reach < g.y_min || q.y - reach > g.y_max())
-                    continue;
-                for_each_box_row(g, q, a.length + 2.0 * p_.margin, a.width + 2.0 * p_.margin, [&](int r, int c0, int c1) {
-                    if (r < 0 || r >= g.rows) return;
-                    const int lo = std::max(c0, 0), hi = std::min(c1, g.cols);
-                    if (hi <= lo) return;
-                    float* row = base_.row(t, r, lo, hi);
-                    for (int k = lo; k < hi; ++k) row[k] = std::max(row[k], p_.value);
-                });
+                for_each_box_span(ctx.grid, c.ego_frame.to_local(s->pose()), a.length + 2.0 * p_.margin,
+                                  a.width + 2.0 * p_.margin, [&](int r, int c0, int c1) {
+                                      float* row = base_.row(t, r, c0, c1);
+                                      for (int k = c0; k < c1; ++k) row[k] = std::max(row[k], p_.value);
+                                  });
             }
         }
         encoded_ = true;

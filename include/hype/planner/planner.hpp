@@ -39,7 +39,6 @@
 #include "hype/models/lane_following.hpp"
 #include "hype/planner/bicycle_search.hpp"
 #include "hype/raster/inputs.hpp"
-#include "hype/raster/rasterize.hpp"
 #include "hype/scene/route.hpp"
 #include "hype/scene/scene.hpp"
 
@@ -215,7 +214,8 @@ public:
     [[nodiscard]] const kinematic_bicycle& bicycle() const noexcept { return bicycle_; }
     /// The occupancy predicted for candidate k in the last cycle.
     [[nodiscard]] const occupancy_volume& occupancy(std::size_t k) const { return slots_.at(k)->occ; }
-    /// The raster inputs X = [P | S] of the last cycle (empty unless `rasterize`).
+    /// The raster inputs X = [P | S] of the last cycle (empty unless `rasterize`; only S when just the
+    /// off-road term needs it).
     [[nodiscard]] const raster_tensor& inputs() const noexcept { return x_; }
 
     /// Plans one cycle for case `c` along route `r` (world frame; may be empty). Throws
@@ -246,10 +246,12 @@ public:
         // 3. Raster inputs: X once, E per proposal.
         t = clock::now();
         const agent& ego_agent = c.ego_agent();
+        // The off-road term reads the drivable channel of S, so it needs the static world even when the
+        // occupancy model reads no rasters.
+        const bool off_road = cfg_.cost.off_road_weight > 0.0;
+        if ((cfg_.rasterize || off_road) && x_.empty()) x_ = make_input_tensor(cfg_.layout);
+        if (!cfg_.rasterize && off_road) build_static_world(c.source->map, c.ego_frame, cfg_.layout, x_, ws_);
         if (cfg_.rasterize) {
-            if (x_.empty()) {
-                x_ = make_input_tensor(cfg_.layout);
-            }
             build_input(c, cfg_.layout, x_, ws_);
             for (std::size_t i = 0; i < k; ++i) {
                 slot& sl = *slots_[i];
@@ -260,7 +262,6 @@ public:
                 build_ego_proposal(sl.poses, ego_agent.length, ego_agent.width, cfg_.layout, sl.e);
             }
         }
-        if (cfg_.cost.off_road_weight > 0.0) build_drivable_area(c);
         out.timings.rasterization = seconds_since(t);
 
         // 4. Occupancy per proposal.
@@ -379,7 +380,6 @@ private:
     bool try_stops(slot& sl, const ego_state& root, bicycle_search_result& best) {
         bool replaced = false;
         const std::size_t T = cfg_.search.horizon;
-        const double mean_scale = cfg_.search.mean_weight / static_cast<double>(T);
         for (double decel : cfg_.stop_decels) {
             sl.stop_states.resize(T + 1);
             sl.stop_controls.resize(T);
@@ -394,7 +394,7 @@ private:
                 worst = std::max(worst, c);
                 sum += c;
             }
-            const double total = worst + mean_scale * sum;
+            const double total = cfg_.search.trajectory_cost(worst, sum);
             if (total < best.cost) {
                 best.states.assign(sl.stop_states.begin(), sl.stop_states.end());
                 best.controls.assign(sl.stop_controls.begin(), sl.stop_controls.end());
@@ -403,27 +403,6 @@ private:
             }
         }
         return replaced;
-    }
-
-    // The drivable area (the union of the lane polygons) on the planning grid, for the off-road term.
-    void build_drivable_area(const planning_case& c) {
-        const grid_spec& g = cfg_.layout.grid;
-        drivable_.assign(g.cells(), 0.0f);
-        const aabb view = [&] {
-            aabb b;
-            b.extend({g.x_min, g.y_min});
-            b.extend({g.x_max(), g.y_max()});
-            return b;
-        }();
-        for (const lane& l : c.source->map.lanes()) {
-            aabb lb;
-            for (const vec2& corner : {l.box.min, l.box.max, vec2{l.box.min.x(), l.box.max.y()}, vec2{l.box.max.x(), l.box.min.y()}})
-                lb.extend(c.ego_frame.to_local(corner));
-            if (!lb.intersects(view) || l.polygon.size() < 3) continue;
-            poly_.clear();
-            for (const vec2& q : l.polygon) poly_.push_back(c.ego_frame.to_local(q));
-            fill_polygon(g, poly_, drivable_, 1.0f, raster_op::assign);
-        }
     }
 
     void ensure_slots(std::size_t k) {
@@ -460,7 +439,8 @@ private:
             sl.cost->set_occupancy(sl.occ.view());
         }
         if constexpr (requires(Cost& a) { a.set_drivable_area(std::span<const float>{}, grid_spec{}); }) {
-            if (cfg_.cost.off_road_weight > 0.0) sl.cost->set_drivable_area(drivable_, cfg_.layout.grid);
+            if (cfg_.cost.off_road_weight > 0.0)
+                sl.cost->set_drivable_area(x_.channel(cfg_.layout.drivable_channel()), cfg_.layout.grid);
         }
         sl.cost->set_reference(std::span<const ego_state>(p.traj.states));
     }
@@ -474,8 +454,6 @@ private:
     raster_tensor x_;
     raster_workspace ws_;
     std::vector<std::shared_ptr<const footprint_table>> tables_;
-    std::vector<float> drivable_;
-    std::vector<vec2> poly_;
 };
 
 /// The default HYPE planner: lane-following proposals, ego-conditioned constant-velocity occupancy,

@@ -92,6 +92,11 @@ struct mcts_config {
         detail::require_non_negative(mean_weight, "mcts_config.mean_weight");
     }
 
+    /// The cost of a complete trajectory from the maximum and the sum of its step costs over the horizon.
+    [[nodiscard]] double trajectory_cost(double worst, double sum) const noexcept {
+        return worst + (mean_weight / static_cast<double>(horizon)) * sum;
+    }
+
     /// Number of tree levels below the root.
     [[nodiscard]] std::size_t levels() const noexcept { return (horizon + steps_per_level - 1) / steps_per_level; }
 };
@@ -205,8 +210,7 @@ public:
             nominal_max = std::max(nominal_max, ct);
             nominal_sum += ct;
         }
-        const double mean_scale = cfg_.mean_weight / static_cast<double>(horizon);
-        const double nominal = nominal_max + mean_scale * nominal_sum;
+        const double nominal = cfg_.trajectory_cost(nominal_max, nominal_sum);
         out.nominal_cost = nominal;
         out.cost = nominal;
 
@@ -255,7 +259,7 @@ public:
                     sum += ct;
                 }
             }
-            const double total = worst + mean_scale * sum;
+            const double total = cfg_.trajectory_cost(worst, sum);
             // 4. Backup.
             const double reward = cfg_.cost_scale / (cfg_.cost_scale + total);
             for (std::uint32_t k = cur; k != npos; k = nodes_[k].parent) {

@@ -24,27 +24,6 @@
 
 namespace hype::viz {
 
-namespace detail {
-
-/// Parses "#rrggbb"; false for anything else ("none" included).
-[[nodiscard]] inline bool parse_color(const std::string& s, std::uint8_t rgb[3]) noexcept {
-    if (s.size() != 7 || s[0] != '#') return false;
-    auto hex = [](char ch) -> int {
-        if (ch >= '0' && ch <= '9') return ch - '0';
-        if (ch >= 'a' && ch <= 'f') return ch - 'a' + 10;
-        if (ch >= 'A' && ch <= 'F') return ch - 'A' + 10;
-        return -1;
-    };
-    for (int k = 0; k < 3; ++k) {
-        const int hi = hex(s[1 + 2 * k]), lo = hex(s[2 + 2 * k]);
-        if (hi < 0 || lo < 0) return false;
-        rgb[k] = static_cast<std::uint8_t>(16 * hi + lo);
-    }
-    return true;
-}
-
-}  // namespace detail
-
 class raster_canvas {
 public:
     /// An image of the metric rectangle `view` at `pixels_per_metre`, white (at most 4096 pixels a side).

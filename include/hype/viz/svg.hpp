@@ -133,6 +133,27 @@ private:
     return b;
 }
 
+namespace detail {
+
+/// Parses "#rrggbb"; false for anything else ("none" included).
+[[nodiscard]] inline bool parse_color(const std::string& s, std::uint8_t rgb[3]) noexcept {
+    if (s.size() != 7 || s[0] != '#') return false;
+    auto hex = [](char ch) -> int {
+        if (ch >= '0' && ch <= '9') return ch - '0';
+        if (ch >= 'a' && ch <= 'f') return ch - 'a' + 10;
+        if (ch >= 'A' && ch <= 'F') return ch - 'A' + 10;
+        return -1;
+    };
+    for (int k = 0; k < 3; ++k) {
+        const int hi = hex(s[1 + 2 * k]), lo = hex(s[2 + 2 * k]);
+        if (hi < 0 || lo < 0) return false;
+        rgb[k] = static_cast<std::uint8_t>(16 * hi + lo);
+    }
+    return true;
+}
+
+}  // namespace detail
+
 /// The scene helpers below are templates over the canvas: svg_canvas here, raster_canvas
 /// (hype/viz/raster_canvas.hpp) for PNG pictures.
 
@@ -227,8 +248,8 @@ void draw_occupancy(Canvas& canvas, const occupancy_view& occ) {
 template <class Canvas>
 void draw_occupancy_step(Canvas& canvas, const occupancy_view& occ, std::size_t t, const std::string& rgb = "#d62728") {
     if (t < 1 || t > occ.steps) throw invalid_argument("draw_occupancy_step: step " + std::to_string(t) + " outside the volume");
-    unsigned red = 0, green = 0, blue = 0;
-    if (rgb.size() != 7 || std::sscanf(rgb.c_str(), "#%2x%2x%2x", &red, &green, &blue) != 3)
+    std::uint8_t colour[3];
+    if (!detail::parse_color(rgb, colour))
         throw invalid_argument("draw_occupancy_step: colour '" + rgb + "' is not #rrggbb");
     const grid_spec& g = occ.grid;
     std::vector<std::uint8_t> rgba(g.cells() * 4, 0);
@@ -237,9 +258,9 @@ void draw_occupancy_step(Canvas& canvas, const occupancy_view& occ, std::size_t 
             const float v = occ.at(t, r, c);
             if (!(v > 0.0f)) continue;
             const std::size_t o = (static_cast<std::size_t>(g.rows - 1 - r) * static_cast<std::size_t>(g.cols) + static_cast<std::size_t>(c)) * 4;
-            rgba[o + 0] = static_cast<std::uint8_t>(red);
-            rgba[o + 1] = static_cast<std::uint8_t>(green);
-            rgba[o + 2] = static_cast<std::uint8_t>(blue);
+            rgba[o + 0] = colour[0];
+            rgba[o + 1] = colour[1];
+            rgba[o + 2] = colour[2];
             rgba[o + 3] = static_cast<std::uint8_t>(std::lround(255.0 * std::min(1.0f, v)));
         }
     canvas.image(rgba, g.cols, g.rows, grid_area(g), 0.8);
