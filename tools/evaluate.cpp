@@ -25,10 +25,14 @@
 //                        collision and the unrefined best proposal (proposal-only) has none
 //     --gallery-method M the method pictured (default hype)
 //     --gallery-max N    at most N pictures (default 50)
+//     --gallery-all      picture every charged collision of the gallery method
+//     --set KEY=VALUE    change a field of the planner configuration (HYPE's methods and tree search; after --paper),
+//                        e.g. --set vehicle.max_jerk=20 --set brake_offsets=-2,-4,-6 (keys: see --set x=1)
 //     --seed S           seed of the searches (default 0)
 //     --threads N        parallel searches inside HYPE (results are identical)
 //     --quiet            no progress bar, no per-case messages
 #include <algorithm>
+#include <cmath>
 #include <cstdarg>
 #include <cstdio>
 #include <filesystem>
@@ -60,6 +64,8 @@ struct options {
     bool ablations = false, oracle_ablations = false, baselines = true, quiet = false, paper = false;
     std::string gallery, gallery_method = "hype";
     std::size_t gallery_max = 50;
+    bool gallery_all = false;
+    std::vector<std::string> sets;  // --set KEY=VALUE, applied in order to the planner configuration
     std::uint64_t seed = 0;
     unsigned threads = 1;
 };
@@ -68,7 +74,7 @@ struct options {
     std::fprintf(stderr,
                  "hype_evaluate: %s\nusage: hype_evaluate [DIR_OR_FILE ...] [--stride N] [--shard I/N] [--max-cases N] "
                  "[--csv FILE] [--jsonl FILE] [--summary-csv FILE] [--summary-jsonl FILE] [--ablations] [--oracle-ablations] [--no-baselines] "
-                 "[--paper] [--gallery DIR] [--gallery-method M] [--gallery-max N] [--seed S] [--threads N] [--quiet]\n",
+                 "[--paper] [--gallery DIR] [--gallery-method M] [--gallery-max N] [--gallery-all] [--set KEY=VALUE] [--seed S] [--threads N] [--quiet]\n",
                  msg);
     std::exit(2);
 }
@@ -109,6 +115,8 @@ options parse(int argc, char** argv) {
             else if (a == "--gallery") o.gallery = need(i);
             else if (a == "--gallery-method") o.gallery_method = need(i);
             else if (a == "--gallery-max") o.gallery_max = count(i, 100'000);
+            else if (a == "--gallery-all") o.gallery_all = true;
+            else if (a == "--set") o.sets.push_back(need(i));
             else if (a == "--seed") o.seed = count(i, ~0ull);
             else if (a == "--threads") o.threads = static_cast<unsigned>(count(i, 256));
             else if (a == "--quiet") o.quiet = true;
@@ -123,6 +131,56 @@ options parse(int argc, char** argv) {
     if (o.threads < 1) usage("--threads must be >= 1");
     if (o.inputs.empty()) o.inputs.emplace_back(std::filesystem::path(HYPE_DATA_DIR) / "commonroad");
     return o;
+}
+
+// The planner fields --set can change (the named options of docs/evaluation.md and the vehicle's limits).
+void apply_set(hype::planner_config& cfg, const std::string& kv) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos) usage(("--set takes KEY=VALUE, not " + kv).c_str());
+    const std::string key = kv.substr(0, eq), value = kv.substr(eq + 1);
+    auto number = [&](const std::string& v) {
+        std::size_t used = 0;
+        double x = 0.0;
+        try {
+            x = std::stod(v, &used);
+        } catch (const std::exception&) {
+            used = 0;
+        }
+        if (v.empty() || used != v.size() || !std::isfinite(x)) usage(("--set " + key + ": bad number '" + v + "'").c_str());
+        return x;
+    };
+    auto list = [&]() {
+        std::vector<double> out;
+        if (value.empty()) return out;
+        std::size_t from = 0;
+        while (true) {
+            const auto comma = value.find(',', from);
+            out.push_back(number(value.substr(from, comma == std::string::npos ? std::string::npos : comma - from)));
+            if (comma == std::string::npos || out.size() > 16) break;
+            from = comma + 1;
+        }
+        return out;
+    };
+    if (key == "footprint_margin") cfg.footprint_margin = number(value);
+    else if (key == "tie_margin") cfg.tie_margin = number(value);
+    else if (key == "brake_offsets") cfg.brake_offsets = list();
+    else if (key == "stop_decels") cfg.stop_decels = list();
+    else if (key == "search.mean_weight") cfg.search.mean_weight = number(value);
+    else if (key == "search.iterations") {
+        const double n = number(value);
+        if (n < 1.0 || n > 1e7 || n != std::floor(n)) usage(("--set search.iterations: bad count '" + value + "'").c_str());
+        cfg.search.iterations = static_cast<std::size_t>(n);
+    }
+    else if (key == "cost.deviation_cap") cfg.cost.deviation_cap = number(value);
+    else if (key == "cost.off_road_weight") cfg.cost.off_road_weight = number(value);
+    else if (key == "vehicle.max_jerk") cfg.vehicle.max_jerk = number(value);
+    else if (key == "vehicle.accel_min") cfg.vehicle.accel_min = number(value);
+    else if (key == "vehicle.max_steer_rate") cfg.vehicle.max_steer_rate = number(value);
+    else
+        usage(("--set: unknown key " + key +
+               " (footprint_margin, tie_margin, brake_offsets, stop_decels, search.mean_weight, search.iterations, "
+               "cost.deviation_cap, cost.off_road_weight, vehicle.max_jerk, vehicle.accel_min, vehicle.max_steer_rate)")
+                  .c_str());
 }
 
 std::vector<std::filesystem::path> files_of(const std::vector<std::filesystem::path>& inputs) {
@@ -278,8 +336,14 @@ int main(int argc, char** argv) {
 
     // The methods.
     hype::planner_config cfg = opt.paper ? hype::planner_config::paper() : hype::planner_config{};
+    for (const std::string& kv : opt.sets) apply_set(cfg, kv);
     cfg.seed = opt.seed;
     cfg.threads = opt.threads;
+    try {
+        cfg.validate();
+    } catch (const hype::invalid_argument& e) {
+        usage((std::string("--set: ") + e.what()).c_str());
+    }
     std::vector<std::unique_ptr<hype::planning_method>> methods;
     {
         hype::method_set base = hype::method_set::paper(cfg, true);
@@ -411,7 +475,8 @@ int main(int argc, char** argv) {
                                              static_cast<long long>(sc.agents[cr.ego].id), cr.step, m.name().c_str(), e.what());
             }
         }
-        // The gallery: a charged collision of the pictured method where the unrefined best proposal has none.
+        // The gallery: a charged collision of the pictured method where the unrefined best proposal has none
+        // (or every charged collision with --gallery-all).
         if (!opt.gallery.empty() && pictures < opt.gallery_max) {
             const std::optional<hype::open_loop_metrics>* mp = nullptr;
             bool proposal_charged = false;
@@ -419,7 +484,7 @@ int main(int argc, char** argv) {
                 if (methods[mi].get() == pictured) mp = &met[mi];
                 if (methods[mi].get() == proposal_only && met[mi]) proposal_charged = met[mi]->at_fault_collision;
             }
-            if (mp && *mp && (*mp)->at_fault_collision && !proposal_charged) {
+            if (mp && *mp && (*mp)->at_fault_collision && (opt.gallery_all || !proposal_charged)) {
                 const hype::plan_result& res = *pictured->last_result();
                 const hype::occupancy_volume* occ = pictured->last_occupancy(res.best);
                 char name[256];
