@@ -16,8 +16,6 @@ namespace {
 
 using hype::control;
 using hype::ego_state;
-using heuristic_t = hype::bicycle_heuristic;
-using rollout_t = hype::bicycle_rollout;
 
 // A synthetic urban-like scene in the ego frame: the ego at 10 m/s behind a slower lead vehicle (the
 // straight proposal runs into it near the end of the horizon, so the search has to brake or swerve),
@@ -30,7 +28,7 @@ struct bench_scene {
     hype::occupancy_volume occ;
     std::vector<std::vector<control>> nominal;     // K = 3 proposals: straight, gentle left, gentle right
     std::vector<std::vector<ego_state>> proposal;  // their states
-    std::vector<heuristic_t> heuristics;
+    std::vector<hype::perturbation_heuristic<control>> heuristics;
 
     bench_scene() {
         occ.reset(hype::grid_spec{}, cfg.horizon);
@@ -67,15 +65,15 @@ void run_searches(benchmark::State& state, std::size_t proposals) {
         costs[k].set_occupancy(s.occ.view());
         costs[k].set_reference(std::span<const ego_state>(s.proposal[k]));
     }
-    hype::bicycle_mcts<Cost> search(s.bicycle, s.cfg);
-    hype::bicycle_search_result result;
+    hype::mcts search(s.bicycle, s.cfg);
+    hype::search_result<ego_state, control> result;
     hype::rng g(1);
     std::size_t iterations = 0, rollouts = 0;
     double cost_sum = 0.0;
     for (auto _ : state) {
         for (std::size_t k = 0; k < proposals; ++k) {
             costs[k].set_occupancy(s.occ.view());  // a new occupancy every cycle: caches start cold
-            const rollout_t rollout(s.heuristics[k], {});
+            const hype::structured_rollout rollout(s.heuristics[k], hype::gaussian_control_noise{});
             search.search_into(s.start, s.heuristics[k], costs[k], rollout, g, result);
             iterations += result.stats.iterations;
             rollouts += result.stats.rollouts;

@@ -23,22 +23,20 @@ namespace {
 
 using hype::control;
 using hype::ego_state;
-using heuristic_t = hype::bicycle_heuristic;
-using rollout_t = hype::bicycle_rollout;
 
 template <class Cost>
-hype::bicycle_search_result refine(const char* name, const hype::kinematic_bicycle& bicycle,
+hype::search_result<ego_state, control> refine(const char* name, const hype::kinematic_bicycle& bicycle,
                                                const hype::mcts_config& cfg, const ego_state& start,
-                                               const heuristic_t& heuristic, const hype::occupancy_volume& occ,
+                                               const hype::perturbation_heuristic<control>& heuristic, const hype::occupancy_volume& occ,
                                                const std::vector<ego_state>& proposal) {
     // 4. The cost volume: occupancy O^t, the proposal (for the deviation map D^t), weights alpha, beta.
     Cost cost;  // defaults: alpha = 100, beta = 0.1 / m^2, a 4.5 m x 1.8 m footprint
     cost.set_occupancy(occ.view());
     cost.set_reference(std::span<const ego_state>(proposal));
     // 5. The structured rollout: the proposal's controls plus Gaussian noise (0.2 m/s^2, 0.03 rad).
-    const rollout_t rollout(heuristic, hype::gaussian_control_noise{0.2, 0.03});
+    const hype::structured_rollout rollout(heuristic, hype::gaussian_control_noise{0.2, 0.03});
     // 6. The search itself, seeded: the same seed gives the same trajectory.
-    hype::bicycle_mcts<Cost> search(bicycle, cfg);
+    hype::mcts search(bicycle, cfg);
     hype::rng g(2024);
     auto r = search.search(start, heuristic, cost, rollout, g);
     std::printf("%-6s policy: proposal cost %7.3f -> refined cost %6.3f   (%zu iterations, %zu nodes, depth %zu, "
@@ -67,7 +65,7 @@ int main() {
     // The heuristic: nine candidates per node, the proposal's control plus offsets of +-0.5 m/s^2 and
     // +-0.1 rad, nearest first.
     const auto offsets = hype::control_perturbations(0.5, 0.1, 1);
-    const heuristic_t heuristic(offsets, nominal);
+    const hype::perturbation_heuristic<control> heuristic(offsets, nominal);
 
     // 3. The occupancy: the paper's ego-centric grid (400 x 400 cells of 0.25 m) for each of the 30
     //    future steps, with a static obstacle of radius 1.5 m at the origin, right on the proposal.

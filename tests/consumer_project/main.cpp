@@ -55,7 +55,7 @@ int main() {
     cost.set_occupancy({occupancy.data(), cfg.horizon, grid});
     cost.set_reference(std::span<const hype::ego_state>(reference));
 
-    hype::bicycle_mcts<hype::exact_grid_cost> search(bicycle, cfg);
+    hype::mcts search(bicycle, cfg);
     hype::rng g(1);
     const auto result = search.search(start, heuristic, cost, rollout, g);
     std::printf("consumer: cost %.4f after %zu iterations\n", result.cost, result.stats.iterations);

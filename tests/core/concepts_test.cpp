@@ -7,8 +7,8 @@ namespace {
 
 using hype::control;
 using hype::ego_state;
-using heuristic = hype::bicycle_heuristic;
-using rollout = hype::bicycle_rollout;
+using heuristic = hype::perturbation_heuristic<control>;
+using rollout = hype::structured_rollout<heuristic, hype::gaussian_control_noise>;
 
 // Positive: everything hype ships.
 static_assert(hype::Dynamics<hype::kinematic_bicycle>);
@@ -78,11 +78,10 @@ TEST(Concepts, MinimalTypesDriveTheGenericSearch) {
     cfg.horizon = 10;
     cfg.dt = 0.5;
     cfg.steps_per_level = 2;
-    hype::mcts<hype::minimal::line_dynamics, hype::minimal::three_way_heuristic, hype::minimal::distance_cost,
-               hype::minimal::nominal_rollout>
-        search({}, cfg);
+    hype::mcts search(hype::minimal::line_dynamics{}, cfg);
     hype::rng g(3);
-    const auto r = search.search(0.0, {}, hype::minimal::distance_cost{5.0, 10}, {}, g);
+    const auto r = search.search(0.0, hype::minimal::three_way_heuristic{}, hype::minimal::distance_cost{5.0, 10},
+                                 hype::minimal::nominal_rollout{}, g);
     EXPECT_DOUBLE_EQ(r.nominal_cost, 4.5);  // first step: x = 0.5
     EXPECT_DOUBLE_EQ(r.cost, 4.0);          // velocity 2 first: x = 1.0 after one step
     EXPECT_EQ(r.states.size(), 11u);

@@ -13,6 +13,7 @@
 #include <numbers>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "hype/core/geometry.hpp"
@@ -412,6 +413,14 @@ TEST(Scene, ChooseEgoOnAHandMadeScene) {
     EXPECT_THROW((void)hype::choose_ego(hype::scene{}), hype::invalid_argument);
 }
 
+// A planning case points at its scene, so a temporary scene is refused at compile time.
+template <class S>
+concept can_make_case = requires(S&& s) { hype::make_case(std::forward<S>(s), std::size_t{0}, 0); };
+static_assert(can_make_case<const hype::scene&>);
+static_assert(can_make_case<hype::scene&>);
+static_assert(!can_make_case<hype::scene>);
+static_assert(!can_make_case<const hype::scene>);
+
 TEST(Scene, PlanningCaseWindows) {
     hype::scene sc;
     sc.agents = {straight_agent(1, 0, 40, 10.0), straight_agent(2, 5, 12, 5.0, 6.0)};
@@ -438,6 +447,7 @@ TEST(Scene, PlanningCaseWindows) {
     EXPECT_NO_THROW((void)hype::make_case(sc, 0, 0, 0, 40));
     EXPECT_EQ(hype::planning_steps(sc, 0), std::vector<int>{10});
     EXPECT_EQ(hype::planning_steps(sc, 0, 5, 10, 10), (std::vector<int>{5, 15, 25}));
+    EXPECT_THROW((void)hype::planning_steps(sc, 2), hype::invalid_argument);  // not std::out_of_range
     EXPECT_TRUE(hype::planning_steps(sc, 1).empty());
     EXPECT_THROW((void)hype::planning_steps(sc, 0, 10, 30, 0), hype::invalid_argument);
 }

@@ -12,8 +12,6 @@ namespace {
 
 using hype::control;
 using hype::ego_state;
-using heuristic_t = hype::bicycle_heuristic;
-using rollout_t = hype::bicycle_rollout;
 
 template <class Cost>
 void expect_no_allocation_in_steady_state() {
@@ -28,10 +26,10 @@ void expect_no_allocation_in_steady_state() {
     cost.set_occupancy(occ.view());
     cost.set_reference(std::span<const ego_state>(proposal));
     const auto offsets = hype::control_perturbations();
-    heuristic_t heuristic(offsets, nominal);
-    const rollout_t rollout(heuristic, {});
-    hype::bicycle_mcts<Cost> search(bicycle, cfg);
-    hype::bicycle_search_result result;
+    hype::perturbation_heuristic<control> heuristic(offsets, nominal);
+    const hype::structured_rollout rollout(heuristic, hype::gaussian_control_noise{});
+    hype::mcts search(bicycle, cfg);
+    hype::search_result<ego_state, control> result;
     hype::rng g(1);
     search.search_into(start, heuristic, cost, rollout, g, result);  // sizes every buffer
 

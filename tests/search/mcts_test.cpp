@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include <hype/hype.hpp>
@@ -12,10 +14,6 @@ namespace {
 
 using hype::control;
 using hype::ego_state;
-using heuristic_t = hype::bicycle_heuristic;
-using rollout_t = hype::bicycle_rollout;
-template <class Cost>
-using search_t = hype::bicycle_mcts<Cost>;
 
 // A straight proposal at 10 m/s from (-15, 0) and optionally a static blob of occupancy on it.
 struct blob_scene {
@@ -25,7 +23,7 @@ struct blob_scene {
     std::vector<control> nominal;
     std::vector<ego_state> proposal;
     hype::occupancy_volume occ;
-    heuristic_t heuristic;
+    hype::perturbation_heuristic<control> heuristic;
 
     explicit blob_scene(bool with_blob, double steer = 0.0) {
         nominal.assign(cfg.horizon, control{0.0, steer});
@@ -34,7 +32,7 @@ struct blob_scene {
         if (with_blob)
             for (std::size_t t = 1; t <= cfg.horizon; ++t) occ.add_disk(t, 0.0, 0.0, 1.5, 1.0f);
         const auto offsets = hype::control_perturbations();
-        heuristic = heuristic_t(offsets, nominal);
+        heuristic = hype::perturbation_heuristic<control>(offsets, nominal);
     }
 
     template <class Cost>
@@ -54,8 +52,8 @@ TYPED_TEST_SUITE(MctsBothPolicies, policies);
 TYPED_TEST(MctsBothPolicies, RefinementAvoidsABlobOnTheProposal) {
     blob_scene s(true);
     const auto cost = s.template make_cost<TypeParam>();
-    search_t<TypeParam> search(s.bicycle, s.cfg);
-    const rollout_t rollout(s.heuristic, {});
+    hype::mcts search(s.bicycle, s.cfg);
+    const hype::structured_rollout rollout(s.heuristic, hype::gaussian_control_noise{});
     hype::rng g(7);
     const auto r = search.search(s.start, s.heuristic, cost, rollout, g);
 
@@ -97,8 +95,8 @@ TYPED_TEST(MctsBothPolicies, OnAFreeRoadTheRefinementStaysOnTheProposal) {
     for (double steer : {0.0, 0.05}) {
         blob_scene s(false, steer);
         const auto cost = s.template make_cost<TypeParam>();
-        search_t<TypeParam> search(s.bicycle, s.cfg);
-        const rollout_t rollout(s.heuristic, {});
+        hype::mcts search(s.bicycle, s.cfg);
+        const hype::structured_rollout rollout(s.heuristic, hype::gaussian_control_noise{});
         hype::rng g(11);
         const auto r = search.search(s.start, s.heuristic, cost, rollout, g);
         // Nothing beats following the proposal on a free road: the refined trajectory is the proposal.
@@ -119,8 +117,8 @@ TEST(Mcts, ProgressiveWideningNeverExceedsItsBound) {
             s.cfg.widening_gamma = gamma;
             s.cfg.iterations = 400;
             const auto cost = s.make_cost<hype::fast_grid_cost>();
-            search_t<hype::fast_grid_cost> search(s.bicycle, s.cfg);
-            const rollout_t rollout(s.heuristic, {});
+            hype::mcts search(s.bicycle, s.cfg);
+            const hype::structured_rollout rollout(s.heuristic, hype::gaussian_control_noise{});
             hype::rng g(3);
             (void)search.search(s.start, s.heuristic, cost, rollout, g);
             std::size_t widened = 0;
@@ -138,8 +136,8 @@ TEST(Mcts, ProgressiveWideningNeverExceedsItsBound) {
 TEST(Mcts, TreeStatisticsAreConsistent) {
     blob_scene s(true);
     const auto cost = s.make_cost<hype::fast_grid_cost>();
-    search_t<hype::fast_grid_cost> search(s.bicycle, s.cfg);
-    const rollout_t rollout(s.heuristic, {});
+    hype::mcts search(s.bicycle, s.cfg);
+    const hype::structured_rollout rollout(s.heuristic, hype::gaussian_control_noise{});
     hype::rng g(5);
     const auto r = search.search(s.start, s.heuristic, cost, rollout, g);
     const auto& tree = search.tree();
@@ -147,7 +145,7 @@ TEST(Mcts, TreeStatisticsAreConsistent) {
     EXPECT_EQ(tree[0].visits, r.stats.iterations);
     for (std::size_t i = 0; i < tree.size(); ++i) {
         std::uint32_t child_visits = 0, count = 0;
-        for (auto k = tree[i].first_child; k != search_t<hype::fast_grid_cost>::npos; k = tree[k].next_sibling) {
+        for (auto k = tree[i].first_child; k != hype::mcts<hype::kinematic_bicycle>::npos; k = tree[k].next_sibling) {
             child_visits += tree[k].visits;
             EXPECT_EQ(tree[k].parent, i);
             EXPECT_EQ(tree[k].depth, tree[i].depth + 1);
@@ -171,9 +169,9 @@ TEST(Mcts, TreeStatisticsAreConsistent) {
 TEST(Mcts, SameSeedSameResultDifferentSeedDifferentSearch) {
     blob_scene s(true);
     const auto cost = s.make_cost<hype::exact_grid_cost>();
-    const rollout_t rollout(s.heuristic, {});
+    const hype::structured_rollout rollout(s.heuristic, hype::gaussian_control_noise{});
     auto run = [&](std::uint64_t seed) {
-        search_t<hype::exact_grid_cost> search(s.bicycle, s.cfg);
+        hype::mcts search(s.bicycle, s.cfg);
         hype::rng g(seed);
         return search.search(s.start, s.heuristic, cost, rollout, g);
     };
@@ -184,20 +182,52 @@ TEST(Mcts, SameSeedSameResultDifferentSeedDifferentSearch) {
     EXPECT_EQ(a.stats.nodes, b.stats.nodes);
     EXPECT_NE(a.states, c.states);
     // Reusing one search object gives the same answer as a fresh one.
-    search_t<hype::exact_grid_cost> reused(s.bicycle, s.cfg);
+    hype::mcts reused(s.bicycle, s.cfg);
     hype::rng g1(42);
     (void)reused.search(s.start, s.heuristic, cost, rollout, g1);
     hype::rng g2(42);
     EXPECT_EQ(reused.search(s.start, s.heuristic, cost, rollout, g2).states, a.states);
 }
 
+TEST(Mcts, CopiedAndMovedSearchesGrowTheirTreeAndAgree) {
+    // A copy or a move does not keep a vector's capacity: the tree must still grow to its node limit.
+    blob_scene s(true);
+    const auto cost = s.make_cost<hype::fast_grid_cost>();
+    const hype::structured_rollout rollout(s.heuristic, hype::gaussian_control_noise{});
+    hype::mcts original(s.bicycle, s.cfg);
+    hype::rng g0(42);
+    const auto expected = original.search(s.start, s.heuristic, cost, rollout, g0);
+    ASSERT_GT(expected.stats.nodes, 1u);
+    EXPECT_LE(expected.stats.nodes, original.node_limit());
+    EXPECT_EQ(original.node_limit(), s.cfg.iterations + 1);
+
+    hype::mcts fresh(s.bicycle, s.cfg);
+    hype::mcts copied = fresh;       // copied before any search
+    hype::mcts source = fresh;
+    hype::mcts moved = std::move(source);
+    hype::mcts used_then_copied = original;  // copied after a search
+    for (hype::mcts<hype::kinematic_bicycle>* m : {&copied, &moved, &used_then_copied}) {
+        hype::rng g(42);
+        const auto r = m->search(s.start, s.heuristic, cost, rollout, g);
+        EXPECT_EQ(r.stats.nodes, expected.stats.nodes);
+        EXPECT_EQ(r.states, expected.states);
+        EXPECT_EQ(r.cost, expected.cost);
+    }
+}
+
+// The rollout keeps a pointer to its guide: constructing it from a temporary must not compile.
+static_assert(std::is_constructible_v<hype::structured_rollout<hype::perturbation_heuristic<control>, hype::gaussian_control_noise>,
+                                      const hype::perturbation_heuristic<control>&, hype::gaussian_control_noise>);
+static_assert(!std::is_constructible_v<hype::structured_rollout<hype::perturbation_heuristic<control>, hype::gaussian_control_noise>,
+                                       hype::perturbation_heuristic<control>, hype::gaussian_control_noise>);
+
 TEST(Mcts, TimeBudgetMakesTheSearchAnytime) {
     blob_scene s(true);
     s.cfg.iterations = 5'000'000;
     s.cfg.time_budget_s = 0.02;
     const auto cost = s.make_cost<hype::fast_grid_cost>();
-    search_t<hype::fast_grid_cost> search(s.bicycle, s.cfg);
-    const rollout_t rollout(s.heuristic, {});
+    hype::mcts search(s.bicycle, s.cfg);
+    const hype::structured_rollout rollout(s.heuristic, hype::gaussian_control_noise{});
     hype::rng g(1);
     const auto r = search.search(s.start, s.heuristic, cost, rollout, g);
     EXPECT_TRUE(r.stats.time_limited);
@@ -210,7 +240,7 @@ TEST(Mcts, ConfigurationIsValidatedWithClearErrors) {
     const hype::kinematic_bicycle bicycle;
     auto expect_error = [&](hype::mcts_config cfg, const std::string& field) {
         try {
-            search_t<hype::fast_grid_cost> search(bicycle, cfg);
+            hype::mcts search(bicycle, cfg);
             ADD_FAILURE() << "no error for " << field;
         } catch (const hype::invalid_argument& e) {
             EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
@@ -248,15 +278,15 @@ TEST(Mcts, ConfigurationIsValidatedWithClearErrors) {
 TEST(Mcts, RejectsNanRootAndShortCostVolume) {
     blob_scene s(false);
     const auto cost = s.make_cost<hype::fast_grid_cost>();
-    search_t<hype::fast_grid_cost> search(s.bicycle, s.cfg);
-    const rollout_t rollout(s.heuristic, {});
+    hype::mcts search(s.bicycle, s.cfg);
+    const hype::structured_rollout rollout(s.heuristic, hype::gaussian_control_noise{});
     hype::rng g(1);
     ego_state bad = s.start;
     bad.speed = std::numeric_limits<double>::quiet_NaN();
     EXPECT_THROW((void)search.search(bad, s.heuristic, cost, rollout, g), hype::invalid_argument);
     hype::mcts_config longer = s.cfg;
     longer.horizon = 40;
-    search_t<hype::fast_grid_cost> too_long(s.bicycle, longer);
+    hype::mcts too_long(s.bicycle, longer);
     EXPECT_THROW((void)too_long.search(s.start, s.heuristic, cost, rollout, g), hype::invalid_argument);
 }
 
@@ -266,8 +296,8 @@ TEST(Mcts, StepsPerLevelOfOneAndUnevenLevelsWork) {
         s.cfg.steps_per_level = spl;
         s.cfg.iterations = 300;
         const auto cost = s.make_cost<hype::fast_grid_cost>();
-        search_t<hype::fast_grid_cost> search(s.bicycle, s.cfg);
-        const rollout_t rollout(s.heuristic, {});
+        hype::mcts search(s.bicycle, s.cfg);
+        const hype::structured_rollout rollout(s.heuristic, hype::gaussian_control_noise{});
         hype::rng g(2);
         const auto r = search.search(s.start, s.heuristic, cost, rollout, g);
         EXPECT_EQ(r.states.size(), 31u);
@@ -289,8 +319,8 @@ TYPED_TEST(MctsBothPolicies, MeanWeightAddsTheMeanStepCostToTheMaximum) {
     const auto cost = s.template make_cost<TypeParam>();
     hype::mcts_config cfg = s.cfg;
     cfg.mean_weight = 2.0;
-    search_t<TypeParam> search(s.bicycle, cfg);
-    const rollout_t rollout(s.heuristic, {});
+    hype::mcts search(s.bicycle, cfg);
+    const hype::structured_rollout rollout(s.heuristic, hype::gaussian_control_noise{});
     hype::rng g(3);
     const auto r = search.search(s.start, s.heuristic, cost, rollout, g);
     // Both the nominal and the refined cost are max_t c_t + 2 mean_t c_t of their own trajectories.
@@ -307,7 +337,7 @@ TYPED_TEST(MctsBothPolicies, MeanWeightAddsTheMeanStepCostToTheMaximum) {
     EXPECT_NEAR(r.cost, combined(r.states), 1e-9 * std::max(1.0, r.cost));
     EXPECT_LT(r.cost, r.nominal_cost);
     cfg.mean_weight = -1.0;
-    EXPECT_THROW((search_t<TypeParam>(s.bicycle, cfg)), hype::invalid_argument);
+    EXPECT_THROW((hype::mcts(s.bicycle, cfg)), hype::invalid_argument);
 }
 
 }  // namespace

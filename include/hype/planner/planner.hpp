@@ -37,10 +37,12 @@
 #include "hype/models/concepts.hpp"
 #include "hype/models/constant_velocity.hpp"
 #include "hype/models/lane_following.hpp"
-#include "hype/planner/bicycle_search.hpp"
 #include "hype/raster/inputs.hpp"
 #include "hype/scene/route.hpp"
 #include "hype/scene/scene.hpp"
+#include "hype/search/mcts.hpp"
+#include "hype/search/perturbation_heuristic.hpp"
+#include "hype/search/structured_rollout.hpp"
 
 namespace hype {
 
@@ -145,7 +147,7 @@ struct stage_timings {
 struct plan_candidate {
     proposal prop;                   ///< as proposed (ego frame)
     std::vector<control> nominal;    ///< its controls recovered by the bicycle's inverse
-    bicycle_search_result refined;   ///< the MCTS result: states (ego frame), controls, cost, stats
+    search_result<ego_state, control> refined;  ///< the MCTS result: states (ego frame), controls, cost, stats
     bool stopped = false;            ///< `refined` is a stop fallback (planner_config::stop_decels), not the search's
 };
 
@@ -213,7 +215,12 @@ public:
     [[nodiscard]] OM& occupancy_model() noexcept { return occupancy_; }
     [[nodiscard]] const kinematic_bicycle& bicycle() const noexcept { return bicycle_; }
     /// The occupancy predicted for candidate k in the last cycle.
-    [[nodiscard]] const occupancy_volume& occupancy(std::size_t k) const { return slots_.at(k)->occ; }
+    [[nodiscard]] const occupancy_volume& occupancy(std::size_t k) const {
+        if (k >= slots_.size())
+            throw invalid_argument("planner::occupancy: candidate " + std::to_string(k) + " of " +
+                                   std::to_string(slots_.size()));
+        return slots_[k]->occ;
+    }
     /// The raster inputs X = [P | S] of the last cycle (empty unless `rasterize`; only S when just the
     /// off-road term needs it).
     [[nodiscard]] const raster_tensor& inputs() const noexcept { return x_; }
@@ -304,7 +311,7 @@ public:
         }
         auto search_one = [&](std::size_t i) {
             slot& sl = *slots_[i];
-            const bicycle_rollout rollout(sl.heuristic, cfg_.noise);
+            const structured_rollout rollout(sl.heuristic, cfg_.noise);
             rng g = rng::derive(cfg_.seed, i);
             sl.search->search_into(root, sl.heuristic, *sl.cost, rollout, g, out.candidates[i].refined);
             out.candidates[i].nominal = sl.nominal;
@@ -332,7 +339,7 @@ public:
             if (out.candidates[i].refined.cost > lowest + cfg_.tie_margin) continue;
             if (out.best == k || out.candidates[i].prop.score > out.candidates[out.best].prop.score) out.best = i;
         }
-        const bicycle_search_result& best = out.candidates[out.best].refined;
+        const search_result<ego_state, control>& best = out.candidates[out.best].refined;
         out.plan.dt = cfg_.search.dt;
         out.plan.states = best.states;
         out.plan.controls = best.controls;
@@ -344,10 +351,10 @@ public:
 private:
     // Per-proposal workspace, reused across cycles.
     struct slot {
-        bicycle_heuristic heuristic;
+        perturbation_heuristic<control> heuristic;
         std::vector<control> nominal;
         std::unique_ptr<Cost> cost;
-        std::unique_ptr<bicycle_mcts<Cost>> search;
+        std::unique_ptr<mcts<kinematic_bicycle>> search;
         occupancy_volume occ;
         raster_tensor e;
         std::vector<pose2> poses;
@@ -377,7 +384,7 @@ private:
     }
 
     // Scores the stop fallbacks of a slot; replaces `best` (and returns true) when one costs less.
-    bool try_stops(slot& sl, const ego_state& root, bicycle_search_result& best) {
+    bool try_stops(slot& sl, const ego_state& root, search_result<ego_state, control>& best) {
         bool replaced = false;
         const std::size_t T = cfg_.search.horizon;
         for (double decel : cfg_.stop_decels) {
@@ -408,7 +415,7 @@ private:
     void ensure_slots(std::size_t k) {
         while (slots_.size() < k) {
             auto sl = std::make_unique<slot>();
-            sl->search = std::make_unique<bicycle_mcts<Cost>>(bicycle_, cfg_.search);
+            sl->search = std::make_unique<mcts<kinematic_bicycle>>(bicycle_, cfg_.search);
             sl->footprint = cfg_.cost.footprint;
             slots_.push_back(std::move(sl));
         }

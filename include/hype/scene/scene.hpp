@@ -98,7 +98,8 @@ struct planning_case {
 
 /// Builds the planning case of agent `ego` at `step`, with `history_steps` past and `future_steps`
 /// future states (1 s and 3 s at 10 Hz by default). Throws hype::invalid_argument if the ego is not
-/// present over [step - history_steps, step + future_steps].
+/// present over [step - history_steps, step + future_steps]. The case refers to `sc`, which must
+/// outlive it.
 [[nodiscard]] inline planning_case make_case(const scene& sc, std::size_t ego, int step, int history_steps = 10,
                                              int future_steps = 30) {
     if (ego >= sc.agents.size()) throw invalid_argument("make_case: ego index out of range");
@@ -118,13 +119,16 @@ struct planning_case {
     c.ego_frame = frame2(c.current().pose());
     return c;
 }
+/// A case points at its scene: building one from a temporary scene would dangle, so it does not compile.
+planning_case make_case(const scene&& sc, std::size_t ego, int step, int history_steps = 10, int future_steps = 30) = delete;
 
 /// The steps at which agent `ego` can be planned for with the given history and future, every `stride`.
 [[nodiscard]] inline std::vector<int> planning_steps(const scene& sc, std::size_t ego, int history_steps = 10,
                                                      int future_steps = 30, int stride = 10) {
     if (stride < 1) throw invalid_argument("planning_steps: stride must be >= 1");
+    if (ego >= sc.agents.size()) throw invalid_argument("planning_steps: ego index out of range");
     std::vector<int> out;
-    const agent& a = sc.agents.at(ego);
+    const agent& a = sc.agents[ego];
     for (int k = a.first_step() + history_steps; k + future_steps <= a.last_step(); k += stride) out.push_back(k);
     return out;
 }

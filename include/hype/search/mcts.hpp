@@ -2,8 +2,9 @@
 /// \file
 /// A generic Monte Carlo Tree Search that refines a guiding proposal (the HYPE search).
 ///
-/// The search is a class template over the dynamics, the proposal heuristic, the cost volume and the
-/// rollout policy (see hype/core/concepts.hpp); it knows nothing about driving.
+/// The search is a class template over the dynamics (what it stores: states and actions); the proposal
+/// heuristic, the cost volume and the rollout policy are arguments of `search` (constrained by the
+/// concepts of hype/core/concepts.hpp). It knows nothing about driving.
 ///
 /// Tree. The root holds the initial state. A node at tree level l (root: l = 0) has children that
 /// each hold one heuristic candidate for `steps_per_level` simulation steps: child i of a level-l node
@@ -39,10 +40,12 @@
 /// Termination: after `iterations` iterations, or earlier when `time_budget_s` > 0 and that much
 /// wall-clock time has passed (checked every 8 iterations), which makes the search anytime.
 ///
-/// Memory. Nodes live in an arena reserved for `iterations + 1` nodes at construction and reused by
-/// every call, as are the scratch buffers; `search_into` with a result object that already has the
-/// horizon's size allocates nothing. A search is deterministic given the generator's state.
+/// Memory. Nodes live in an arena of `node_limit()` = `iterations + 1` nodes, reserved at construction
+/// (and again by the first search of a copied or moved-from search) and reused by every call, as are the
+/// scratch buffers; `search_into` with a result object that already has the horizon's size allocates
+/// nothing. A search is deterministic given the generator's state.
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
@@ -50,6 +53,7 @@
 #include <limits>
 #include <numbers>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "hype/core/concepts.hpp"
@@ -132,9 +136,7 @@ struct search_result {
     return f < 1.0 ? std::size_t{1} : static_cast<std::size_t>(f);
 }
 
-template <Dynamics D, class Heuristic, class Cost, class Rollout>
-    requires ProposalHeuristic<Heuristic, D> && CostVolume<Cost, typename D::state_type> &&
-             RolloutPolicy<Rollout, D>
+template <Dynamics D>
 class mcts {
 public:
     using dynamics_type = D;
@@ -163,18 +165,20 @@ public:
 
     explicit mcts(D dynamics, mcts_config config = {}) : dynamics_(std::move(dynamics)), cfg_(config) {
         cfg_.validate();
-        nodes_.reserve(cfg_.iterations + 1);
-        path_.reserve(cfg_.levels() + 1);
-        scratch_states_.resize(cfg_.horizon + 1);
-        scratch_actions_.resize(cfg_.horizon);
+        reserve();
     }
 
     [[nodiscard]] const mcts_config& config() const noexcept { return cfg_; }
+    /// The most nodes a tree holds, root included: one per iteration plus the root.
+    [[nodiscard]] std::size_t node_limit() const noexcept { return cfg_.iterations + 1; }
     [[nodiscard]] const D& dynamics() const noexcept { return dynamics_; }
     /// The tree of the last search (nodes_[0] is the root).
     [[nodiscard]] const std::vector<node>& tree() const noexcept { return nodes_; }
 
-    /// Runs one search from `root` and returns the refined trajectory.
+    /// Runs one search from `root`, guided by `heuristic`, priced by `cost` and simulated by `rollout`,
+    /// and returns the refined trajectory.
+    template <class Heuristic, class Cost, class Rollout>
+        requires ProposalHeuristic<Heuristic, D> && CostVolume<Cost, state_type> && RolloutPolicy<Rollout, D>
     [[nodiscard]] result_type search(const state_type& root, const Heuristic& heuristic, const Cost& cost,
                                      const Rollout& rollout, rng& g) {
         result_type r;
@@ -183,10 +187,13 @@ public:
     }
 
     /// Like `search`, writing into `out` (reusing its buffers: no allocation once they are sized).
+    template <class Heuristic, class Cost, class Rollout>
+        requires ProposalHeuristic<Heuristic, D> && CostVolume<Cost, state_type> && RolloutPolicy<Rollout, D>
     void search_into(const state_type& root, const Heuristic& heuristic, const Cost& cost, const Rollout& rollout,
                      rng& g, result_type& out) {
         using clock = std::chrono::steady_clock;
         const auto t_start = clock::now();
+        reserve();  // a copied or moved-from search may have lost its arena's capacity
         if constexpr (requires { root.is_finite(); }) {
             if (!root.is_finite()) throw invalid_argument("mcts::search: the root state has a NaN or infinite field");
         }
@@ -237,7 +244,7 @@ public:
                 if (available == 0) break;  // nothing to expand: treat as a leaf
                 const std::size_t allowed =
                     std::min(available, widening_limit(cfg_.widening_k, cfg_.widening_gamma, n.visits));
-                if (n.num_children < allowed && nodes_.size() < nodes_.capacity()) {
+                if (n.num_children < allowed && nodes_.size() < node_limit()) {
                     cur = expand(cur, heuristic, cost);
                     break;
                 }
@@ -287,6 +294,15 @@ public:
     }
 
 private:
+    // Sizes the arena and the scratch buffers (a no-op once they are: copies and moves do not keep a
+    // vector's capacity, and expand() relies on it to keep references valid).
+    void reserve() {
+        if (nodes_.capacity() < node_limit()) nodes_.reserve(node_limit());
+        if (path_.capacity() < cfg_.levels() + 1) path_.reserve(cfg_.levels() + 1);
+        scratch_states_.resize(cfg_.horizon + 1);
+        scratch_actions_.resize(cfg_.horizon);
+    }
+
     // Applies `want` in state `s` (constrained when the dynamics support it), writes the next state
     // and returns the applied action.
     action_type apply(const state_type& s, const action_type& want, state_type& next) const {
@@ -316,6 +332,7 @@ private:
         return best;
     }
 
+    template <class Heuristic, class Cost>
     std::uint32_t expand(std::uint32_t parent_index, const Heuristic& heuristic, const Cost& cost) {
         const auto idx = static_cast<std::uint32_t>(nodes_.size());
         nodes_.emplace_back();
@@ -351,6 +368,7 @@ private:
 
     // Writes the trajectory of the tree path to `leaf` followed by the rollout in the scratch buffers
     // (which starts at step `start`) into `out`.
+    template <class Heuristic>
     void record_best(std::uint32_t leaf, std::size_t start, const Heuristic& heuristic, result_type& out) {
         path_.clear();
         for (std::uint32_t k = leaf; nodes_[k].parent != npos; k = nodes_[k].parent) path_.push_back(k);

@@ -10,6 +10,7 @@
 /// allocate once it has seen the longest proposal.
 
 #include <algorithm>
+#include <concepts>
 #include <cstddef>
 #include <span>
 #include <string>
@@ -19,7 +20,13 @@
 
 namespace hype {
 
-template <class Action>
+/// An action that can be perturbed: a regular value (default "no action") with `a + b` for offsets.
+template <class A>
+concept OffsetAction = std::regular<A> && requires(const A& a, const A& b) {
+    { a + b } -> std::convertible_to<A>;
+};
+
+template <OffsetAction Action>
 class perturbation_heuristic {
 public:
     using action_type = Action;
