@@ -92,7 +92,7 @@ scene random_scene(std::uint64_t seed, std::size_t steps = 5) {
     s.occ.reset(s.grid, steps);
     hype::rng rg(seed);
     for (std::size_t t = 1; t <= steps; ++t)
-        for (float& v : s.occ.step(t)) v = static_cast<float>(rg.uniform());
+        for (float& v : s.occ.mutable_step(t)) v = static_cast<float>(rg.uniform());
     for (std::size_t t = 0; t <= steps; ++t)
         s.reference.push_back({rg.uniform(-10, 10), rg.uniform(-10, 10), rg.uniform(-3, 3), 5.0, 0.0, 0.0});
     return s;
@@ -149,7 +149,7 @@ TEST(GridCost, FastAgreesWithExactOnRandomGridsAndPoses) {
             if (blobs) {
                 hype::rng rb(seed + 7);
                 for (std::size_t t = 1; t <= 5; ++t) {
-                    for (float& v : s.occ.step(t)) v = 0.0f;
+                    for (float& v : s.occ.mutable_step(t)) v = 0.0f;
                     for (int k = 0; k < 30; ++k)
                         s.occ.add_disk(t, rb.uniform(-20, 20), rb.uniform(-15, 15), rb.uniform(0.5, 3.0),
                                        static_cast<float>(rb.uniform()));
@@ -214,7 +214,7 @@ TEST(GridCost, FullOccupancyCostsAlphaAndTheOutsideRuleAppliesOffGrid) {
     grid_spec g;
     hype::occupancy_volume occ(g, 3);
     for (std::size_t t = 1; t <= 3; ++t)
-        for (float& v : occ.step(t)) v = 1.0f;
+        for (float& v : occ.mutable_step(t)) v = 1.0f;
     hype::grid_cost_params p;
     p.alpha = 2.0;
     p.beta = 0.0;
@@ -272,7 +272,7 @@ TEST(GridCost, OffGridPosesUseTheOutsideValueOnBothPolicies) {
     g.x_min = -5;
     g.y_min = -5;
     hype::occupancy_volume occ(g, 1);
-    for (float& v : occ.step(1)) v = 0.5f;
+    for (float& v : occ.mutable_step(1)) v = 0.5f;
     hype::grid_cost_params p;
     p.beta = 0.0;
     p.alpha = 1.0;
@@ -318,22 +318,6 @@ TEST(GridCost, RejectsBadStepsReferenceAndParameters) {
     p.outside_occupancy = 2.0f;
     EXPECT_THROW(hype::fast_grid_cost{p}, hype::invalid_argument);
 }
-
-TEST(OccupancyVolume, DiskAndMass) {
-    grid_spec g;
-    hype::occupancy_volume occ(g, 2);
-    occ.add_disk(2, 10.0, -3.0, 2.0, 1.0f);
-    EXPECT_DOUBLE_EQ(occ.mass(1), 0.0);
-    EXPECT_NEAR(occ.mass(2), std::numbers::pi * 4.0, 0.6);
-    EXPECT_FLOAT_EQ(occ.at(2, g.row_of(-3.0), g.col_of(10.0)), 1.0f);
-    occ.add_disk(1, 1000.0, 0.0, 2.0, 1.0f);  // entirely off the grid: ignored
-    EXPECT_DOUBLE_EQ(occ.mass(1), 0.0);
-    EXPECT_THROW((void)occ.step(3), hype::invalid_argument);
-}
-
-}  // namespace
-
-namespace {
 
 TEST(GridCost, RebindingAnOccupancyVolumeInvalidatesTheFastCaches) {
     grid_spec g;
@@ -411,32 +395,6 @@ TEST(FootprintTable, PatternsMatchTheExactCellSetAtTheirOwnPoses) {
 }  // namespace
 
 namespace {
-
-TEST(OccupancyVolume, ClearZeroesExactlyWhatWasWrittenAndAssignCopiesIt) {
-    grid_spec g;
-    g.rows = 50;
-    g.cols = 60;
-    g.x_min = -5;
-    g.y_min = -5;
-    hype::occupancy_volume a(g, 3), b(g, 3);
-    a.add_disk(1, 0.0, 0.0, 1.0, 0.7f);
-    float* r = a.row(3, 10, 5, 9);
-    for (int c = 5; c < 9; ++c) r[c] = 0.25f;
-    EXPECT_GT(a.written_cells(), 0u);
-    EXPECT_NEAR(a.mass(3), 4 * 0.25 * g.cell_area(), 1e-9);
-    b.assign(a);
-    for (std::size_t t = 1; t <= 3; ++t)
-        for (std::size_t i = 0; i < g.cells(); ++i) ASSERT_EQ(std::as_const(a).step(t)[i], std::as_const(b).step(t)[i]);
-    a.clear();
-    EXPECT_EQ(a.written_cells(), 0u);
-    for (float v : std::as_const(a).data()) ASSERT_EQ(v, 0.0f);
-    // After a full-step write through step(), clear() zeroes the whole step.
-    for (float& v : a.step(2)) v = 1.0f;
-    a.clear();
-    for (float v : std::as_const(a).data()) ASSERT_EQ(v, 0.0f);
-    hype::occupancy_volume other(g, 2);
-    EXPECT_THROW(b.assign(other), hype::invalid_argument);
-}
 
 TEST(GridCost, DeviationCapBoundsTheDeviationTermOnBothPolicies) {
     grid_spec g;

@@ -1,7 +1,7 @@
 #pragma once
 /// \file
-/// The ego-shaped kernel W_ego: the vehicle's oriented box, and the exact set of grid cells whose
-/// centres it covers, enumerated row by row as column spans.
+/// The ego-shaped kernel W_ego: the vehicle's oriented box, and precomputed tables of the grid cells
+/// whose centres it covers (the exact scan conversion is hype::for_each_box_row, grid/box_scan.hpp).
 
 #include <algorithm>
 #include <cmath>
@@ -15,6 +15,7 @@
 #include "hype/core/grid.hpp"
 #include "hype/core/math.hpp"
 #include "hype/core/types.hpp"
+#include "hype/grid/box_scan.hpp"
 
 namespace hype {
 
@@ -40,86 +41,6 @@ struct vehicle_footprint {
     }
     [[nodiscard]] double area() const noexcept { return length * width; }
 };
-
-namespace detail {
-
-/// floor / ceil for |x| < 2^31 without a libm call (std::floor is a call on baseline x86-64).
-[[nodiscard]] inline int floor_to_int(double x) noexcept {
-    const int i = static_cast<int>(x);
-    return i - (static_cast<double>(i) > x);
-}
-[[nodiscard]] inline int ceil_to_int(double x) noexcept {
-    const int i = static_cast<int>(x);
-    return i + (static_cast<double>(i) < x);
-}
-
-}  // namespace detail
-
-/// Largest distance (m) between a box centre and the grid origin that the footprint functions accept;
-/// farther poses (or NaN) are rejected with hype::invalid_argument instead of overflowing cell indices.
-inline constexpr double max_footprint_distance = 1e7;
-
-/// Calls `fn(row, col_begin, col_end)` (half-open column range, never empty) for every grid row that
-/// has cell centres inside the closed oriented box of size `length` x `width` centred at `c`.
-///
-/// The spans are the exact cell set {cells whose centre (x, y) satisfies |u| <= length/2 and
-/// |v| <= width/2} where (u, v) are the centre's coordinates in the box frame, up to floating-point
-/// rounding for centres lying exactly on an edge. Rows and columns are *not* clipped to the grid:
-/// they may be negative or beyond rows/cols, so that the caller decides how off-grid cells count.
-/// Throws hype::invalid_argument if the centre is NaN or farther than max_footprint_distance.
-///
-/// Implementation: in column units, each of the box's two slab constraints bounds a row's span by two
-/// lines in the row index, so a row costs a few multiply-adds, a min, a max and two roundings.
-template <class Fn>
-void for_each_box_row(const grid_spec& g, const pose2& c, double length, double width, Fn&& fn) {
-    const double rel_x = c.x - g.x_min, rel_y = c.y - g.y_min;
-    if (!(std::abs(rel_x) < max_footprint_distance && std::abs(rel_y) < max_footprint_distance &&
-          std::isfinite(c.heading)))
-        throw invalid_argument("footprint: pose (" + std::to_string(c.x) + ", " + std::to_string(c.y) + ", " +
-                               std::to_string(c.heading) + ") is NaN or too far from the grid");
-    const double hl = 0.5 * length, hw = 0.5 * width;
-    double sn, cs;
-    sin_cos(c.heading, sn, cs);
-    const double acs = std::abs(cs), asn = std::abs(sn);
-    const double ey = hl * asn + hw * acs;  // half extent of the box along y
-    const double inv_res = 1.0 / g.resolution;
-    // Rows whose centre y_r = y_min + (r + 0.5) res lies in [c.y - ey, c.y + ey].
-    const int r0 = detail::ceil_to_int((rel_y - ey) * inv_res - 0.5);
-    const int r1 = detail::floor_to_int((rel_y + ey) * inv_res - 0.5);
-    if (r1 < r0) return;
-    // dy(k) = dy0 + k res for row r0 + k. Column position of x: (x - x_min) / res - 0.5.
-    const double dy0 = g.row_center(r0) - c.y;
-    const double col0 = rel_x * inv_res - 0.5;
-    constexpr double tiny = 1e-12;
-    constexpr double big = 1e9;  // "unbounded" in column units, still convertible to int
-    // Constraint 1: |dx cs + dy sn| <= hl  ->  dx in [(-hl - dy sn) / cs, (hl - dy sn) / cs] (ordered by sign).
-    // Constraint 2: |-dx sn + dy cs| <= hw ->  dx in [(dy cs - hw) / sn, (dy cs + hw) / sn].
-    double lo1 = -big, hi1 = big, s1 = 0.0, lo2 = -big, hi2 = big, s2 = 0.0;
-    const bool use1 = acs > tiny, use2 = asn > tiny;
-    if (use1) {
-        const double a = (-hl - dy0 * sn) / cs * inv_res, b = (hl - dy0 * sn) / cs * inv_res;
-        lo1 = col0 + std::min(a, b);
-        hi1 = col0 + std::max(a, b);
-        s1 = -sn / cs;  // d(dx)/d(dy) in cells per cell
-    }
-    if (use2) {
-        const double a = (dy0 * cs - hw) / sn * inv_res, b = (dy0 * cs + hw) / sn * inv_res;
-        lo2 = col0 + std::min(a, b);
-        hi2 = col0 + std::max(a, b);
-        s2 = cs / sn;
-    }
-    for (int r = r0; r <= r1; ++r) {
-        const double k = static_cast<double>(r - r0);
-        if (!use1 && std::abs((dy0 + k * g.resolution) * sn) > hl) continue;
-        if (!use2 && std::abs((dy0 + k * g.resolution) * cs) > hw) continue;
-        const double lo = std::max(lo1 + k * s1, lo2 + k * s2);
-        const double hi = std::min(hi1 + k * s1, hi2 + k * s2);
-        if (lo > hi) continue;
-        const int c0 = detail::ceil_to_int(std::max(lo, -big));
-        const int c1 = detail::floor_to_int(std::min(hi, big));
-        if (c1 >= c0) fn(r, c0, c1 + 1);
-    }
-}
 
 /// Precomputed footprint patterns: the cell set of the box for quantized poses.
 ///

@@ -51,23 +51,9 @@
 #include "hype/core/grid.hpp"
 #include "hype/core/types.hpp"
 #include "hype/cost/footprint.hpp"
+#include "hype/grid/occupancy.hpp"
 
 namespace hype {
-
-/// A non-owning view of an occupancy volume: `steps` grids of `grid.rows x grid.cols` floats in
-/// [0, 1], stored step-major then row-major: element (t, r, c) for future step t+1 is at
-/// data[(t * rows + r) * cols + c].
-struct occupancy_view {
-    const float* data = nullptr;
-    std::size_t steps = 0;
-    grid_spec grid{};
-
-    [[nodiscard]] std::size_t size() const noexcept { return steps * grid.cells(); }
-    /// Occupancy at future step t (1-based), row r, column c (all inside).
-    [[nodiscard]] float at(std::size_t t, int r, int c) const noexcept {
-        return data[(t - 1) * grid.cells() + grid.index(r, c)];
-    }
-};
 
 /// Weights and geometry of the HYPE grid cost.
 struct grid_cost_params {
@@ -129,7 +115,7 @@ public:
     }
     /// Steps covered: limited by the occupancy volume and by the reference (which needs T + 1 states).
     [[nodiscard]] std::size_t steps() const noexcept {
-        return ref_.empty() ? 0 : std::min(occ_.steps, ref_.size() - 1);
+        return ref_.empty() ? 0 : std::min(occ_.steps(), ref_.size() - 1);
     }
     /// The smallest possible deviation term, beta (length^2 + width^2) / 12 (following the proposal).
     [[nodiscard]] double minimum_deviation_term() const noexcept { return p_.beta * second_moment_; }
@@ -151,10 +137,10 @@ public:
 
 protected:
     void set_occupancy_base(const occupancy_view& occ) {
-        occ.grid.validate();
-        detail::require(occ.data != nullptr || occ.steps == 0, "grid cost: occupancy data is null");
+        occ.grid().validate();
+        detail::require(occ.data() != nullptr || occ.steps() == 0, "grid cost: occupancy data is null");
         // A box at least 1.5 cells wide always covers a cell centre, whatever its pose.
-        detail::require(std::min(p_.footprint.length, p_.footprint.width) >= 1.5 * occ.grid.resolution,
+        detail::require(std::min(p_.footprint.length, p_.footprint.width) >= 1.5 * occ.grid().resolution,
                         "grid cost: the footprint must be at least 1.5 cells long and wide");
         occ_ = occ;
     }
@@ -221,10 +207,10 @@ public:
     /// Both weighted terms of the cost of placing the ego at reference pose `pose` at step t (1-based).
     [[nodiscard]] cost_terms footprint_terms(const pose2& pose, std::size_t t) const {
         check_step(t);
-        const grid_spec& g = occ_.grid;
+        const grid_spec& g = occ_.grid();
         const pose2 c = p_.footprint.center(pose);
         const point ref = ref_[t];
-        const float* slab = occ_.data + (t - 1) * g.cells();
+        const float* slab = occ_.data() + (t - 1) * g.cells();
         double occ_sum = 0.0, dev_sum = 0.0;
         int cells = 0;
         const double outside = p_.outside_occupancy;
@@ -328,18 +314,18 @@ public:
     /// when the resolution changes.
     void set_occupancy(const occupancy_view& occ) {
         set_occupancy_base(occ);
-        if (!table_ || table_->resolution() != occ.grid.resolution || table_->length() != p_.footprint.length ||
+        if (!table_ || table_->resolution() != occ.grid().resolution || table_->length() != p_.footprint.length ||
             table_->width() != p_.footprint.width)
             table_ = std::make_shared<const footprint_table>(p_.footprint.length, p_.footprint.width,
-                                                             occ.grid.resolution, heading_bins_, subcells_);
-        blocks_per_row_ = (occ.grid.cols + block - 1) / block;
+                                                             occ.grid().resolution, heading_bins_, subcells_);
+        blocks_per_row_ = (occ.grid().cols + block - 1) / block;
         const std::size_t nblocks =
-            occ.steps * static_cast<std::size_t>(occ.grid.rows) * static_cast<std::size_t>(blocks_per_row_);
+            occ.steps() * static_cast<std::size_t>(occ.grid().rows) * static_cast<std::size_t>(blocks_per_row_);
         if (prefix_.size() < nblocks * block) prefix_.resize(nblocks * block);
         if (epoch_of_.size() < nblocks) epoch_of_.resize(nblocks, 0);
-        tiles_x_ = (occ.grid.cols + tile - 1) / tile;
-        tiles_y_ = (occ.grid.rows + tile - 1) / tile;
-        const std::size_t ntiles = occ.steps * static_cast<std::size_t>(tiles_x_) * static_cast<std::size_t>(tiles_y_);
+        tiles_x_ = (occ.grid().cols + tile - 1) / tile;
+        tiles_y_ = (occ.grid().rows + tile - 1) / tile;
+        const std::size_t ntiles = occ.steps() * static_cast<std::size_t>(tiles_x_) * static_cast<std::size_t>(tiles_y_);
         if (tile_tag_.size() < ntiles) tile_tag_.resize(ntiles, 0);
         if (++epoch_ >= (1u << 31)) {  // wrapped around: really clear the tags once every 2^31 bindings
             std::fill(epoch_of_.begin(), epoch_of_.end(), 0u);
@@ -350,7 +336,7 @@ public:
 
     [[nodiscard]] cost_terms footprint_terms(const pose2& pose, std::size_t t) const {
         check_step(t);
-        const grid_spec& g = occ_.grid;
+        const grid_spec& g = occ_.grid();
         const pose2 centre = p_.footprint.center(pose);
         const footprint_table::lookup lk = table_->find(g, centre);
         const footprint_table::pattern& pat = *lk.pat;
@@ -440,7 +426,7 @@ private:
     // has zero occupancy at step t. Tile emptiness is computed lazily and tagged with the epoch:
     // tag == 2 * epoch means empty, 2 * epoch + 1 means occupied.
     bool inside_and_empty(std::size_t t, int r0, int r1, int c0, int c1) const {
-        const grid_spec& g = occ_.grid;
+        const grid_spec& g = occ_.grid();
         if (r0 < 0 || c0 < 0 || r1 >= g.rows || c1 >= g.cols) return false;
         const std::size_t tx_n = static_cast<std::size_t>(tiles_x_);
         const std::size_t base = (t - 1) * static_cast<std::size_t>(tiles_y_) * tx_n;
@@ -460,8 +446,8 @@ private:
     }
 
     [[gnu::noinline]] std::uint32_t scan_tile(std::size_t key, std::size_t t, int ty, int tx) const {
-        const grid_spec& g = occ_.grid;
-        const float* slab = occ_.data + (t - 1) * g.cells();
+        const grid_spec& g = occ_.grid();
+        const float* slab = occ_.data() + (t - 1) * g.cells();
         const int r_end = std::min(g.rows, (ty + 1) * tile), c_end = std::min(g.cols, (tx + 1) * tile);
         float total = 0.0f;  // occupancies are >= 0: the sum is 0 only if all of them are 0
         for (int r = ty * tile; r < r_end; ++r) {
@@ -475,12 +461,12 @@ private:
 
     // Builds the inclusive prefix sums of cache block `key` (= global row * blocks_per_row + block).
     [[gnu::noinline]] void build_block(std::size_t key) const {
-        const grid_spec& g = occ_.grid;
+        const grid_spec& g = occ_.grid();
         const std::size_t bpr = static_cast<std::size_t>(blocks_per_row_);
         const std::size_t row = key / bpr;
         const int c0 = static_cast<int>(key % bpr) * block;
         const int n = std::min(block, g.cols - c0);
-        const float* src = occ_.data + row * static_cast<std::size_t>(g.cols) + static_cast<std::size_t>(c0);
+        const float* src = occ_.data() + row * static_cast<std::size_t>(g.cols) + static_cast<std::size_t>(c0);
         float* p = prefix_.data() + key * block;
         float acc = 0.0f;
         for (int k = 0; k < n; ++k) {

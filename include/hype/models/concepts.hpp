@@ -16,7 +16,7 @@
 
 #include "hype/core/grid.hpp"
 #include "hype/core/types.hpp"
-#include "hype/cost/occupancy_volume.hpp"
+#include "hype/grid/occupancy.hpp"
 #include "hype/scene/route.hpp"
 #include "hype/scene/scene.hpp"
 

@@ -34,8 +34,8 @@
 
 #include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
-#include "hype/cost/footprint.hpp"
-#include "hype/cost/occupancy_volume.hpp"
+#include "hype/grid/box_scan.hpp"
+#include "hype/grid/occupancy.hpp"
 #include "hype/models/concepts.hpp"
 #include "hype/models/idm.hpp"
 #include "hype/scene/scene.hpp"

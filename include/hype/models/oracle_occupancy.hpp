@@ -17,7 +17,7 @@
 
 #include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
-#include "hype/cost/occupancy_volume.hpp"
+#include "hype/grid/occupancy.hpp"
 #include "hype/models/concepts.hpp"
 #include "hype/raster/rasterize.hpp"
 #include "hype/scene/scene.hpp"

@@ -42,6 +42,7 @@
 #include "hype/core/geometry.hpp"
 #include "hype/core/grid.hpp"
 #include "hype/core/types.hpp"
+#include "hype/grid/grid_stack.hpp"
 #include "hype/raster/rasterize.hpp"
 #include "hype/scene/agent.hpp"
 #include "hype/scene/lane_map.hpp"
@@ -96,13 +97,13 @@ struct input_layout {
 
 static_assert(input_layout{}.input_channels() == 26 && input_layout{}.proposal_channels() == 30);
 
-/// An owning stack of grids, channel-major [channel][row][col] in one contiguous float array, that
-/// remembers what was written since the last clear: for each channel its rows, and for each row the
-/// range of columns. clear() zeroes only those cells (zeroing a whole 56 x 400 x 400 stack would cost
-/// milliseconds per planning cycle, while a cycle writes a small part of it).
+/// An owning stack of channels, channel-major [channel][row][col] in one contiguous float array: a
+/// grid_stack whose layers are the channels (numbered from 0), so clear() zeroes only what was written
+/// since the last clear (zeroing a whole 56 x 400 x 400 stack would cost milliseconds per planning
+/// cycle, while a cycle writes a small part of it).
 ///
 /// Writes through write_span() and writes reported with mark_written() are tracked span by span;
-/// mutable_channel() and mutable_data() mark whole channels as written.
+/// mutable_channel() and mutable_data() mark whole channels as written; the const accessors mark nothing.
 class raster_tensor {
 public:
     raster_tensor() = default;
@@ -111,136 +112,84 @@ public:
 
     /// Resizes to `channels` grids of `grid` and zeroes everything (keeps the capacity).
     void reset(int channels, const grid_spec& grid) {
-        grid.validate();
         if (channels < 1 || channels > 100000)
             throw invalid_argument("raster_tensor: channels must be in [1, 100000], got " + std::to_string(channels));
-        grid_ = grid;
-        channels_ = channels;
-        plane_ = grid.cells();
-        data_.assign(static_cast<std::size_t>(channels) * plane_, 0.0f);
-        col_lo_.assign(static_cast<std::size_t>(channels) * static_cast<std::size_t>(grid.rows), grid.cols);
-        col_hi_.assign(col_lo_.size(), 0);
-        row_lo_.assign(static_cast<std::size_t>(channels), grid.rows);
-        row_hi_.assign(static_cast<std::size_t>(channels), 0);
+        s_.reset(static_cast<std::size_t>(channels), grid);
     }
 
-    [[nodiscard]] int channels() const noexcept { return channels_; }
-    [[nodiscard]] const grid_spec& grid() const noexcept { return grid_; }
-    [[nodiscard]] int rows() const noexcept { return grid_.rows; }
-    [[nodiscard]] int cols() const noexcept { return grid_.cols; }
+    [[nodiscard]] int channels() const noexcept { return static_cast<int>(s_.layers()); }
+    [[nodiscard]] const grid_spec& grid() const noexcept { return s_.grid(); }
+    [[nodiscard]] int rows() const noexcept { return s_.grid().rows; }
+    [[nodiscard]] int cols() const noexcept { return s_.grid().cols; }
     /// Total number of floats, channels * rows * cols.
-    [[nodiscard]] std::size_t size() const noexcept { return data_.size(); }
-    [[nodiscard]] bool empty() const noexcept { return data_.empty(); }
+    [[nodiscard]] std::size_t size() const noexcept { return s_.size(); }
+    [[nodiscard]] bool empty() const noexcept { return s_.empty(); }
     /// Floats per channel, rows * cols.
-    [[nodiscard]] std::size_t channel_size() const noexcept { return plane_; }
+    [[nodiscard]] std::size_t channel_size() const noexcept { return s_.layer_size(); }
+    /// The channels as a read-only stack view.
+    [[nodiscard]] grid_stack_view view() const noexcept { return s_.view(); }
 
     /// The whole tensor, CHW.
-    [[nodiscard]] std::span<const float> data() const noexcept { return data_; }
+    [[nodiscard]] std::span<const float> data() const noexcept { return s_.data(); }
     /// One channel, row-major H x W.
     [[nodiscard]] std::span<const float> channel(int k) const {
         check_channel(k);
-        return {data_.data() + static_cast<std::size_t>(k) * plane_, plane_};
+        return s_.layer(static_cast<std::size_t>(k));
     }
     /// Element (k, r, c), unchecked.
-    [[nodiscard]] float at(int k, int r, int c) const noexcept {
-        return data_[static_cast<std::size_t>(k) * plane_ + grid_.index(r, c)];
-    }
+    [[nodiscard]] float at(int k, int r, int c) const noexcept { return s_.at(static_cast<std::size_t>(k), r, c); }
 
     /// Mutable access to the whole tensor; marks every channel as fully written.
-    [[nodiscard]] std::span<float> mutable_data() noexcept {
-        for (int k = 0; k < channels_; ++k) mark_channel(k);
-        return data_;
-    }
+    [[nodiscard]] std::span<float> mutable_data() noexcept { return s_.mutable_data(); }
     /// Mutable access to one channel; marks it as fully written.
     [[nodiscard]] std::span<float> mutable_channel(int k) {
         check_channel(k);
-        mark_channel(k);
-        return {data_.data() + static_cast<std::size_t>(k) * plane_, plane_};
+        return s_.mutable_layer(static_cast<std::size_t>(k));
     }
     /// Pointer to channel k (unchecked) that marks nothing: report what you write with mark_written().
-    [[nodiscard]] float* raw_channel(int k) noexcept { return data_.data() + static_cast<std::size_t>(k) * plane_; }
+    [[nodiscard]] float* raw_channel(int k) noexcept { return s_.raw_layer(static_cast<std::size_t>(k)); }
 
     /// Records that cells [c0, c1) of row r of channel k were written. Out-of-range rows are ignored and
     /// columns are clamped to the grid; k must be a valid channel (unchecked).
-    void mark_written(int k, int r, int c0, int c1) noexcept {
-        if (r < 0 || r >= grid_.rows || c1 <= c0) return;
-        const std::size_t i = static_cast<std::size_t>(k) * static_cast<std::size_t>(grid_.rows) + static_cast<std::size_t>(r);
-        col_lo_[i] = std::min(col_lo_[i], std::max(c0, 0));
-        col_hi_[i] = std::max(col_hi_[i], std::min(c1, grid_.cols));
-        auto& rl = row_lo_[static_cast<std::size_t>(k)];
-        auto& rh = row_hi_[static_cast<std::size_t>(k)];
-        rl = std::min(rl, r);
-        rh = std::max(rh, r + 1);
-    }
+    void mark_written(int k, int r, int c0, int c1) noexcept { s_.mark_written(static_cast<std::size_t>(k), r, c0, c1); }
 
     /// Writes `value` with `op` into cells [c0, c1) of row r of channel k and records it. Throws
     /// hype::invalid_argument if the channel, row or columns are out of range.
     void write_span(int k, int r, int c0, int c1, float value, raster_op op = raster_op::assign) {
         check_channel(k);
-        if (r < 0 || r >= grid_.rows || c0 < 0 || c1 > grid_.cols || c0 > c1)
+        if (r < 0 || r >= rows() || c0 < 0 || c1 > cols() || c0 > c1)
             throw invalid_argument("raster_tensor::write_span: row " + std::to_string(r) + ", columns [" +
                                    std::to_string(c0) + ", " + std::to_string(c1) + ") are outside the grid");
         if (c0 == c1) return;
-        detail::write_run(raw_channel(k) + grid_.index(r, c0), c1 - c0, value, op);
+        detail::write_run(raw_channel(k) + grid().index(r, c0), c1 - c0, value, op);
         mark_written(k, r, c0, c1);
     }
 
     /// Rows [first, last) of channel k written since its last clear (first >= last: none).
     [[nodiscard]] std::pair<int, int> written_rows(int k) const {
         check_channel(k);
-        return {row_lo_[static_cast<std::size_t>(k)], row_hi_[static_cast<std::size_t>(k)]};
+        return s_.written_rows(static_cast<std::size_t>(k));
     }
     /// Number of cells the next clear() will zero (the tracked extent, at least every cell written).
-    [[nodiscard]] std::size_t tracked_cells() const noexcept {
-        std::size_t n = 0;
-        for (std::size_t i = 0; i < col_lo_.size(); ++i)
-            if (col_hi_[i] > col_lo_[i]) n += static_cast<std::size_t>(col_hi_[i] - col_lo_[i]);
-        return n;
-    }
+    [[nodiscard]] std::size_t tracked_cells() const noexcept { return s_.written_cells(); }
 
     /// Zeroes every cell written since the last clear (or reset), and only those.
-    void clear() noexcept { clear_channels_unchecked(0, channels_); }
+    void clear() noexcept { s_.clear(); }
     /// Zeroes the written cells of channels [first, first + count). Throws if the range is invalid.
     void clear_channels(int first, int count) {
-        if (first < 0 || count < 0 || first + count > channels_)
+        if (first < 0 || count < 0 || first + count > channels())
             throw invalid_argument("raster_tensor::clear_channels: channels [" + std::to_string(first) + ", " +
-                                   std::to_string(first + count) + ") are outside [0, " + std::to_string(channels_) + ")");
-        clear_channels_unchecked(first, count);
+                                   std::to_string(first + count) + ") are outside [0, " + std::to_string(channels()) + ")");
+        s_.clear_layers(static_cast<std::size_t>(first), static_cast<std::size_t>(count));
     }
 
 private:
     void check_channel(int k) const {
-        if (k < 0 || k >= channels_)
+        if (k < 0 || k >= channels())
             throw invalid_argument("raster_tensor: channel " + std::to_string(k) + " is outside [0, " +
-                                   std::to_string(channels_) + ")");
+                                   std::to_string(channels()) + ")");
     }
-    void mark_channel(int k) noexcept {
-        for (int r = 0; r < grid_.rows; ++r) mark_written(k, r, 0, grid_.cols);
-    }
-    void clear_channels_unchecked(int first, int count) noexcept {
-        const auto rows = static_cast<std::size_t>(grid_.rows);
-        for (int k = first; k < first + count; ++k) {
-            const auto ku = static_cast<std::size_t>(k);
-            float* base = data_.data() + ku * plane_;
-            for (int r = row_lo_[ku]; r < row_hi_[ku]; ++r) {
-                const std::size_t i = ku * rows + static_cast<std::size_t>(r);
-                const int lo = col_lo_[i], hi = col_hi_[i];
-                if (hi > lo)
-                    std::memset(base + grid_.index(r, lo), 0, sizeof(float) * static_cast<std::size_t>(hi - lo));
-                col_lo_[i] = grid_.cols;
-                col_hi_[i] = 0;
-            }
-            row_lo_[ku] = grid_.rows;
-            row_hi_[ku] = 0;
-        }
-    }
-
-    grid_spec grid_{};
-    int channels_ = 0;
-    std::size_t plane_ = 0;
-    std::vector<float> data_;
-    std::vector<int> col_lo_, col_hi_;  // per (channel, row)
-    std::vector<int> row_lo_, row_hi_;  // per channel
+    grid_stack s_;
 };
 
 /// A tensor shaped for X = [P | S] of the layout (zeroed).

@@ -40,7 +40,7 @@
 #include "hype/core/geometry.hpp"
 #include "hype/core/grid.hpp"
 #include "hype/core/types.hpp"
-#include "hype/cost/footprint.hpp"
+#include "hype/grid/box_scan.hpp"
 
 namespace hype {
 

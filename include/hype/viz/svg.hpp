@@ -18,7 +18,7 @@
 #include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
 #include "hype/core/grid.hpp"
-#include "hype/cost/grid_cost.hpp"
+#include "hype/grid/occupancy.hpp"
 #include "hype/scene/scene.hpp"
 #include "hype/viz/png.hpp"
 
@@ -218,13 +218,13 @@ void draw_trajectory(Canvas& canvas, std::span<const State> states, const std::s
 /// likely occupied (red early, green mid, blue late) and its opacity the largest probability.
 template <class Canvas>
 void draw_occupancy(Canvas& canvas, const occupancy_view& occ) {
-    const grid_spec& g = occ.grid;
+    const grid_spec& g = occ.grid();
     std::vector<std::uint8_t> rgba(g.cells() * 4, 0);
     for (int r = 0; r < g.rows; ++r)
         for (int c = 0; c < g.cols; ++c) {
             float best = 0.0f;
             std::size_t when = 0;
-            for (std::size_t t = 1; t <= occ.steps; ++t) {
+            for (std::size_t t = 1; t <= occ.steps(); ++t) {
                 const float v = occ.at(t, r, c);
                 if (v > best) {
                     best = v;
@@ -232,7 +232,7 @@ void draw_occupancy(Canvas& canvas, const occupancy_view& occ) {
                 }
             }
             if (best <= 0.0f) continue;
-            const double f = occ.steps > 1 ? static_cast<double>(when - 1) / static_cast<double>(occ.steps - 1) : 0.0;
+            const double f = occ.steps() > 1 ? static_cast<double>(when - 1) / static_cast<double>(occ.steps() - 1) : 0.0;
             const double red = std::max(0.0, 1.0 - 2.0 * f), green = 1.0 - std::abs(2.0 * f - 1.0), blue = std::max(0.0, 2.0 * f - 1.0);
             const std::size_t o = (static_cast<std::size_t>(g.rows - 1 - r) * static_cast<std::size_t>(g.cols) + static_cast<std::size_t>(c)) * 4;
             rgba[o + 0] = static_cast<std::uint8_t>(255.0 * red);
@@ -247,11 +247,11 @@ void draw_occupancy(Canvas& canvas, const occupancy_view& occ) {
 /// opacity its probability.
 template <class Canvas>
 void draw_occupancy_step(Canvas& canvas, const occupancy_view& occ, std::size_t t, const std::string& rgb = "#d62728") {
-    if (t < 1 || t > occ.steps) throw invalid_argument("draw_occupancy_step: step " + std::to_string(t) + " outside the volume");
+    if (t < 1 || t > occ.steps()) throw invalid_argument("draw_occupancy_step: step " + std::to_string(t) + " outside the volume");
     std::uint8_t colour[3];
     if (!detail::parse_color(rgb, colour))
         throw invalid_argument("draw_occupancy_step: colour '" + rgb + "' is not #rrggbb");
-    const grid_spec& g = occ.grid;
+    const grid_spec& g = occ.grid();
     std::vector<std::uint8_t> rgba(g.cells() * 4, 0);
     for (int r = 0; r < g.rows; ++r)
         for (int c = 0; c < g.cols; ++c) {
