@@ -76,3 +76,12 @@ add_test(NAME consumer.find_package
                           -DCMAKE_PREFIX_PATH=${stage} -DCMAKE_FIND_PACKAGE_NO_PACKAGE_REGISTRY=ON
           --test-command ${CMAKE_CURRENT_BINARY_DIR}/consumer-installed/consumer)
 set_tests_properties(consumer.find_package PROPERTIES FIXTURES_REQUIRED hype_stage)
+
+# The module layering of include/hype (cmake/check_layers.cmake, docs/architecture.md), and a fixture tree
+# with an upward include that the check must reject.
+add_test(NAME layering.include_graph
+  COMMAND ${CMAKE_COMMAND} -DINCLUDE_DIR=${PROJECT_SOURCE_DIR}/include -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
+add_test(NAME layering.rejects_an_upward_include
+  COMMAND ${CMAKE_COMMAND} -DINCLUDE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/data/layering -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
+set_tests_properties(layering.rejects_an_upward_include PROPERTIES
+  PASS_REGULAR_EXPRESSION "upward.hpp \\(cost, layer 2\\) includes hype/planner/planner.hpp")
