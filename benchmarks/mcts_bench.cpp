@@ -63,7 +63,7 @@ void run_searches(benchmark::State& state, std::size_t proposals) {
     std::vector<Cost> costs(proposals);
     for (std::size_t k = 0; k < proposals; ++k) {
         costs[k].set_occupancy(s.occ.view());
-        costs[k].set_reference(std::span<const ego_state>(s.proposal[k]));
+        costs[k].set_reference(s.proposal[k]);
     }
     hype::mcts search(s.bicycle, s.cfg);
     hype::search_result<ego_state, control> result;
@@ -102,7 +102,7 @@ void BM_Footprint(benchmark::State& state) {
     const bench_scene& s = scene();
     Cost cost;
     cost.set_occupancy(s.occ.view());
-    cost.set_reference(std::span<const ego_state>(s.proposal[0]));
+    cost.set_reference(s.proposal[0]);
     hype::rng g(2);
     std::vector<hype::pose2> poses(4096);
     std::vector<std::size_t> steps(poses.size());

@@ -105,9 +105,7 @@ void k3_fast_conditioned_off_road(benchmark::State& s) {
     // hype's preset plus the drivable-area term (the cost reads the drivable channel of S).
     hype::planner_config cfg;
     cfg.cost.off_road_weight = 10.0;
-    hype::constant_velocity_params cv;
-    cv.ego_conditioned = true;
-    hype::hype_planner planner(cfg, hype::lane_following_proposals{}, hype::constant_velocity_occupancy(cv));
+    hype::hype_planner planner(cfg);
     run_cycles(s, planner);
 }
 

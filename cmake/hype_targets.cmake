@@ -1,5 +1,7 @@
 # Settings for hype's own targets (tests, examples, benchmarks): warnings and sanitizers.
 # They are PRIVATE to those targets and never leak to consumers of hype::hype.
+# Supported compilers: GCC and Clang (C++20). MSVC is not supported: the library uses unsigned __int128
+# (core/rng.hpp) and GNU attributes.
 
 function(hype_target_defaults target)
   if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
@@ -12,7 +14,5 @@ function(hype_target_defaults target)
                                                -fno-sanitize-recover=all)
       target_link_options(${target} PRIVATE -fsanitize=${HYPE_SANITIZE})
     endif()
-  elseif(MSVC)
-    target_compile_options(${target} PRIVATE /W4)
   endif()
 endfunction()

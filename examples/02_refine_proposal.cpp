@@ -19,36 +19,9 @@
 
 #include <hype/hype.hpp>
 
-namespace {
-
-using hype::control;
-using hype::ego_state;
-
-template <class Cost>
-hype::search_result<ego_state, control> refine(const char* name, const hype::kinematic_bicycle& bicycle,
-                                               const hype::mcts_config& cfg, const ego_state& start,
-                                               const hype::perturbation_heuristic<control>& heuristic, const hype::occupancy_volume& occ,
-                                               const std::vector<ego_state>& proposal) {
-    // 4. The cost volume: occupancy O^t, the proposal (for the deviation map D^t), weights alpha, beta.
-    Cost cost;  // defaults: alpha = 100, beta = 0.1 / m^2, a 4.5 m x 1.8 m footprint
-    cost.set_occupancy(occ.view());
-    cost.set_reference(std::span<const ego_state>(proposal));
-    // 5. The structured rollout: the proposal's controls plus Gaussian noise (0.2 m/s^2, 0.03 rad).
-    const hype::structured_rollout rollout(heuristic, hype::gaussian_control_noise{0.2, 0.03});
-    // 6. The search itself, seeded: the same seed gives the same trajectory.
-    hype::mcts search(bicycle, cfg);
-    hype::rng g(2024);
-    auto r = search.search(start, heuristic, cost, rollout, g);
-    std::printf("%-6s policy: proposal cost %7.3f -> refined cost %6.3f   (%zu iterations, %zu nodes, depth %zu, "
-                "%.2f ms)\n",
-                name, r.nominal_cost, r.cost, r.stats.iterations, r.stats.nodes, r.stats.max_depth,
-                1e3 * r.stats.elapsed_s);
-    return r;
-}
-
-}  // namespace
-
 int main() {
+    using hype::control;
+    using hype::ego_state;
     // 1. The vehicle and the search settings: the paper's 200 iterations over 30 steps of 0.1 s;
     //    one tree level holds a perturbation for 5 steps (0.5 s).
     const hype::kinematic_bicycle bicycle;
@@ -72,8 +45,26 @@ int main() {
     hype::occupancy_volume occ(hype::grid_spec{}, cfg.horizon);
     for (std::size_t t = 1; t <= cfg.horizon; ++t) occ.add_disk(t, 0.0, 0.0, 1.5, 1.0f);
 
-    const auto exact = refine<hype::exact_grid_cost>("exact", bicycle, cfg, start, heuristic, occ, proposal);
-    const auto fast = refine<hype::fast_grid_cost>("fast", bicycle, cfg, start, heuristic, occ, proposal);
+    // Steps 4 to 6 run once per cost policy, so they are written once, for a cost object of either kind.
+    auto refine = [&](auto cost, const char* name) {
+        // 4. The cost volume: occupancy O^t, the proposal (for the deviation map D^t), weights alpha, beta
+        //    (defaults: alpha = 100, beta = 0.1 / m^2, a 4.5 m x 1.8 m footprint).
+        cost.set_occupancy(occ.view());
+        cost.set_reference(proposal);
+        // 5. The structured rollout: the proposal's controls plus Gaussian noise (0.2 m/s^2, 0.03 rad).
+        const hype::structured_rollout rollout(heuristic, hype::gaussian_control_noise{0.2, 0.03});
+        // 6. The search itself, seeded: the same seed gives the same trajectory.
+        hype::mcts search(bicycle, cfg);
+        hype::rng g(2024);
+        auto r = search.search(start, heuristic, cost, rollout, g);
+        std::printf("%-6s policy: proposal cost %7.3f -> refined cost %6.3f   (%zu iterations, %zu nodes, depth %zu, "
+                    "%.2f ms)\n",
+                    name, r.nominal_cost, r.cost, r.stats.iterations, r.stats.nodes, r.stats.max_depth,
+                    1e3 * r.stats.elapsed_s);
+        return r;
+    };
+    const auto exact = refine(hype::exact_grid_cost{}, "exact");
+    const auto fast = refine(hype::fast_grid_cost{}, "fast");
 
     // 7. Where did it go? Lateral offset at the obstacle (t = 1.5 s) and at the end, and a picture.
     std::printf("\nat the obstacle (x = %.1f m): refined y = %+.2f m (exact), %+.2f m (fast); at 3 s: %+.2f m, %+.2f m\n",

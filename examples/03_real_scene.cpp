@@ -75,9 +75,7 @@ int main(int argc, char** argv) {
 
     // 4. Occupancy of the other agents for the best proposal, ego-conditioned: agents whose lane the
     //    proposal takes ahead of them slow down behind it.
-    hype::constant_velocity_params cp;
-    cp.ego_conditioned = true;
-    hype::constant_velocity_occupancy occupancy(cp);
+    hype::constant_velocity_occupancy occupancy;  // ego-conditioned by default
     hype::occupancy_context ctx;
     ctx.scene_case = &pc;
     ctx.inputs = &x;
@@ -94,15 +92,21 @@ int main(int argc, char** argv) {
     hype::viz::draw_agents(canvas, pc);
     const char* colors[] = {"#d62728", "#2ca02c", "#9467bd"};
     for (std::size_t k = 0; k < proposals.size(); ++k)
-        hype::viz::draw_trajectory(canvas, std::span<const hype::ego_state>(proposals[k].traj.states), colors[k % 3]);
+        hype::viz::draw_trajectory(canvas, proposals[k].traj.states, colors[k % 3]);
     std::vector<hype::ego_state> logged;
     for (const auto& s : pc.future) {
         const hype::pose2 q = pc.ego_frame.to_local(s.pose());
         logged.push_back({q.x, q.y, q.heading, s.speed, 0.0, 0.0});
     }
-    hype::viz::draw_trajectory(canvas, std::span<const hype::ego_state>(logged), "#000000", 1.5);
+    hype::viz::draw_trajectory(canvas, logged, "#000000", 1.5);
     canvas.text({-48.0, 47.0}, sc.id + ", step " + std::to_string(step) + ": proposals (red best), logged future (black)", 14.0);
     canvas.save("real_scene.svg");
     std::printf("wrote real_scene.svg\n");
+    // The check: every agent near the ego is predicted somewhere (the occupied area never vanishes while
+    // agents are on the grid), and there is a proposal to draw.
+    if (proposals.empty() || (!pc.others.empty() && !(occ.mass(30) > 0.0))) {
+        std::printf("check failed: %zu proposals, occupancy mass %.1f m^2 at 3 s\n", proposals.size(), occ.mass(30));
+        return 1;
+    }
     return 0;
 }

@@ -6,15 +6,18 @@
 //                    optionally split into encode(ctx) once + decode(ctx, proposal, E, out) per proposal.
 // Anything with those members plugs in: a LibTorch or TensorRT wrapper, a lambda, hype's reference networks.
 // This program
-//   1. wraps two lambdas as models (a "creep forward" proposal model, a "static world" occupancy model),
-//   2. plans with them on a bundled real scene,
-//   3. shows (in comments) how a LibTorch occupancy network would be wrapped,
+//   1. wraps two lambdas as models (a "brake to a stop" proposal model, a "static world" occupancy model),
+//   2. shows (in comments) how a LibTorch occupancy network would be wrapped,
+//   3. plans with the lambda models on a real scene (the bundled one, or the CommonRoad file given as the
+//      first argument),
 //   4. loads hype's reference networks from safetensors files and plans with them.
+// It exits with 1 if a plan is not what it should be (the lambda plan must brake along the proposal).
 //
 // Expected output: the lambda models' plan (one proposal braking to a stop, about 25 m ahead), then the reference networks'
 // plan with randomly initialized weights (meaningless trajectories, but a complete planning cycle), each
 // with its stage timings.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
@@ -45,7 +48,7 @@ static_assert(hype::ProposalModel<lambda_proposals>);
 static_assert(hype::OccupancyModel<lambda_occupancy>);
 static_assert(!hype::SplitOccupancyModel<lambda_occupancy>);  // predict only: the planner calls it per proposal
 
-// ---- 3. A LibTorch wrapper, sketched -------------------------------------------------------------------
+// ---- 2. A LibTorch wrapper, sketched -------------------------------------------------------------------
 //
 // struct torch_unet {                                  // #include <torch/script.h>
 //     torch::jit::script::Module module = torch::jit::load("unet.pt");
@@ -65,13 +68,14 @@ static_assert(!hype::SplitOccupancyModel<lambda_occupancy>);  // predict only: t
 
 }  // namespace
 
-int main() {
-    const auto file = std::filesystem::path(HYPE_DATA_DIR) / "commonroad/USA_Lanker-1_1_T-1.xml";
+int main(int argc, char** argv) {
+    const auto file =
+        argc > 1 ? std::filesystem::path(argv[1]) : std::filesystem::path(HYPE_DATA_DIR) / "commonroad/USA_Lanker-1_1_T-1.xml";
     const hype::scene sc = hype::io::read_commonroad(file);
     const hype::planning_case pc = hype::make_case(sc, hype::choose_ego(sc), 10);
     const hype::route rt = hype::logged_route(pc);
 
-    // ---- 2. Plan with the lambda models -------------------------------------------------------------------
+    // ---- 3. Plan with the lambda models -------------------------------------------------------------------
     lambda_proposals brake{[](const hype::planning_case& c, const hype::route&, std::size_t) {
         // Straight ahead, braking at 2 m/s^2 from the current speed to a stop (states as the planner wants
         // them: the ego frame, states[0] at the origin, 31 states 0.1 s apart, consistent speeds).
@@ -138,5 +142,18 @@ int main() {
                 1e3 * r2.timings.proposal, 1e3 * r2.timings.rasterization, 1e3 * r2.timings.occupancy, 1e3 * r2.timings.mcts);
     std::filesystem::remove(proposal_file);
     std::filesystem::remove(unet_file);
+    // The checks: the lambda plan brakes as its proposal does (2 m/s^2 for 3 s: 6 m/s slower, or stopped)
+    // and ends near it, and the networks' cycle planned a complete, finite trajectory.
+    const double v0 = pc.current().speed;
+    const auto& braked = r1.candidates[0].prop.traj.states.back();
+    const bool brakes = r1.plan.states.back().speed <= std::max(0.0, v0 - 6.0) + 1.5 &&
+                        std::abs(r1.plan.states.back().x - braked.x) < 2.0;
+    bool finite = r2.plan.states.size() == 31 && !r2.candidates.empty();
+    for (const auto& st : r2.plan.states) finite = finite && st.is_finite();
+    if (!brakes || !finite) {
+        std::printf("check failed: lambda plan %s, network plan %s\n", brakes ? "ok" : "does not brake",
+                    finite ? "ok" : "incomplete");
+        return 1;
+    }
     return 0;
 }

@@ -47,9 +47,7 @@ int main(int argc, char** argv) try {
 
     // The planner: K = 3 proposals, 200 MCTS iterations each, ego-conditioned occupancy.
     hype::planner_config cfg;
-    hype::constant_velocity_params cv;
-    cv.ego_conditioned = true;
-    hype::hype_planner planner(cfg, hype::lane_following_proposals{}, hype::constant_velocity_occupancy(cv));
+    hype::hype_planner planner(cfg);
     (void)planner.plan(pc, rt);  // a first cycle sizes the buffers; the second is the one timed below
     const hype::plan_result res = planner.plan(pc, rt);
 
@@ -98,14 +96,14 @@ int main(int argc, char** argv) try {
     hype::viz::draw_occupancy(canvas, planner.occupancy(res.best).view());
     hype::viz::draw_agents(canvas, pc);
     for (std::size_t k = 0; k < res.candidates.size(); ++k)
-        hype::viz::draw_trajectory(canvas, std::span<const hype::ego_state>(res.candidates[k].prop.traj.states), "#9467bd", 1.5);
+        hype::viz::draw_trajectory(canvas, res.candidates[k].prop.traj.states, "#9467bd", 1.5);
     std::vector<hype::ego_state> logged;
     for (const auto& s : pc.future) {
         const hype::pose2 q = pc.ego_frame.to_local(s.pose());
         logged.push_back({q.x, q.y, q.heading, s.speed, 0.0, 0.0});
     }
-    hype::viz::draw_trajectory(canvas, std::span<const hype::ego_state>(logged), "#000000", 1.5);
-    hype::viz::draw_trajectory(canvas, std::span<const hype::ego_state>(res.plan.states), "#d62728", 3.0);
+    hype::viz::draw_trajectory(canvas, logged, "#000000", 1.5);
+    hype::viz::draw_trajectory(canvas, res.plan.states, "#d62728", 3.0);
     canvas.text({-48.0, 47.0},
                 sc.id + " step " + std::to_string(step) + ": plan (red), proposals (purple), logged future (black), occupancy of the plan's proposal",
                 13.0);

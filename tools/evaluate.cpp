@@ -290,11 +290,11 @@ void draw_case(Canvas& canvas, const hype::planning_case& pc, const hype::plan_r
         logged.push_back({q.x, q.y, q.heading, s.speed, 0.0, 0.0});
     }
     for (std::size_t k = 0; k < res.candidates.size(); ++k) {
-        viz::draw_trajectory(canvas, std::span<const hype::ego_state>(res.candidates[k].prop.traj.states), "#9467bd", 1.5);
-        viz::draw_trajectory(canvas, std::span<const hype::ego_state>(res.candidates[k].refined.states), "#ff7f0e", 1.0);
+        viz::draw_trajectory(canvas, res.candidates[k].prop.traj.states, "#9467bd", 1.5);
+        viz::draw_trajectory(canvas, res.candidates[k].refined.states, "#ff7f0e", 1.0);
     }
-    viz::draw_trajectory(canvas, std::span<const hype::ego_state>(logged), "#000000", 1.5);
-    viz::draw_trajectory(canvas, std::span<const hype::ego_state>(res.plan.states), "#d62728", 3.0);
+    viz::draw_trajectory(canvas, logged, "#000000", 1.5);
+    viz::draw_trajectory(canvas, res.plan.states, "#d62728", 3.0);
     const auto& ps = res.plan.states[std::min<std::size_t>(static_cast<std::size_t>(t), res.plan.states.size() - 1)];
     canvas.box(ps.pose(), ego.length, ego.width, {"none", "#d62728", 2.0, 1.0, "4,3"});
     const auto& ls = logged[std::min<std::size_t>(static_cast<std::size_t>(t), logged.size() - 1)];

@@ -53,7 +53,7 @@ int main() {
     std::vector<float> occupancy(cfg.horizon * grid.cells(), 0.0f);
     hype::exact_grid_cost cost;
     cost.set_occupancy({occupancy.data(), cfg.horizon, grid});
-    cost.set_reference(std::span<const hype::ego_state>(reference));
+    cost.set_reference(reference);
 
     hype::mcts search(bicycle, cfg);
     hype::rng g(1);

@@ -80,3 +80,11 @@ TEST(Math, SinCosMatchesTheCLibrary) {
     hype::sin_cos(std::numeric_limits<double>::quiet_NaN(), s, c);
     EXPECT_TRUE(std::isnan(s) && std::isnan(c));
 }
+
+TEST(Types, PoseIsFiniteChecksEveryField) {
+    const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+    EXPECT_TRUE((hype::pose2{1.0, -2.0, 3.0}.is_finite()));
+    EXPECT_FALSE((hype::pose2{nan, 0.0, 0.0}.is_finite()));
+    EXPECT_FALSE((hype::pose2{0.0, inf, 0.0}.is_finite()));
+    EXPECT_FALSE((hype::pose2{0.0, 0.0, -inf}.is_finite()));
+}

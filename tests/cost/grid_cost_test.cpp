@@ -6,15 +6,33 @@
 #include <limits>
 #include <numbers>
 #include <set>
+#include <span>
 #include <utility>
 #include <vector>
 
 #include <hype/core/rng.hpp>
 #include <hype/cost/footprint.hpp>
 #include <hype/cost/grid_cost.hpp>
-#include <hype/cost/occupancy_volume.hpp>
+#include <hype/grid/occupancy.hpp>
 
 namespace {
+
+// The planner's cost policy concept: both shipped policies; a bare cost volume or one that cannot take a
+// new occupancy is not one.
+struct volume_only {
+    double step_cost(const hype::ego_state&, std::size_t) const { return 0.0; }
+    std::size_t steps() const { return 30; }
+};
+struct no_occupancy : volume_only {
+    explicit no_occupancy(const hype::grid_cost_params& p = {}) : p_(p) {}
+    const hype::grid_cost_params& params() const { return p_; }
+    void set_params(const hype::grid_cost_params& p) { p_ = p; }
+    void set_reference(std::span<const hype::ego_state>) {}
+    hype::grid_cost_params p_;
+};
+static_assert(hype::GridCostPolicy<hype::exact_grid_cost> && hype::GridCostPolicy<hype::fast_grid_cost>);
+static_assert(hype::CostVolume<volume_only, hype::ego_state> && !hype::GridCostPolicy<volume_only>);
+static_assert(!hype::GridCostPolicy<no_occupancy>);
 
 using hype::grid_spec;
 using hype::pose2;
@@ -110,7 +128,7 @@ TEST(GridCost, ExactEqualsALiteralSumOverTheBruteForceCellSet) {
     scene s = random_scene(12);
     hype::exact_grid_cost exact(p);
     exact.set_occupancy(s.occ.view());
-    exact.set_reference(std::span<const hype::ego_state>(s.reference));
+    exact.set_reference(s.reference);
     hype::rng rg(21);
     for (int i = 0; i < 2000; ++i) {
         const pose2 q{rg.uniform(-28, 28), rg.uniform(-22, 22), rg.uniform(-4, 4)};
@@ -159,8 +177,8 @@ TEST(GridCost, FastAgreesWithExactOnRandomGridsAndPoses) {
             hype::fast_grid_cost fast(p);
             exact.set_occupancy(s.occ.view());
             fast.set_occupancy(s.occ.view());
-            exact.set_reference(std::span<const hype::ego_state>(s.reference));
-            fast.set_reference(std::span<const hype::ego_state>(s.reference));
+            exact.set_reference(s.reference);
+            fast.set_reference(s.reference);
             hype::rng rg(seed + 100);
             std::vector<double> occ_err, dev_err;
             for (int i = 0; i < 5000; ++i) {
@@ -192,8 +210,8 @@ TEST(GridCost, FastEqualsExactWhenThePoseIsOnTheQuantizationLattice) {
     hype::fast_grid_cost fast(p);
     exact.set_occupancy(s.occ.view());
     fast.set_occupancy(s.occ.view());
-    exact.set_reference(std::span<const hype::ego_state>(s.reference));
-    fast.set_reference(std::span<const hype::ego_state>(s.reference));
+    exact.set_reference(s.reference);
+    fast.set_reference(s.reference);
     hype::rng rg(8);
     const double res = s.grid.resolution;
     for (int i = 0; i < 500; ++i) {
@@ -224,8 +242,8 @@ TEST(GridCost, FullOccupancyCostsAlphaAndTheOutsideRuleAppliesOffGrid) {
     exact.set_occupancy(occ.view());
     fast.set_occupancy(occ.view());
     const std::vector<hype::ego_state> ref(4);
-    exact.set_reference(std::span<const hype::ego_state>(ref));
-    fast.set_reference(std::span<const hype::ego_state>(ref));
+    exact.set_reference(ref);
+    fast.set_reference(ref);
     // W_ego sums to one: a fully occupied footprint costs alpha wherever it is and however it is turned.
     for (double h : {0.0, 0.3, 1.2, -2.0}) {
         EXPECT_NEAR(exact.footprint_cost({3.1, -7.4, h}, 1), 2.0, 1e-12);
@@ -249,7 +267,7 @@ TEST(GridCost, DeviationTermIsZeroOffsetSecondMomentPlusSquaredOffset) {
     hype::exact_grid_cost exact(p);
     exact.set_occupancy(occ.view());
     const std::vector<hype::ego_state> ref{{}, {0.0, 0.0, 0.0, 0, 0, 0}};
-    exact.set_reference(std::span<const hype::ego_state>(ref));
+    exact.set_reference(ref);
     // Discrete second moment of the 16 x 8 cell centres, weighted by res^2 / (L W) = 1/128.
     double m2 = 0.0;
     for (int i = 0; i < 16; ++i)
@@ -281,7 +299,7 @@ TEST(GridCost, OffGridPosesUseTheOutsideValueOnBothPolicies) {
     hype::fast_grid_cost fast(p);
     const std::vector<hype::ego_state> ref(2);
     for (auto* c : std::initializer_list<hype::detail::grid_cost_base*>{&exact, &fast})
-        c->set_reference(std::span<const hype::ego_state>(ref));
+        c->set_reference(ref);
     exact.set_occupancy(occ.view());
     fast.set_occupancy(occ.view());
     const pose2 far{100.0, -100.0, 0.7};
@@ -301,13 +319,13 @@ TEST(GridCost, RejectsBadStepsReferenceAndParameters) {
     hype::exact_grid_cost exact;
     exact.set_occupancy(s.occ.view());
     EXPECT_EQ(exact.steps(), 0u);  // no reference yet
-    exact.set_reference(std::span<const hype::ego_state>(s.reference));
+    exact.set_reference(s.reference);
     EXPECT_EQ(exact.steps(), 3u);
     EXPECT_THROW((void)exact.footprint_cost({0, 0, 0}, 0), hype::invalid_argument);
     EXPECT_THROW((void)exact.footprint_cost({0, 0, 0}, 4), hype::invalid_argument);
     auto bad = s.reference;
     bad[1].y = std::numeric_limits<double>::quiet_NaN();
-    EXPECT_THROW(exact.set_reference(std::span<const hype::ego_state>(bad)), hype::invalid_argument);
+    EXPECT_THROW(exact.set_reference(bad), hype::invalid_argument);
     hype::grid_cost_params p;
     p.alpha = -1.0;
     EXPECT_THROW(hype::exact_grid_cost{p}, hype::invalid_argument);
@@ -327,8 +345,8 @@ TEST(GridCost, RebindingAnOccupancyVolumeInvalidatesTheFastCaches) {
     const std::vector<hype::ego_state> ref(3);
     hype::fast_grid_cost fast;
     hype::exact_grid_cost exact;
-    fast.set_reference(std::span<const hype::ego_state>(ref));
-    exact.set_reference(std::span<const hype::ego_state>(ref));
+    fast.set_reference(ref);
+    exact.set_reference(ref);
     const pose2 left{-5.0, 0.0, 0.0}, right{5.0, 0.0, 0.0};
     for (int round = 0; round < 3; ++round) {
         fast.set_occupancy(a.view());
@@ -355,8 +373,8 @@ TEST(GridCost, RejectsNanAndFarAwayPosesAndTooSmallFootprints) {
     hype::fast_grid_cost fast;
     exact.set_occupancy(s.occ.view());
     fast.set_occupancy(s.occ.view());
-    exact.set_reference(std::span<const hype::ego_state>(s.reference));
-    fast.set_reference(std::span<const hype::ego_state>(s.reference));
+    exact.set_reference(s.reference);
+    fast.set_reference(s.reference);
     const double nan = std::numeric_limits<double>::quiet_NaN();
     for (const pose2& bad : {pose2{nan, 0, 0}, pose2{0, 0, nan}, pose2{1e9, 0, 0}, pose2{0, -1e9, 0}}) {
         EXPECT_THROW((void)exact.footprint_cost(bad, 1), hype::invalid_argument);
@@ -410,7 +428,7 @@ TEST(GridCost, DeviationCapBoundsTheDeviationTermOnBothPolicies) {
     hype::fast_grid_cost f1(capped);
     for (auto* c : {static_cast<hype::detail::grid_cost_base*>(&e0), static_cast<hype::detail::grid_cost_base*>(&e1),
                     static_cast<hype::detail::grid_cost_base*>(&f1)})
-        c->set_reference(std::span<const hype::ego_state>(ref));
+        c->set_reference(ref);
     e0.set_occupancy(occ.view());
     e1.set_occupancy(occ.view());
     f1.set_occupancy(occ.view());
@@ -441,8 +459,8 @@ TEST(GridCost, OffRoadTermIsTheWeightedShareOfCornersOutsideTheMask) {
     hype::fast_grid_cost fast(p);
     exact.set_occupancy(occ.view());
     fast.set_occupancy(occ.view());
-    exact.set_reference(std::span<const hype::ego_state>(ref));
-    fast.set_reference(std::span<const hype::ego_state>(ref));
+    exact.set_reference(ref);
+    fast.set_reference(ref);
     // Without a mask there is no term.
     EXPECT_EQ(exact.footprint_terms({0.0, 1.8, 0.0}, 1).off_road, 0.0);
     exact.set_drivable_area(mask, g);

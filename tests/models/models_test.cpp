@@ -13,6 +13,38 @@
 
 namespace {
 
+// The model concepts: the shipped plug-ins satisfy them, incomplete types do not; the OccupancyModel of
+// docs/concepts.md compiles and fills a volume (ConstantVelocity tests below use the same context).
+struct doc_disk_occupancy {
+    void predict(const hype::occupancy_context& ctx, const hype::proposal&, const hype::raster_tensor*,
+                 hype::occupancy_volume& out) {
+        const hype::planning_case& c = *ctx.scene_case;
+        for (std::size_t i : c.others)
+            if (const auto* s = c.source->agents[i].state_at(c.step))
+                for (std::size_t t = 1; t <= ctx.steps; ++t) {
+                    const hype::pose2 p = c.ego_frame.to_local(s->pose());
+                    out.add_disk(t, p.x, p.y, 2.0, 1.0f);
+                }
+    }
+};
+struct propose_returns_one {
+    hype::proposal propose(const hype::planning_case&, const hype::route&, std::size_t) { return {}; }
+};
+struct predict_without_output {
+    void predict(const hype::occupancy_context&, const hype::proposal&, const hype::raster_tensor*) {}
+};
+struct encode_only {
+    void encode(const hype::occupancy_context&) {}
+};
+static_assert(hype::ProposalModel<hype::lane_following_proposals>);
+static_assert(!hype::ProposalModel<propose_returns_one>);
+static_assert(!hype::ProposalModel<doc_disk_occupancy>);
+static_assert(hype::OccupancyModel<doc_disk_occupancy> && !hype::SplitOccupancyModel<doc_disk_occupancy>);
+static_assert(hype::SplitOccupancyModel<hype::constant_velocity_occupancy>);
+static_assert(hype::SplitOccupancyModel<hype::oracle_occupancy>);
+static_assert(!hype::OccupancyModel<predict_without_output>);
+static_assert(!hype::OccupancyModel<encode_only>);
+
 using hype::agent;
 using hype::agent_state;
 using hype::vec2;
@@ -153,12 +185,19 @@ vec2 centroid(const hype::occupancy_volume& o, std::size_t t) {
     return {x / m, y / m};
 }
 
+// The constant-velocity prediction without ego conditioning (the default conditions on the proposal).
+hype::constant_velocity_params plain_params() {
+    hype::constant_velocity_params p;
+    p.ego_conditioned = false;
+    return p;
+}
+
 TEST(ConstantVelocity, MovesTheBoxAtConstantSpeedAndConservesItsArea) {
     hype::scene sc = two_lane_road();
     sc.agents.push_back(straight_agent(7, 0.0, 0.0, 0.0, 60));   // ego, standing
     sc.agents.push_back(straight_agent(8, 10.0, 3.5, 8.0, 60));  // agent in the left lane at 8 m/s
     const auto c = hype::make_case(sc, 0, 10);
-    hype::constant_velocity_occupancy model;
+    hype::constant_velocity_occupancy model(plain_params());
     hype::occupancy_volume out(hype::grid_spec{}, 30);
     hype::proposal p;
     model.predict(context_for(c), p, nullptr, out);
@@ -193,7 +232,7 @@ TEST(ConstantVelocity, FollowsTheYawRate) {
     sc.agents.push_back(straight_agent(7, 0.0, 0.0, 0.0, 60));
     sc.agents.push_back(straight_agent(8, 10.0, -10.0, 8.0, 60, 0.3));  // turning left at 0.3 rad/s
     const auto c = hype::make_case(sc, 0, 10);
-    hype::constant_velocity_occupancy model;
+    hype::constant_velocity_occupancy model(plain_params());
     hype::occupancy_volume out(hype::grid_spec{}, 30);
     model.predict(context_for(c), hype::proposal{}, nullptr, out);
     // Expected centre after 3 s on the arc of radius v / w through the current pose.
@@ -214,7 +253,7 @@ TEST(ConstantVelocity, EgoConditionedAgentYieldsOnlyWhenTheProposalIsOnItsPathAh
     hype::constant_velocity_params cp;
     cp.ego_conditioned = true;
     hype::constant_velocity_occupancy cond(cp);
-    hype::constant_velocity_occupancy plain;
+    hype::constant_velocity_occupancy plain(plain_params());
     hype::occupancy_volume a(hype::grid_spec{}, 30), b(hype::grid_spec{}, 30), d(hype::grid_spec{}, 30);
     // Proposal 1: the ego drives slowly in the lane (5 m/s): the agent behind catches up and must slow.
     hype::proposal slow;
@@ -312,6 +351,17 @@ TEST(OracleOccupancy, WritesEveryOtherAgentsLoggedBoxAndNothingElse) {
     EXPECT_THROW(hype::oracle_occupancy({0.0, 0.0f}), hype::invalid_argument);
     hype::oracle_occupancy fresh;
     EXPECT_THROW(fresh.decode(context_for(c), p, nullptr, out), hype::invalid_argument);
+}
+
+TEST(ModelConcepts, TheOccupancyModelOfTheDocsFillsADiskPerAgent) {
+    hype::scene sc = two_lane_road();
+    sc.agents.push_back(straight_agent(7, 0.0, 0.0, 0.0, 60));
+    sc.agents.push_back(straight_agent(8, 10.0, 3.5, 8.0, 60));
+    const auto c = hype::make_case(sc, 0, 10);
+    doc_disk_occupancy model;
+    hype::occupancy_volume out(hype::grid_spec{}, 30);
+    model.predict(context_for(c), hype::proposal{}, nullptr, out);
+    for (std::size_t t = 1; t <= 30; ++t) EXPECT_NEAR(out.mass(t), 3.14159 * 4.0, 0.7) << "step " << t;
 }
 
 }  // namespace

@@ -48,9 +48,7 @@ TEST(RealScenes, ConstantVelocityOccupancyCoversEveryAgentAtTheFirstStep) {
         const auto steps = hype::planning_steps(sc, ego);
         if (steps.empty()) continue;
         const auto pc = hype::make_case(sc, ego, steps.front());
-        hype::constant_velocity_params cp;
-        cp.ego_conditioned = true;
-        hype::constant_velocity_occupancy model(cp);
+        hype::constant_velocity_occupancy model;  // ego-conditioned by default
         hype::occupancy_context ctx;
         ctx.scene_case = &pc;
         hype::occupancy_volume out(ctx.grid, ctx.steps);

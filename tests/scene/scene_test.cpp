@@ -413,6 +413,21 @@ TEST(Scene, ChooseEgoOnAHandMadeScene) {
     EXPECT_THROW((void)hype::choose_ego(hype::scene{}), hype::invalid_argument);
 }
 
+TEST(Scene, AgentStateIsFiniteChecksTheAccelerationOnlyWhenThereIsOne) {
+    hype::agent_state s{3, 1.0, 2.0, 0.5, 4.0, nan_v, false};
+    EXPECT_TRUE(s.is_finite());
+    s.has_accel = true;
+    EXPECT_FALSE(s.is_finite());
+    s.accel = 1.0;
+    EXPECT_TRUE(s.is_finite());
+    for (double hype::agent_state::*f : {&hype::agent_state::x, &hype::agent_state::y, &hype::agent_state::heading,
+                                         &hype::agent_state::speed}) {
+        hype::agent_state b = s;
+        b.*f = inf;
+        EXPECT_FALSE(b.is_finite());
+    }
+}
+
 // A planning case points at its scene, so a temporary scene is refused at compile time.
 template <class S>
 concept can_make_case = requires(S&& s) { hype::make_case(std::forward<S>(s), std::size_t{0}, 0); };

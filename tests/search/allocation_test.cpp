@@ -24,7 +24,7 @@ void expect_no_allocation_in_steady_state() {
     for (std::size_t t = 1; t <= cfg.horizon; ++t) occ.add_disk(t, 15.0, 0.0, 1.5, 1.0f);
     Cost cost;
     cost.set_occupancy(occ.view());
-    cost.set_reference(std::span<const ego_state>(proposal));
+    cost.set_reference(proposal);
     const auto offsets = hype::control_perturbations();
     hype::perturbation_heuristic<control> heuristic(offsets, nominal);
     const hype::structured_rollout rollout(heuristic, hype::gaussian_control_noise{});
@@ -39,7 +39,7 @@ void expect_no_allocation_in_steady_state() {
     for (int i = 0; i < 5; ++i) {
         cost.set_occupancy(occ.view());             // a new planning cycle: re-bind the volume
         heuristic.set_nominal(nominal);             // and re-guide the heuristic
-        cost.set_reference(std::span<const ego_state>(proposal));
+        cost.set_reference(proposal);
         search.search_into(start, heuristic, cost, rollout, g, result);
     }
     allocations = scope.count();

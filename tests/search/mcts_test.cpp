@@ -39,7 +39,7 @@ struct blob_scene {
     Cost make_cost() const {
         Cost c;
         c.set_occupancy(occ.view());
-        c.set_reference(std::span<const ego_state>(proposal));
+        c.set_reference(proposal);
         return c;
     }
 };
@@ -214,6 +214,17 @@ TEST(Mcts, CopiedAndMovedSearchesGrowTheirTreeAndAgree) {
         EXPECT_EQ(r.cost, expected.cost);
     }
 }
+
+// The rollout's and the heuristic's concepts.
+struct guide_without_nominal {};
+struct noise_of_wrong_type {
+    std::string operator()(hype::rng&) const { return {}; }
+};
+static_assert(hype::RolloutGuide<hype::perturbation_heuristic<control>> && !hype::RolloutGuide<guide_without_nominal>);
+static_assert(hype::RolloutNoise<hype::gaussian_control_noise, hype::perturbation_heuristic<control>>);
+static_assert(!hype::RolloutNoise<noise_of_wrong_type, hype::perturbation_heuristic<control>>);
+static_assert(hype::OffsetAction<control> && hype::OffsetAction<double>);
+static_assert(!hype::OffsetAction<std::vector<double>>);
 
 // The rollout keeps a pointer to its guide: constructing it from a temporary must not compile.
 static_assert(std::is_constructible_v<hype::structured_rollout<hype::perturbation_heuristic<control>, hype::gaussian_control_noise>,

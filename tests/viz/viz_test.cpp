@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -9,6 +10,24 @@
 #include <hype/viz/svg.hpp>
 
 namespace {
+
+// Both canvases are Canvas; a type missing a primitive is not. draw_trajectory takes any range of planar
+// states, not only spans.
+struct canvas_without_image {
+    hype::aabb v;
+    const hype::aabb& view() const { return v; }
+    void polygon(std::span<const hype::vec2>, const hype::viz::style&) {}
+    void polyline(std::span<const hype::vec2>, const hype::viz::style&) {}
+    void box(const hype::pose2&, double, double, const hype::viz::style&) {}
+    void circle(const hype::vec2&, double, const hype::viz::style&) {}
+    void text(const hype::vec2&, const std::string&, double, const std::string&) {}
+};
+static_assert(hype::viz::Canvas<hype::viz::svg_canvas> && hype::viz::Canvas<hype::viz::raster_canvas>);
+static_assert(!hype::viz::Canvas<canvas_without_image>);
+template <class R>
+concept drawable = requires(hype::viz::svg_canvas& c, const R& r) { hype::viz::draw_trajectory(c, r, "#000000"); };
+static_assert(drawable<std::vector<hype::ego_state>> && drawable<std::vector<hype::pose2>>);
+static_assert(!drawable<std::vector<double>>);
 
 std::uint32_t be32(const std::vector<std::uint8_t>& b, std::size_t at) {
     return (std::uint32_t{b[at]} << 24) | (std::uint32_t{b[at + 1]} << 16) | (std::uint32_t{b[at + 2]} << 8) | b[at + 3];

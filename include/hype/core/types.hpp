@@ -24,12 +24,18 @@ namespace hype {
     return a - std::numbers::pi;
 }
 
+/// The ego box assumed where a planning case does not give one (the ego agent's own box is used
+/// wherever a case is known): the one place these numbers are written.
+inline constexpr double default_ego_length = 4.5;  ///< m
+inline constexpr double default_ego_width = 1.8;   ///< m
+
 /// A position and heading in a plane.
 struct pose2 {
     double x = 0.0;        ///< m
     double y = 0.0;        ///< m
     double heading = 0.0;  ///< rad, counter-clockwise from +x
 
+    [[nodiscard]] bool is_finite() const noexcept { return std::isfinite(x) && std::isfinite(y) && std::isfinite(heading); }
     friend bool operator==(const pose2&, const pose2&) = default;
 };
 

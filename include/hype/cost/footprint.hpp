@@ -23,8 +23,8 @@ namespace hype {
 /// the heading (e.g. half the wheelbase plus the rear overhang difference when the state is the rear
 /// axle; 0 when states already describe the box centre).
 struct vehicle_footprint {
-    double length = 4.5;         ///< m, along the heading
-    double width = 1.8;          ///< m
+    double length = default_ego_length;  ///< m, along the heading
+    double width = default_ego_width;    ///< m
     double center_offset = 0.0;  ///< m, box centre ahead of the reference point
 
     void validate() const {

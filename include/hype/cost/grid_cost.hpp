@@ -37,10 +37,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <concepts>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <ranges>
 #include <span>
 #include <string>
 #include <vector>
@@ -123,11 +125,15 @@ public:
     /// The guiding proposal: `reference[t]` is its state at step t (reference[0] = now), so a horizon of
     /// T steps needs T + 1 states. Only positions and headings are used (box centres are derived with
     /// the footprint's centre offset). Reuses the buffer's capacity.
-    template <PlanarState State>
-    void set_reference(std::span<const State> reference) {
-        ref_.resize(reference.size());
-        for (std::size_t i = 0; i < reference.size(); ++i) {
-            const State& s = reference[i];
+    /// Any contiguous range of planar states (a std::vector, a std::span, an array).
+    template <std::ranges::contiguous_range R>
+        requires PlanarState<std::ranges::range_value_t<R>>
+    void set_reference(const R& reference) {
+        const std::size_t n = static_cast<std::size_t>(std::ranges::size(reference));
+        const auto* states = std::ranges::data(reference);
+        ref_.resize(n);
+        for (std::size_t i = 0; i < n; ++i) {
+            const auto& s = states[i];
             if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.heading))
                 throw invalid_argument("grid cost: reference state " + std::to_string(i) + " is NaN or infinite");
             const pose2 c = p_.footprint.center({s.x, s.y, s.heading});
@@ -486,5 +492,19 @@ private:
     mutable std::vector<std::uint32_t> epoch_of_;
     mutable std::vector<std::uint32_t> tile_tag_;
 };
+
+/// A cost policy the planner can drive (hype::planner's `Cost`): a cost volume over ego states, built
+/// from grid_cost_params, whose parameters, occupancy and reference can be replaced every cycle.
+template <class C>
+concept GridCostPolicy =
+    CostVolume<C, ego_state> && std::constructible_from<C, const grid_cost_params&> &&
+    requires(C& c, const C& cc, const grid_cost_params& p, const occupancy_view& occ, const std::vector<ego_state>& ref) {
+        { cc.params() } -> std::convertible_to<const grid_cost_params&>;
+        c.set_params(p);
+        c.set_occupancy(occ);
+        c.set_reference(ref);
+    };
+
+static_assert(GridCostPolicy<exact_grid_cost> && GridCostPolicy<fast_grid_cost>);
 
 }  // namespace hype

@@ -190,7 +190,7 @@ struct open_loop_metrics {
         throw invalid_argument("evaluate_open_loop: the plan has " + std::to_string(plan.size()) + " poses, need " +
                                std::to_string(T + 1));
     for (const pose2& p : plan)
-        if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.heading)))
+        if (!p.is_finite())
             throw invalid_argument("evaluate_open_loop: the plan has a NaN or infinite pose");
     const scene& sc = *c.source;
     const agent& ego = c.ego_agent();

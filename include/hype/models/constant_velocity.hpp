@@ -34,6 +34,7 @@
 
 #include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
+#include "hype/core/types.hpp"
 #include "hype/grid/box_scan.hpp"
 #include "hype/grid/occupancy.hpp"
 #include "hype/models/concepts.hpp"
@@ -50,10 +51,10 @@ struct constant_velocity_params {
     int yaw_rate_window = 3;       ///< logged steps used to estimate the yaw rate
     double max_yaw_rate = 0.6;     ///< rad/s
     double min_speed_for_yaw = 1.0;  ///< m/s: slower agents go straight
-    bool ego_conditioned = false;  ///< agents yield to an ego proposal that occupies their path ahead
+    bool ego_conditioned = true;   ///< agents yield to an ego proposal that occupies their path ahead (false: plain constant velocity)
     double yield_margin = 0.5;     ///< m added to the half widths for "on the path"
-    double ego_length = 4.5;       ///< m
-    double ego_width = 1.8;        ///< m
+    double ego_length = default_ego_length;  ///< m, the ego box of the conditioning
+    double ego_width = default_ego_width;    ///< m
     double reaction_time = 0.5;    ///< s before a conditioned agent starts to react
     double max_yield_decel = 4.0;  ///< m/s^2: a conditioned agent brakes no harder than this
     idm_params idm{};
@@ -94,7 +95,7 @@ public:
             const agent& a = sc.agents[i];
             const agent_state* st = a.state_at(c.step);
             if (!st) continue;
-            if (!(std::isfinite(st->x) && std::isfinite(st->y) && std::isfinite(st->heading) && std::isfinite(st->speed)))
+            if (!(st->pose().is_finite() && std::isfinite(st->speed)))
                 throw invalid_argument("constant_velocity_occupancy: agent " + std::to_string(a.id) + " has a NaN state");
             tracked t;
             t.start = c.ego_frame.to_local(st->pose());

@@ -34,6 +34,7 @@
 
 #include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
+#include "hype/core/types.hpp"
 #include "hype/dynamics/kinematic_bicycle.hpp"
 #include "hype/models/concepts.hpp"
 #include "hype/models/idm.hpp"
@@ -53,8 +54,8 @@ struct lane_following_params {
     double score_temperature = 0.1;     ///< softmax temperature of the utilities
     double max_route_distance = 5.0;    ///< m: farther from the route, follow the current lane instead
     double lead_margin = 0.3;           ///< m: an agent leads if its box comes within this of the ego's on the path
-    double ego_length = 4.5;            ///< m, for the IDM gap (the case's ego box is used when known)
-    double ego_width = 1.8;             ///< m (likewise)
+    double ego_length = default_ego_length;  ///< m, for the IDM gap (the case's ego box is used when known)
+    double ego_width = default_ego_width;    ///< m (likewise)
     double safety_margin = 0.3;         ///< m added around both boxes in the constant-velocity safety check
     double unsafe_penalty = 1.0;        ///< utility subtracted from a candidate that the safety check flags
     bool ignore_leads = false;          ///< free-flow speed profiles (no leader): "keep speed" proposals
@@ -95,7 +96,7 @@ public:
         if (k == 0) throw invalid_argument("lane_following_proposals: k must be at least 1");
         if (!c.source || c.history.empty()) throw invalid_argument("lane_following_proposals: empty planning case");
         const agent_state& e = c.current();
-        if (!(std::isfinite(e.x) && std::isfinite(e.y) && std::isfinite(e.heading) && std::isfinite(e.speed)))
+        if (!e.is_finite())
             throw invalid_argument("lane_following_proposals: the ego state is NaN or infinite");
         const lane_map& map = c.source->map;
         const vec2 ego_pos = e.position();

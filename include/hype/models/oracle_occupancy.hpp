@@ -58,7 +58,7 @@ public:
             for (std::size_t t = 1; t <= ctx.steps; ++t) {
                 const agent_state* s = a.state_at(c.step + static_cast<int>(t));
                 if (!s) continue;
-                if (!(std::isfinite(s->x) && std::isfinite(s->y) && std::isfinite(s->heading)))
+                if (!s->pose().is_finite())
                     throw invalid_argument("oracle_occupancy: agent " + std::to_string(a.id) + " has a NaN state at step " +
                                            std::to_string(s->step));
                 for_each_box_span(ctx.grid, c.ego_frame.to_local(s->pose()), a.length + 2.0 * p_.margin,

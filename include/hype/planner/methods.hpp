@@ -151,12 +151,14 @@ struct method_set {
         method_set s;
         constant_velocity_params cv;
         cv.ego_conditioned = conditioned;
+        constant_velocity_params unconditioned;  // the uninformed tree search ignores the ego's plan
+        unconditioned.ego_conditioned = false;
         s.methods.push_back(std::make_unique<planner_method<hype_planner>>(
             "hype", hype_planner(cfg, lane_following_proposals{}, constant_velocity_occupancy(cv))));
         s.methods.push_back(std::make_unique<proposal_only_method<>>(lane_following_proposals{}, cfg.proposals));
         s.methods.push_back(std::make_unique<planner_method<hype_planner>>(
             "tree-search", hype_planner(tree_search_config(cfg), lane_following_proposals(keep_lane_keep_speed_params()),
-                                        constant_velocity_occupancy{})));
+                                        constant_velocity_occupancy(unconditioned))));
         s.methods.push_back(std::make_unique<constant_velocity_method>(cfg.search.horizon, cfg.search.dt));
         s.methods.push_back(std::make_unique<proposal_only_method<>>(lane_following_proposals(idm_lane_following_params()), 1,
                                                                      "idm-lane-following"));

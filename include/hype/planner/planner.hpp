@@ -23,6 +23,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <span>
 #include <memory>
 #include <string>
 #include <thread>
@@ -31,7 +32,7 @@
 #include "hype/core/error.hpp"
 #include "hype/core/rng.hpp"
 #include "hype/cost/grid_cost.hpp"
-#include "hype/cost/occupancy_volume.hpp"
+#include "hype/grid/occupancy.hpp"
 #include "hype/dynamics/controls.hpp"
 #include "hype/dynamics/kinematic_bicycle.hpp"
 #include "hype/models/concepts.hpp"
@@ -193,7 +194,7 @@ struct plan_result {
 }
 
 template <ProposalModel PM = lane_following_proposals, OccupancyModel OM = constant_velocity_occupancy,
-          class Cost = fast_grid_cost>
+          GridCostPolicy Cost = fast_grid_cost>
 class planner {
 public:
     using proposal_model_type = PM;
@@ -370,11 +371,10 @@ private:
     void check_case(const planning_case& c) const {
         if (!c.source || c.history.empty()) throw invalid_argument("planner: empty planning case");
         const agent_state& e = c.current();
-        if (!(std::isfinite(e.x) && std::isfinite(e.y) && std::isfinite(e.heading) && std::isfinite(e.speed)) ||
-            (e.has_accel && !std::isfinite(e.accel)))
+        if (!e.is_finite())
             throw invalid_argument("planner: the ego state is NaN or infinite");
         for (const agent_state& h : c.history)
-            if (!(std::isfinite(h.x) && std::isfinite(h.y) && std::isfinite(h.heading) && std::isfinite(h.speed)))
+            if (!h.is_finite())
                 throw invalid_argument("planner: the ego history has a NaN or infinite state");
         const lane_map& map = c.source->map;
         if (!map.empty() && !map.nearest_centerline(e.position(), cfg_.max_map_distance))
@@ -449,7 +449,7 @@ private:
             if (cfg_.cost.off_road_weight > 0.0)
                 sl.cost->set_drivable_area(x_.channel(cfg_.layout.drivable_channel()), cfg_.layout.grid);
         }
-        sl.cost->set_reference(std::span<const ego_state>(p.traj.states));
+        sl.cost->set_reference(p.traj.states);
     }
 
     planner_config cfg_;
@@ -464,7 +464,7 @@ private:
 };
 
 /// The default HYPE planner: lane-following proposals, ego-conditioned constant-velocity occupancy,
-/// the fast cost policy. (Enable the conditioning with the occupancy model's params.)
+/// the fast cost policy. (The conditioning is the occupancy model's default: constant_velocity_params::ego_conditioned.)
 using hype_planner = planner<lane_following_proposals, constant_velocity_occupancy, fast_grid_cost>;
 
 }  // namespace hype

@@ -244,7 +244,7 @@ inline void draw_box_channel(raster_tensor& t, int k, const pose2& center, doubl
 }
 
 inline void check_state(const agent& a, const agent_state& s) {
-    if (!(std::isfinite(s.x) && std::isfinite(s.y) && std::isfinite(s.heading)))
+    if (!s.pose().is_finite())
         throw invalid_argument("raster inputs: agent " + std::to_string(a.id) + " has a NaN or infinite pose at step " +
                                std::to_string(s.step));
 }

@@ -424,7 +424,7 @@ void for_each_lane_span(const grid_spec& g, std::span<const vec2> left, std::spa
 /// that reaches the grid from a centre farther than max_footprint_distance).
 template <class Fn>
 void for_each_box_span(const grid_spec& g, const pose2& center, double length, double width, Fn&& fn) {
-    if (!(std::isfinite(center.x) && std::isfinite(center.y) && std::isfinite(center.heading))) [[unlikely]]
+    if (!center.is_finite()) [[unlikely]]
         throw invalid_argument("for_each_box_span: the pose (" + std::to_string(center.x) + ", " +
                                std::to_string(center.y) + ", " + std::to_string(center.heading) + ") is not finite");
     detail::require_non_negative(length, "for_each_box_span: length");

@@ -42,6 +42,10 @@ struct agent_state {
 
     [[nodiscard]] pose2 pose() const noexcept { return {x, y, heading}; }
     [[nodiscard]] vec2 position() const noexcept { return {x, y}; }
+    /// Position, heading and speed are finite, and so is the acceleration when the state has one.
+    [[nodiscard]] bool is_finite() const noexcept {
+        return pose().is_finite() && std::isfinite(speed) && (!has_accel || std::isfinite(accel));
+    }
     /// Velocity vector.
     [[nodiscard]] vec2 velocity() const noexcept { return {speed * std::cos(heading), speed * std::sin(heading)}; }
 };

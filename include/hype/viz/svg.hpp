@@ -6,18 +6,22 @@
 
 #include <algorithm>
 #include <cmath>
+#include <concepts>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <ranges>
 #include <span>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "hype/core/concepts.hpp"
 #include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
 #include "hype/core/grid.hpp"
+#include "hype/core/types.hpp"
 #include "hype/grid/occupancy.hpp"
 #include "hype/scene/scene.hpp"
 #include "hype/viz/png.hpp"
@@ -154,13 +158,26 @@ namespace detail {
 
 }  // namespace detail
 
-/// The scene helpers below are templates over the canvas: svg_canvas here, raster_canvas
-/// (hype/viz/raster_canvas.hpp) for PNG pictures.
+/// What the scene helpers below draw on: a canvas in metric coordinates with a view and the five
+/// primitives (svg_canvas here, raster_canvas in hype/viz/raster_canvas.hpp for PNG pictures).
+template <class C>
+concept Canvas = requires(C& c, std::span<const vec2> pts, const style& s, const vec2& p, const pose2& b, double d,
+                          std::span<const std::uint8_t> rgba, int n, const aabb& where, const std::string& str) {
+    { c.view() } -> std::convertible_to<const aabb&>;
+    c.polygon(pts, s);
+    c.polyline(pts, s);
+    c.box(b, d, d, s);
+    c.circle(p, d, s);
+    c.text(p, str, d, str);
+    c.image(rgba, n, n, where, d);
+};
+
+/// The scene helpers below are templates over the canvas.
 
 /// Draws the lanes of the map in the ego frame: drivable area, bounds (solid where marked solid or
 /// where a bound has no neighbour, dashed otherwise), skipping lanes far from the view.
-template <class Canvas>
-void draw_lanes(Canvas& canvas, const lane_map& map, const frame2& ego_frame) {
+template <Canvas C>
+void draw_lanes(C& canvas, const lane_map& map, const frame2& ego_frame) {
     const aabb& v = canvas.view();
     std::vector<vec2> pts;
     for (const lane& l : map.lanes()) {
@@ -191,8 +208,8 @@ void draw_lanes(Canvas& canvas, const lane_map& map, const frame2& ego_frame) {
 }
 
 /// Draws the agents of the case at its current step (boxes) and the ego (highlighted).
-template <class Canvas>
-void draw_agents(Canvas& canvas, const planning_case& c) {
+template <Canvas C>
+void draw_agents(C& canvas, const planning_case& c) {
     for (std::size_t i : c.others) {
         const agent& a = c.source->agents[i];
         const agent_state* st = a.state_at(c.step);
@@ -204,11 +221,11 @@ void draw_agents(Canvas& canvas, const planning_case& c) {
 }
 
 /// Draws a trajectory given in the ego frame as a polyline with dots at every `mark_every` states.
-template <class Canvas, class State>
-void draw_trajectory(Canvas& canvas, std::span<const State> states, const std::string& color, double width_px = 2.0,
-                     int mark_every = 10) {
+template <Canvas C, std::ranges::input_range R>
+    requires PlanarState<std::ranges::range_value_t<R>>
+void draw_trajectory(C& canvas, const R& states, const std::string& color, double width_px = 2.0, int mark_every = 10) {
     std::vector<vec2> pts;
-    for (const State& s : states) pts.push_back({s.x, s.y});
+    for (const auto& s : states) pts.push_back({s.x, s.y});
     canvas.polyline(pts, {"none", color, width_px, 1.0, ""});
     for (std::size_t k = 0; k < pts.size(); k += static_cast<std::size_t>(std::max(1, mark_every)))
         canvas.circle(pts[k], 0.25, {color, "none", 0.0, 1.0, ""});
@@ -216,8 +233,8 @@ void draw_trajectory(Canvas& canvas, std::span<const State> states, const std::s
 
 /// Draws the occupancy of steps 1..T as one heat map: each cell's colour encodes when it is most
 /// likely occupied (red early, green mid, blue late) and its opacity the largest probability.
-template <class Canvas>
-void draw_occupancy(Canvas& canvas, const occupancy_view& occ) {
+template <Canvas C>
+void draw_occupancy(C& canvas, const occupancy_view& occ) {
     const grid_spec& g = occ.grid();
     std::vector<std::uint8_t> rgba(g.cells() * 4, 0);
     for (int r = 0; r < g.rows; ++r)
@@ -245,8 +262,8 @@ void draw_occupancy(Canvas& canvas, const occupancy_view& occ) {
 
 /// Draws the occupancy of one future step t (1-based) as a heat map in `rgb` ("#rrggbb"), each cell's
 /// opacity its probability.
-template <class Canvas>
-void draw_occupancy_step(Canvas& canvas, const occupancy_view& occ, std::size_t t, const std::string& rgb = "#d62728") {
+template <Canvas C>
+void draw_occupancy_step(C& canvas, const occupancy_view& occ, std::size_t t, const std::string& rgb = "#d62728") {
     if (t < 1 || t > occ.steps()) throw invalid_argument("draw_occupancy_step: step " + std::to_string(t) + " outside the volume");
     std::uint8_t colour[3];
     if (!detail::parse_color(rgb, colour))
