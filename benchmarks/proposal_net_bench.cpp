@@ -25,6 +25,7 @@
 #include <numbers>
 #include <string>
 
+#include <hype/core/thread_pool.hpp>
 #include <hype/models/nn/proposal_net.hpp>
 
 namespace {
@@ -103,7 +104,7 @@ void BM_ProposalNet(benchmark::State& state, const std::string& name) {
     else
         net.init_random(42);
     const proposal_net_input in = synthetic_scene(c);
-    std::unique_ptr<hype::nn::thread_pool> pool = threads > 1 ? std::make_unique<hype::nn::thread_pool>(threads) : nullptr;
+    std::unique_ptr<hype::thread_pool> pool = threads > 1 ? std::make_unique<hype::thread_pool>(threads) : nullptr;
     proposal_net_output out;
     net.forward(in, out, pool.get());  // warm-up: workspaces reach their sizes
     for (auto _ : state) {

@@ -28,6 +28,7 @@
 #include <vector>
 
 #include <hype/models/nn/unet.hpp>
+#include <hype/models/unet_occupancy.hpp>
 
 namespace {
 

@@ -6,7 +6,9 @@
 #include <filesystem>
 #include <string>
 
+#include <hype/core/thread_pool.hpp>
 #include <hype/models/nn/unet.hpp>
+#include <hype/models/unet_occupancy.hpp>
 
 #include "../support/allocation_counter.hpp"
 
@@ -21,7 +23,7 @@ TEST(NnAllocation, UNetEncodeAndDecodeAllocateNothingOnceWarm) {
         const hype::nn::tensor x = io.get("x"), e0 = io.get("e0"), e1 = io.get("e1");
         const std::size_t H = x.dim(1), W = x.dim(2);
         for (unsigned threads : {1u, 2u}) {
-            hype::nn::thread_pool pool(threads);
+            hype::thread_pool pool(threads);
             hype::nn::ego_unet net(hype::nn::unet_config::from_metadata(weights));
             net.load(weights);
             net.set_thread_pool(&pool);

@@ -6,14 +6,22 @@
 #include <algorithm>
 #include <filesystem>
 #include <memory>
+#include <type_traits>
 #include <vector>
 
-#include <hype/models/nn/layers.hpp>
+#include <hype/core/thread_pool.hpp>
+#include <hype/models/nn/conv.hpp>
+#include <hype/models/nn/dense.hpp>
+#include <hype/models/nn/safetensors.hpp>
+#include <hype/models/nn/tensor.hpp>
 
 namespace {
 
 using hype::nn::safetensors_file;
 using hype::nn::tensor;
+
+// The networks' interfaces name the pool hype::nn::thread_pool: the same class as hype::thread_pool.
+static_assert(std::is_same_v<hype::nn::thread_pool, hype::thread_pool>);
 
 const safetensors_file& fixtures() {
     static const safetensors_file f =
@@ -93,7 +101,7 @@ TEST(NnLayers, ConvolutionsPoolingAndActivationsMatchPyTorch) {
         ASSERT_EQ(y.size(), want.size()) << sp.name;
         expect_close(y, want);
         // The same on a thread pool.
-        hype::nn::thread_pool pool(2);
+        hype::thread_pool pool(2);
         tensor y2;
         conv.forward(f.get(std::string(sp.name) + ".x"), y2, &pool);
         expect_close(y2, want);

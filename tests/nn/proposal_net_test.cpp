@@ -13,7 +13,9 @@
 #include <string>
 #include <vector>
 
+#include <hype/core/thread_pool.hpp>
 #include <hype/models/nn/proposal_net.hpp>
+#include <hype/models/proposal_net_model.hpp>
 
 #include "../support/proposals.hpp"
 
@@ -165,7 +167,7 @@ TEST(NnProposalNet, ThreadsAndRepeatedCallsGiveTheSameResult) {
     EXPECT_EQ(first.positions, again.positions);
     EXPECT_EQ(first.logits, again.logits);
     for (unsigned threads : {2u, 3u, 8u}) {
-        hype::nn::thread_pool pool(threads);
+        hype::thread_pool pool(threads);
         proposal_net_output par;
         net.forward(a, par, &pool);
         expect_matches(par, true, "a");

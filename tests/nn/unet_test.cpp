@@ -12,7 +12,9 @@
 #include <string>
 #include <vector>
 
+#include <hype/core/thread_pool.hpp>
 #include <hype/models/nn/unet.hpp>
+#include <hype/models/unet_occupancy.hpp>
 
 namespace {
 
@@ -129,7 +131,7 @@ TEST(UNet, SplitDecodesEqualFullForwards) {
 }
 
 TEST(UNet, ThreadsGiveTheSameBits) {
-    hype::nn::thread_pool pool(3);
+    hype::thread_pool pool(3);
     for (const fixture& f : fixtures()) {
         ego_unet one(f.cfg), many(f.cfg);
         one.load(f.weights);

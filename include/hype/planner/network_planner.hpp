@@ -20,7 +20,12 @@
 #include "hype/core/error.hpp"
 #include "hype/cost/grid_cost.hpp"
 #include "hype/models/nn/proposal_net.hpp"
+#include "hype/models/nn/proposal_net_config.hpp"
+#include "hype/models/nn/safetensors.hpp"
+#include "hype/models/nn/simd_x86.hpp"
 #include "hype/models/nn/unet.hpp"
+#include "hype/models/proposal_net_model.hpp"
+#include "hype/models/unet_occupancy.hpp"
 #include "hype/planner/planner.hpp"
 
 namespace hype {
@@ -59,6 +64,9 @@ inline void check_network_config(const planner_config& cfg, const nn::proposal_n
                                std::to_string(cfg.layout.grid.cols) + "; the U-Net needs multiples of " + std::to_string(m));
 }
 
+// It builds a unet_occupancy: the kernel dispatch's ABI namespace (hype/models/nn/simd_x86.hpp).
+inline namespace HYPE_NN_KERNELS_ABI {
+
 /// A planner whose proposal network and U-Net are read from safetensors files (configurations from
 /// their metadata). Throws hype::parse_error for unreadable or mismatched weight files and
 /// hype::invalid_argument when `cfg` does not fit the networks (see check_network_config).
@@ -75,5 +83,7 @@ inline void check_network_config(const planner_config& cfg, const nn::proposal_n
     return network_planner(std::move(cfg), proposal_net_model(std::move(net), proposal_params),
                            unet_occupancy(ucfg, uf, threads.occupancy));
 }
+
+}  // namespace HYPE_NN_KERNELS_ABI
 
 }  // namespace hype

@@ -15,7 +15,8 @@
 /// The result keeps every proposal with its refined trajectory and cost, and the time of each stage.
 ///
 /// Determinism: the search of proposal k draws from rng::derive(seed, k), so a parallel run (`threads`
-/// > 1: the K searches on their own threads) gives exactly the sequential result.
+/// > 1: the K searches on a thread pool that the planner keeps across cycles) gives exactly the
+/// sequential result.
 
 #include <algorithm>
 #include <chrono>
@@ -26,11 +27,11 @@
 #include <span>
 #include <memory>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "hype/core/error.hpp"
 #include "hype/core/rng.hpp"
+#include "hype/core/thread_pool.hpp"
 #include "hype/cost/grid_cost.hpp"
 #include "hype/grid/occupancy.hpp"
 #include "hype/dynamics/controls.hpp"
@@ -319,13 +320,11 @@ public:
             out.candidates[i].stopped = try_stops(sl, root, out.candidates[i].refined);
         };
         if (cfg_.threads > 1 && k > 1) {
-            std::vector<std::thread> pool;
-            const std::size_t n = std::min<std::size_t>(cfg_.threads, k);
-            for (std::size_t w = 0; w < n; ++w)
-                pool.emplace_back([&, w] {
-                    for (std::size_t i = w; i < k; i += n) search_one(i);
-                });
-            for (auto& th : pool) th.join();
+            // The pool lives across cycles (threads start once, not every cycle).
+            if (!pool_) pool_ = std::make_unique<thread_pool>(cfg_.threads);
+            pool_->parallel_for(k, [&](std::size_t b, std::size_t e) {
+                for (std::size_t i = b; i < e; ++i) search_one(i);
+            });
         } else {
             for (std::size_t i = 0; i < k; ++i) search_one(i);
         }
@@ -461,6 +460,7 @@ private:
     raster_tensor x_;
     raster_workspace ws_;
     std::vector<std::shared_ptr<const footprint_table>> tables_;
+    std::unique_ptr<thread_pool> pool_;  // the K searches' threads when cfg_.threads > 1
 };
 
 /// The default HYPE planner: lane-following proposals, ego-conditioned constant-velocity occupancy,

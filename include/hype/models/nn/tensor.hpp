@@ -5,7 +5,7 @@
 ///
 /// Conventions of the layers: a sequence of feature vectors is [N, E] (N rows of E features); an image
 /// is [C, H, W] (one sample; channel, then row, then column: the layout of hype::raster_tensor).
-/// Eigen views (row-major maps) give the matrix products.
+/// Eigen views (row-major maps, optionally with a row stride) give the matrix products.
 
 #include <algorithm>
 #include <array>
@@ -23,6 +23,14 @@ namespace hype::nn {
 using row_matrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using matrix_map = Eigen::Map<row_matrix>;
 using const_matrix_map = Eigen::Map<const row_matrix>;
+/// Row-major views with a row stride (rows of a wider matrix).
+using strided_map = Eigen::Map<const row_matrix, 0, Eigen::OuterStride<>>;
+using strided_mut_map = Eigen::Map<row_matrix, 0, Eigen::OuterStride<>>;
+
+/// A row-vector view of n values.
+[[nodiscard]] inline Eigen::Map<const Eigen::RowVectorXf> row_vector(const float* p, std::size_t n) {
+    return Eigen::Map<const Eigen::RowVectorXf>(p, static_cast<Eigen::Index>(n));
+}
 
 /// A shape of up to four dimensions.
 struct shape {

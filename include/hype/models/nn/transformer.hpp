@@ -1,8 +1,7 @@
 #pragma once
 /// \file
-/// Attention building blocks of hype's reference networks, in PyTorch's layouts:
-///   attend             softmax attention of projected queries over projected keys and values, by heads
-///                      (the core of torch.nn.MultiheadAttention after its input projection);
+/// The transformer layer of hype's reference networks, in PyTorch's layout (on the dense layers and the
+/// attention primitive `attend` of dense.hpp):
 ///   transformer_encoder_layer  torch.nn.TransformerEncoderLayer (dropout 0, ReLU or exact GELU,
 ///                      post-norm or norm_first), over a batch of sequences of possibly different
 ///                      lengths, with key padding masks; forward_last computes only the last token of
@@ -16,106 +15,18 @@
 /// one workspace per thread makes repeated calls allocation-free.
 
 #include <algorithm>
-#include <cmath>
 #include <cstddef>
-#include <limits>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "hype/core/eigen.hpp"
 #include "hype/core/error.hpp"
-#include "hype/models/nn/layers.hpp"
+#include "hype/models/nn/dense.hpp"
 #include "hype/models/nn/safetensors.hpp"
 #include "hype/models/nn/tensor.hpp"
 
 namespace hype::nn {
-
-enum class activation { relu, gelu };
-
-using strided_map = Eigen::Map<const row_matrix, 0, Eigen::OuterStride<>>;
-using strided_mut_map = Eigen::Map<row_matrix, 0, Eigen::OuterStride<>>;
-
-/// Multi-head softmax attention of nq projected queries over nk projected keys and values (rows of E
-/// floats, E = heads * d, with row strides ldq, ldk, ldv and ldc for the context): for each head h,
-/// ctx[:, h] = softmax(Q_h K_h^T / sqrt(d)) V_h, over the keys not ignored. `ignore`, when not null,
-/// holds nk flags (true: not a key, for every query). A query left without keys gets a context of
-/// zeros; the return value is false then (the caller drops its message). `scores` is a workspace.
-inline bool attend(const float* q, std::size_t ldq, std::size_t nq, const float* k, std::size_t ldk, const float* v,
-                   std::size_t ldv, std::size_t nk, const bool* ignore, std::size_t heads, std::size_t d, float* ctx,
-                   std::size_t ldc, std::vector<float>& scores) {
-    using Eigen::Index;
-    const std::size_t E = heads * d;
-    std::size_t live = nk;
-    if (ignore)
-        for (std::size_t s = 0; s < nk; ++s) live -= ignore[s] ? 1 : 0;
-    if (live == 0) {
-        for (std::size_t r = 0; r < nq; ++r) std::fill(ctx + r * ldc, ctx + r * ldc + E, 0.0f);
-        return false;
-    }
-    if (scores.size() < nq * nk) scores.resize(nq * nk);
-    const float scale = 1.0f / std::sqrt(static_cast<float>(d));
-    const auto iq = static_cast<Index>(nq), ik = static_cast<Index>(nk), id = static_cast<Index>(d);
-    Eigen::Map<row_matrix> S(scores.data(), iq, ik);
-    for (std::size_t h = 0; h < heads; ++h) {
-        const strided_map Q(q + h * d, iq, id, Eigen::OuterStride<>(static_cast<Index>(ldq)));
-        const strided_map K(k + h * d, ik, id, Eigen::OuterStride<>(static_cast<Index>(ldk)));
-        const strided_map V(v + h * d, ik, id, Eigen::OuterStride<>(static_cast<Index>(ldv)));
-        S.noalias() = (Q * scale).lazyProduct(K.transpose());  // coefficient-wise: small, no allocation
-        for (std::size_t r = 0; r < nq; ++r) {
-            float* row = scores.data() + r * nk;
-            float mx = -std::numeric_limits<float>::infinity();
-            for (std::size_t s = 0; s < nk; ++s)
-                if (!(ignore && ignore[s])) mx = std::max(mx, row[s]);
-            float sum = 0.0f;
-            for (std::size_t s = 0; s < nk; ++s) {
-                row[s] = (ignore && ignore[s]) ? 0.0f : std::exp(row[s] - mx);
-                sum += row[s];
-            }
-            const float inv = 1.0f / sum;
-            for (std::size_t s = 0; s < nk; ++s) row[s] *= inv;
-        }
-        strided_mut_map C(ctx + h * d, iq, id, Eigen::OuterStride<>(static_cast<Index>(ldc)));
-        C.noalias() = S.lazyProduct(V);
-    }
-    return true;
-}
-
-/// y = x W^T (+ b) for `rows` rows of x (row stride ldx) into y (row stride ldy); W is [out, in]
-/// (row-major, possibly the first `out` rows of a larger matrix).
-inline void linear_rows(const float* x, std::size_t ldx, std::size_t rows, const float* weight, const float* bias,
-                        std::size_t out, std::size_t in, float* y, std::size_t ldy) {
-    using Eigen::Index;
-    if (rows == 0) return;
-    const strided_map X(x, static_cast<Index>(rows), static_cast<Index>(in), Eigen::OuterStride<>(static_cast<Index>(ldx)));
-    strided_mut_map Y(y, static_cast<Index>(rows), static_cast<Index>(out), Eigen::OuterStride<>(static_cast<Index>(ldy)));
-    Y.noalias() = X * const_matrix_map(weight, static_cast<Index>(out), static_cast<Index>(in)).transpose();
-    if (bias) Y.rowwise() += row_vector(bias, out);
-}
-
-/// Layer normalization of `rows` rows of `dim` values (PyTorch's biased variance, eps of the layer):
-/// src and dst may be the same.
-inline void layer_norm_rows(const layer_norm& ln, const float* src, float* dst, std::size_t rows) {
-    const std::size_t n = ln.dim;
-    const float* w = ln.weight.data();
-    const float* b = ln.bias.data();
-    for (std::size_t r = 0; r < rows; ++r, src += n, dst += n) {
-        float mean = 0.0f;
-        for (std::size_t i = 0; i < n; ++i) mean += src[i];
-        mean /= static_cast<float>(n);
-        float var = 0.0f;
-        for (std::size_t i = 0; i < n; ++i) var += (src[i] - mean) * (src[i] - mean);
-        var /= static_cast<float>(n);
-        const float inv = 1.0f / std::sqrt(var + ln.eps);
-        for (std::size_t i = 0; i < n; ++i) dst[i] = (src[i] - mean) * inv * w[i] + b[i];
-    }
-}
-
-inline void apply_activation(activation a, float* x, std::size_t n) noexcept {
-    if (a == activation::relu)
-        for (std::size_t i = 0; i < n; ++i) x[i] = std::max(x[i], 0.0f);
-    else
-        for (std::size_t i = 0; i < n; ++i) x[i] = 0.5f * x[i] * (1.0f + std::erf(x[i] * 0.70710678118654752f));
-}
 
 /// torch.nn.TransformerEncoderLayer(d_model = embed, nhead = heads, dim_feedforward = ffn, dropout = 0,
 /// activation, norm_first) in inference.
@@ -141,14 +52,16 @@ struct transformer_encoder_layer {
         if (e == 0 || f == 0) throw invalid_argument("transformer_encoder_layer: embed and ffn must be positive");
     }
 
-    /// Loads "<prefix>self_attn.*", "<prefix>linear1.*", "<prefix>linear2.*", "<prefix>norm1.*", "<prefix>norm2.*".
-    void load(const safetensors_file& f, const std::string& prefix) {
-        self_attn.load(f, prefix + "self_attn.");
-        linear1.load(f, prefix + "linear1.");
-        linear2.load(f, prefix + "linear2.");
-        norm1.load(f, prefix + "norm1.");
-        norm2.load(f, prefix + "norm2.");
+    /// "<prefix>self_attn.*", "<prefix>linear1.*", "<prefix>linear2.*", "<prefix>norm1.*", "<prefix>norm2.*".
+    template <class Fn>
+    void visit_params(Fn&& fn, const std::string& prefix) {
+        self_attn.visit_params(fn, prefix + "self_attn.");
+        linear1.visit_params(fn, prefix + "linear1.");
+        linear2.visit_params(fn, prefix + "linear2.");
+        norm1.visit_params(fn, prefix + "norm1.");
+        norm2.visit_params(fn, prefix + "norm2.");
     }
+    void load(const safetensors_file& f, const std::string& prefix) { load_params(*this, f, prefix); }
 
     /// Every token of `batch` sequences of `seq` tokens: x [batch * seq, E] in place (sequence b is rows
     /// [b seq, (b + 1) seq)). `key_padding`, if not empty, has batch * seq flags (true: padding, not a key).
@@ -174,7 +87,7 @@ struct transformer_encoder_layer {
         // Self-attention block.
         const float* src = x.data();
         if (norm_first) {
-            layer_norm_rows(norm1, x.data(), ws.y.data(), rows);
+            norm1.apply_rows(x.data(), ws.y.data(), rows);
             src = ws.y.data();
         }
         linear_rows(src, E, rows, self_attn.in_proj_weight.data(), self_attn.in_proj_bias.data(), 3 * E, E, ws.qkv.data(), 3 * E);
@@ -208,7 +121,7 @@ struct transformer_encoder_layer {
         ws.ctx.resize({batch, E});
         const float* src = x.data();
         if (norm_first) {
-            layer_norm_rows(norm1, x.data(), ws.y.data(), rows);
+            norm1.apply_rows(x.data(), ws.y.data(), rows);
             src = ws.y.data();
         }
         // Keys and values of every row, queries of the last rows only.
@@ -263,18 +176,15 @@ private:
     void finish(float* x, float* a, std::size_t rows, workspace& ws) const {
         const std::size_t E = embed, n = rows * E;
         for (std::size_t i = 0; i < n; ++i) x[i] += a[i];
-        if (!norm_first) layer_norm_rows(norm1, x, x, rows);
+        if (!norm_first) norm1.apply_rows(x, x, rows);
         const float* src = x;
         if (norm_first) {
-            layer_norm_rows(norm2, x, a, rows);
+            norm2.apply_rows(x, a, rows);
             src = a;
         }
-        ws.hidden.resize({rows, ffn});
-        linear_rows(src, E, rows, linear1.weight.data(), linear1.bias.data(), ffn, E, ws.hidden.data(), ffn);
-        apply_activation(act, ws.hidden.data(), rows * ffn);
-        linear_rows(ws.hidden.data(), ffn, rows, linear2.weight.data(), linear2.bias.data(), E, ffn, a, E);
+        feed_forward(linear1, linear2, act, src, rows, ws.hidden, a);
         for (std::size_t i = 0; i < n; ++i) x[i] += a[i];
-        if (!norm_first) layer_norm_rows(norm2, x, x, rows);
+        if (!norm_first) norm2.apply_rows(x, x, rows);
     }
 };
 

@@ -29,33 +29,43 @@
 ///
 /// Split for the planner: encode(X) runs the encoder once per planning cycle and keeps F_0 .. F_{D-1};
 /// decode(E) runs the decoder and the head for one proposal (any number of times per encode).
-/// unet_occupancy wraps it as a hype::SplitOccupancyModel. Nothing allocates after the first
+/// hype::unet_occupancy (hype/models/unet_occupancy.hpp) wraps it as a hype::SplitOccupancyModel. Nothing allocates after the first
 /// encode / decode of a given grid size: every intermediate tensor is a kept workspace.
 
 #include <algorithm>
 #include <array>
-#include <cstddef>
 #include <cmath>
+#include <concepts>
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <map>
-#include <memory>
 #include <set>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "hype/core/error.hpp"
-#include "hype/core/grid.hpp"
 #include "hype/core/rng.hpp"
-#include "hype/cost/occupancy_volume.hpp"
-#include "hype/models/concepts.hpp"
-#include "hype/models/nn/layers.hpp"
+#include "hype/core/thread_pool.hpp"
+#include "hype/models/nn/conv.hpp"
+#include "hype/models/nn/conv_kernel.hpp"
+#include "hype/models/nn/dense.hpp"
 #include "hype/models/nn/safetensors.hpp"
 #include "hype/models/nn/tensor.hpp"
-#include "hype/raster/inputs.hpp"
 
 namespace hype::nn {
+
+/// A raster of CHW floats, such as hype::raster_tensor: channels(), rows() and cols() (ints) and data(),
+/// a contiguous range of channels() x rows() x cols() floats.
+template <class R>
+concept chw_raster = requires(const R& r) {
+    { r.channels() } -> std::convertible_to<int>;
+    { r.rows() } -> std::convertible_to<int>;
+    { r.cols() } -> std::convertible_to<int>;
+    { r.data().data() } -> std::convertible_to<const float*>;
+};
 
 /// The configuration of an ego_unet (the paper's by default: 26 input, 30 proposal and 30 output
 /// channels, four levels of 16, 32, 64 and 128 channels, conditioned, at the grid's resolution).
@@ -144,68 +154,8 @@ struct unet_config {
     friend bool operator==(const unet_config&, const unet_config&) = default;
 };
 
-/// Every parameter of a U-Net of configuration `cfg`: its name (the state_dict key) and shape, in the
-/// order of the state_dict (levels of the encoder, transposed convolutions, decoder levels, head).
-[[nodiscard]] inline std::vector<std::pair<std::string, shape>> unet_parameter_shapes(const unet_config& cfg) {
-    cfg.validate();
-    std::vector<std::pair<std::string, shape>> out;
-    const std::size_t D = cfg.depth(), e = cfg.conditioned ? cfg.ego_channels : 0;
-    auto conv = [&](const std::string& name, std::size_t o, std::size_t i, std::size_t k) {
-        out.emplace_back(name + ".weight", shape{o, i, k, k});
-        out.emplace_back(name + ".bias", shape{o});
-    };
-    for (std::size_t l = 0; l < D; ++l) {
-        const std::size_t w = cfg.widths[l];
-        conv("down." + std::to_string(l) + ".0", w, l == 0 ? cfg.in_channels : cfg.widths[l - 1], 3);
-        conv("down." + std::to_string(l) + ".2", w, w, 3);
-    }
-    for (std::size_t l = 0; l + 1 < D; ++l) {
-        out.emplace_back("up." + std::to_string(l) + ".weight", shape{cfg.widths[l + 1], cfg.widths[l], 2, 2});
-        out.emplace_back("up." + std::to_string(l) + ".bias", shape{cfg.widths[l]});
-    }
-    for (std::size_t l = 0; l + 1 < D; ++l) {
-        const std::size_t w = cfg.widths[l];
-        conv("dec." + std::to_string(l) + ".0", w, 2 * w + e, 3);
-        conv("dec." + std::to_string(l) + ".2", w, w, 3);
-    }
-    conv("head", cfg.out_channels, cfg.widths[0], 1);
-    return out;
-}
-
-/// Untrained parameters of a U-Net of configuration `cfg`, deterministic in `seed` (for examples, tests
-/// and benchmarks): convolution weights He-normal (sd sqrt(2 / fan_in), fan_in = dim 1 x kernel area, as
-/// PyTorch computes it, also for the transposed ones), biases uniform in [-0.1, 0.1].
-[[nodiscard]] inline std::map<std::string, tensor> random_unet_parameters(const unet_config& cfg, std::uint64_t seed) {
-    rng g(seed);
-    std::map<std::string, tensor> out;
-    for (const auto& [name, s] : unet_parameter_shapes(cfg)) {
-        tensor t(s);
-        if (s.rank == 1) {
-            for (float& v : t.values()) v = static_cast<float>(g.uniform(-0.1, 0.1));
-        } else {
-            const double sd = std::sqrt(2.0 / static_cast<double>(s[1] * s[2] * s[3]));
-            for (float& v : t.values()) v = static_cast<float>(sd * g.normal());
-        }
-        out.emplace(name, std::move(t));
-    }
-    return out;
-}
-
-/// Writes U-Net parameters (names as unet_parameter_shapes(cfg), e.g. from random_unet_parameters or a
-/// training run) to a safetensors file with `cfg` as its metadata, which unet_occupancy and
-/// unet_config::from_metadata read back. Throws hype::invalid_argument if a parameter is missing or has
-/// the wrong shape, or the file cannot be written.
-inline void save_unet(const std::filesystem::path& path, const unet_config& cfg, const std::map<std::string, tensor>& params) {
-    std::map<std::string, const tensor*> refs;
-    for (const auto& [name, s] : unet_parameter_shapes(cfg)) {
-        const auto it = params.find(name);
-        if (it == params.end()) throw invalid_argument("save_unet: parameter '" + name + "' is missing");
-        if (!(it->second.dims() == s)) throw invalid_argument("save_unet: parameter '" + name + "' has the wrong shape");
-        refs.emplace(name, &it->second);
-    }
-    if (refs.size() != params.size()) throw invalid_argument("save_unet: parameters that are not part of the U-Net were given");
-    write_safetensors(path, refs, cfg.metadata());
-}
+// ego_unet and what is built on it hold convolutions: the kernel dispatch's ABI namespace (simd_x86.hpp).
+inline namespace HYPE_NN_KERNELS_ABI {
 
 /// The ego-conditioned U-Net (see the file comment for the architecture and the parameter names).
 ///
@@ -235,6 +185,24 @@ public:
     [[nodiscard]] const unet_config& config() const noexcept { return cfg_; }
     [[nodiscard]] bool loaded() const noexcept { return loaded_; }
 
+    /// Every parameter, in the order of the state_dict: fn(name, tensor, shape, param_kind, fan_in) with
+    /// the names of the file comment under `prefix` (used by load, unet_parameter_shapes and
+    /// parameter_count).
+    template <class Fn>
+    void visit_params(Fn&& fn, const std::string& prefix = "") {
+        const std::size_t D = levels_.size();
+        for (std::size_t l = 0; l < D; ++l) {
+            levels_[l].down0.visit_params(fn, prefix + "down." + std::to_string(l) + ".0.");
+            levels_[l].down1.visit_params(fn, prefix + "down." + std::to_string(l) + ".2.");
+        }
+        for (std::size_t l = 0; l + 1 < D; ++l) levels_[l].up.visit_params(fn, prefix + "up." + std::to_string(l) + ".");
+        for (std::size_t l = 0; l + 1 < D; ++l) {
+            levels_[l].dec0.visit_params(fn, prefix + "dec." + std::to_string(l) + ".0.");
+            levels_[l].dec1.visit_params(fn, prefix + "dec." + std::to_string(l) + ".2.");
+        }
+        head_.visit_params(fn, prefix + "head.");
+    }
+
     /// Loads every parameter "<prefix><name>" (names in the file comment) from `f`, checking presence,
     /// shape and dtype (a float type), and that every tensor of the file whose name starts with `prefix`
     /// belongs to the architecture. Throws hype::parse_error naming the tensor otherwise (the network
@@ -242,25 +210,12 @@ public:
     void load(const safetensors_file& f, const std::string& prefix = "") {
         loaded_ = false;
         std::set<std::string> names;
-        auto conv = [&](conv2d& c, const std::string& name) {
-            c.load(f, prefix + name + ".");
-            names.insert(prefix + name + ".weight");
-            names.insert(prefix + name + ".bias");
-        };
-        for (std::size_t l = 0; l < levels_.size(); ++l) {
-            level& L = levels_[l];
-            const std::string s = std::to_string(l);
-            conv(L.down0, "down." + s + ".0");
-            conv(L.down1, "down." + s + ".2");
-            if (l + 1 < levels_.size()) {
-                L.up.load(f, prefix + "up." + s + ".");
-                names.insert(prefix + "up." + s + ".weight");
-                names.insert(prefix + "up." + s + ".bias");
-                conv(L.dec0, "dec." + s + ".0");
-                conv(L.dec1, "dec." + s + ".2");
-            }
-        }
-        conv(head_, "head");
+        visit_params(
+            [&](const std::string& name, tensor& t, const shape& s, param_kind, std::size_t) {
+                f.load_into(name, t, s);
+                names.insert(name);
+            },
+            prefix);
         for (const auto& [name, entry] : f.entries())
             if (name.compare(0, prefix.size(), prefix) == 0 && !names.count(name))
                 throw parse_error(f.name() + ": unexpected tensor '" + name + "' (not part of the U-Net " +
@@ -315,8 +270,9 @@ public:
         }
         encoded_ = true;
     }
-    /// encode() of a raster tensor (config().in_channels channels).
-    void encode(const raster_tensor& x) {
+    /// encode() of a raster (such as hype::raster_tensor) of config().in_channels channels.
+    template <chw_raster Raster>
+    void encode(const Raster& x) {
         if (x.channels() != static_cast<int>(cfg_.in_channels))
             throw invalid_argument("ego_unet: X has " + std::to_string(x.channels()) + " channels, the network expects " +
                                    std::to_string(cfg_.in_channels));
@@ -367,8 +323,10 @@ public:
         head_.forward(std::span<const conv_part>(&ph, 1), g->dim(1), g->dim(2), prob_, pool_, conv_activation::sigmoid);
         return prob_;
     }
-    /// decode() of a raster tensor (config().ego_channels channels on the encoded grid size).
-    const tensor& decode(const raster_tensor& e) {
+    /// decode() of a raster (such as hype::raster_tensor) of config().ego_channels channels on the
+    /// encoded grid size.
+    template <chw_raster Raster>
+    const tensor& decode(const Raster& e) {
         if (e.channels() != static_cast<int>(cfg_.ego_channels) || static_cast<std::size_t>(e.rows()) != H_ ||
             static_cast<std::size_t>(e.cols()) != W_)
             throw invalid_argument("ego_unet: E is " + std::to_string(e.channels()) + " x " + std::to_string(e.rows()) + " x " +
@@ -408,19 +366,11 @@ public:
     }
 
     /// The number of parameters (weights and biases).
-    [[nodiscard]] std::size_t parameter_count() const noexcept {
+    [[nodiscard]] std::size_t parameter_count() const {
         std::size_t n = 0;
-        auto conv = [&](const conv2d& c) { n += c.out * c.in * c.kernel * c.kernel + c.out; };
-        for (std::size_t l = 0; l < levels_.size(); ++l) {
-            conv(levels_[l].down0);
-            conv(levels_[l].down1);
-            if (l + 1 < levels_.size()) {
-                n += levels_[l].up.in * levels_[l].up.out * 4 + levels_[l].up.out;
-                conv(levels_[l].dec0);
-                conv(levels_[l].dec1);
-            }
-        }
-        conv(head_);
+        // The visitor only reads the shapes.
+        const_cast<ego_unet&>(*this).visit_params(
+            [&n](const std::string&, tensor&, const shape& s, param_kind, std::size_t) { n += s.numel(); });
         return n;
     }
 
@@ -465,112 +415,50 @@ private:
     bool loaded_ = false, encoded_ = false;
 };
 
-}  // namespace hype::nn
+/// Every parameter of a U-Net of configuration `cfg`: its name (the state_dict key) and shape, in the
+/// order of the state_dict (levels of the encoder, transposed convolutions, decoder levels, head).
+[[nodiscard]] inline std::vector<std::pair<std::string, shape>> unet_parameter_shapes(const unet_config& cfg) {
+    std::vector<std::pair<std::string, shape>> out;
+    ego_unet(cfg).visit_params(
+        [&out](const std::string& name, tensor&, const shape& s, param_kind, std::size_t) { out.emplace_back(name, s); });
+    return out;
+}
 
-namespace hype {
-
-/// The ego-conditioned U-Net as hype's occupancy model (a SplitOccupancyModel): encode() reads the
-/// raster inputs X of the context (ctx.inputs, built by the planner when planner_config::rasterize is
-/// on) once per cycle; decode() reads the proposal's raster E and writes the network's probabilities
-/// for future steps 1 .. ctx.steps (channel t - 1 for step t) into the occupancy volume at the grid's
-/// resolution (nearest upsampling when the network runs downsampled). The volume is reset to ctx.grid
-/// and ctx.steps if it does not have them; every cell of those steps is written (through row(), so
-/// clear() stays exact).
-///
-/// Errors (hype::invalid_argument): X or E missing (rasterize off), with a channel count other than the
-/// network's, or on another grid than ctx.grid; a grid whose size is not a multiple of
-/// config().size_multiple(); ctx.steps above the network's out_channels; decode before encode.
-class unet_occupancy {
-public:
-    /// A model of configuration `cfg` with the weights of `weights` (see nn::ego_unet::load), running
-    /// on `threads` threads (an owned pool; 1: the calling thread).
-    unet_occupancy(const nn::unet_config& cfg, const nn::safetensors_file& weights, unsigned threads = 1)
-        : net_(cfg), pool_(threads > 1 ? std::make_unique<nn::thread_pool>(threads) : nullptr) {
-        net_.load(weights);
-        net_.set_thread_pool(pool_.get());
-    }
-    /// The same with the configuration read from the file's metadata (nn::unet_config::from_metadata).
-    explicit unet_occupancy(const nn::safetensors_file& weights, unsigned threads = 1)
-        : unet_occupancy(nn::unet_config::from_metadata(weights), weights, threads) {}
-    /// The same from a weight file on disk.
-    explicit unet_occupancy(const std::filesystem::path& weights, unsigned threads = 1)
-        : unet_occupancy(nn::safetensors_file::read(weights), threads) {}
-
-    [[nodiscard]] const nn::unet_config& config() const noexcept { return net_.config(); }
-    [[nodiscard]] nn::ego_unet& network() noexcept { return net_; }
-    [[nodiscard]] unsigned threads() const noexcept { return pool_ ? pool_->size() : 1; }
-
-    /// Proposal-independent part: the encoder on X = ctx.inputs.
-    void encode(const occupancy_context& ctx) {
-        if (!ctx.inputs || ctx.inputs->empty())
-            throw invalid_argument("unet_occupancy: the context has no raster inputs X (turn planner_config::rasterize on)");
-        check_raster(*ctx.inputs, config().in_channels, ctx.grid, "X");
-        net_.encode(*ctx.inputs);
-        grid_ = ctx.grid;
-    }
-
-    /// Per-proposal part: the decoder on the proposal's E, written into `out`.
-    void decode(const occupancy_context& ctx, const proposal& /*p*/, const raster_tensor* e, occupancy_volume& out) {
-        if (net_.rows() == 0) throw invalid_argument("unet_occupancy: decode before encode");
-        if (!(ctx.grid == grid_)) throw invalid_argument("unet_occupancy: the context's grid differs from the encoded one");
-        if (ctx.steps > config().out_channels)
-            throw invalid_argument("unet_occupancy: " + std::to_string(ctx.steps) + " steps asked, the network predicts " +
-                                   std::to_string(config().out_channels));
-        const float* ep = nullptr;
-        if (config().conditioned) {
-            if (!e || e->empty())
-                throw invalid_argument("unet_occupancy: the conditioned network needs the proposal raster E (turn planner_config::rasterize on)");
-            check_raster(*e, config().ego_channels, ctx.grid, "E");
-            ep = e->data().data();
+/// Untrained parameters of a U-Net of configuration `cfg`, deterministic in `seed` (for examples, tests
+/// and benchmarks): convolution weights He-normal (sd sqrt(2 / fan_in), fan_in = dim 1 x kernel area, as
+/// PyTorch computes it, also for the transposed ones), biases uniform in [-0.1, 0.1].
+[[nodiscard]] inline std::map<std::string, tensor> random_unet_parameters(const unet_config& cfg, std::uint64_t seed) {
+    rng g(seed);
+    std::map<std::string, tensor> out;
+    ego_unet(cfg).visit_params([&](const std::string& name, tensor&, const shape& s, param_kind kind, std::size_t fan_in) {
+        tensor t(s);
+        if (kind == param_kind::bias) {
+            for (float& v : t.values()) v = static_cast<float>(g.uniform(-0.1, 0.1));
+        } else {
+            const double sd = std::sqrt(2.0 / static_cast<double>(fan_in));
+            for (float& v : t.values()) v = static_cast<float>(sd * g.normal());
         }
-        const nn::tensor& p = net_.decode(ep);
-        if (out.grid() != ctx.grid || out.steps() != ctx.steps) out.reset(ctx.grid, ctx.steps);
-        const std::size_t f = config().downsample, h = p.dim(1), w = p.dim(2), rows = h * f, cols = w * f;
-        write_job job{&p, &out, f, h, w, rows, cols};
-        const write_job* jp = &job;
-        auto write = [jp](std::size_t q0, std::size_t q1) {  // flattened (step index, grid row)
-            const write_job& j = *jp;
-            for (std::size_t q = q0; q < q1; ++q) {
-                const std::size_t t = q / j.rows, r = q % j.rows;
-                float* dst = j.out->row(t + 1, static_cast<int>(r), 0, static_cast<int>(j.cols));
-                nn::ego_unet::upsample_row(j.p->data() + (t * j.h + r / j.f) * j.w, j.w, j.f, dst);
-            }
-        };
-        const std::size_t n = ctx.steps * rows;
-        if (pool_ && n > 1)
-            pool_->parallel_for(n, write);
-        else
-            write(0, n);
+        out.emplace(name, std::move(t));
+    });
+    return out;
+}
+
+/// Writes U-Net parameters (names as unet_parameter_shapes(cfg), e.g. from random_unet_parameters or a
+/// training run) to a safetensors file with `cfg` as its metadata, which unet_occupancy and
+/// unet_config::from_metadata read back. Throws hype::invalid_argument if a parameter is missing or has
+/// the wrong shape, or the file cannot be written.
+inline void save_unet(const std::filesystem::path& path, const unet_config& cfg, const std::map<std::string, tensor>& params) {
+    std::map<std::string, const tensor*> refs;
+    for (const auto& [name, s] : unet_parameter_shapes(cfg)) {
+        const auto it = params.find(name);
+        if (it == params.end()) throw invalid_argument("save_unet: parameter '" + name + "' is missing");
+        if (!(it->second.dims() == s)) throw invalid_argument("save_unet: parameter '" + name + "' has the wrong shape");
+        refs.emplace(name, &it->second);
     }
+    if (refs.size() != params.size()) throw invalid_argument("save_unet: parameters that are not part of the U-Net were given");
+    write_safetensors(path, refs, cfg.metadata());
+}
 
-    /// OccupancyModel: encode then decode.
-    void predict(const occupancy_context& ctx, const proposal& p, const raster_tensor* e, occupancy_volume& out) {
-        encode(ctx);
-        decode(ctx, p, e, out);
-    }
+}  // namespace HYPE_NN_KERNELS_ABI
 
-private:
-    struct write_job {
-        const nn::tensor* p;
-        occupancy_volume* out;
-        std::size_t f, h, w, rows, cols;
-    };
-    static void check_raster(const raster_tensor& t, std::size_t channels, const grid_spec& grid, const char* what) {
-        if (t.channels() != static_cast<int>(channels))
-            throw invalid_argument(std::string("unet_occupancy: ") + what + " has " + std::to_string(t.channels()) +
-                                   " channels, the network expects " + std::to_string(channels));
-        if (!(t.grid() == grid))
-            throw invalid_argument(std::string("unet_occupancy: ") + what + " is on a " + std::to_string(t.rows()) + " x " +
-                                   std::to_string(t.cols()) + " grid other than the context's " + std::to_string(grid.rows) +
-                                   " x " + std::to_string(grid.cols));
-    }
-
-    nn::ego_unet net_;
-    std::unique_ptr<nn::thread_pool> pool_;
-    grid_spec grid_{};
-};
-
-static_assert(OccupancyModel<unet_occupancy>);
-static_assert(SplitOccupancyModel<unet_occupancy>);
-
-}  // namespace hype
+}  // namespace hype::nn

@@ -1,3 +1,0 @@
-#pragma once
-// TEMPORARY during the refactor: moved to hype/grid/occupancy.hpp.
-#include "hype/grid/occupancy.hpp"

@@ -1,0 +1,133 @@
+#pragma once
+/// \file
+/// hype::unet_occupancy: the ego-conditioned U-Net (hype/models/nn/unet.hpp) as hype's occupancy model,
+/// a SplitOccupancyModel that reads the planner's raster inputs and writes occupancy volumes.
+
+#include <cstddef>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "hype/core/error.hpp"
+#include "hype/core/grid.hpp"
+#include "hype/core/thread_pool.hpp"
+#include "hype/grid/occupancy.hpp"
+#include "hype/models/concepts.hpp"
+#include "hype/models/nn/safetensors.hpp"
+#include "hype/models/nn/simd_x86.hpp"
+#include "hype/models/nn/tensor.hpp"
+#include "hype/models/nn/unet.hpp"
+#include "hype/raster/inputs.hpp"
+
+namespace hype {
+
+// It holds an nn::ego_unet: the kernel dispatch's ABI namespace (hype/models/nn/simd_x86.hpp).
+inline namespace HYPE_NN_KERNELS_ABI {
+
+/// The ego-conditioned U-Net as hype's occupancy model (a SplitOccupancyModel): encode() reads the
+/// raster inputs X of the context (ctx.inputs, built by the planner when planner_config::rasterize is
+/// on) once per cycle; decode() reads the proposal's raster E and writes the network's probabilities
+/// for future steps 1 .. ctx.steps (channel t - 1 for step t) into the occupancy volume at the grid's
+/// resolution (nearest upsampling when the network runs downsampled). The volume is reset to ctx.grid
+/// and ctx.steps if it does not have them; every cell of those steps is written (through row(), so
+/// clear() stays exact).
+///
+/// Errors (hype::invalid_argument): X or E missing (rasterize off), with a channel count other than the
+/// network's, or on another grid than ctx.grid; a grid whose size is not a multiple of
+/// config().size_multiple(); ctx.steps above the network's out_channels; decode before encode.
+class unet_occupancy {
+public:
+    /// A model of configuration `cfg` with the weights of `weights` (see nn::ego_unet::load), running
+    /// on `threads` threads (an owned pool; 1: the calling thread).
+    unet_occupancy(const nn::unet_config& cfg, const nn::safetensors_file& weights, unsigned threads = 1)
+        : net_(cfg), pool_(threads > 1 ? std::make_unique<thread_pool>(threads) : nullptr) {
+        net_.load(weights);
+        net_.set_thread_pool(pool_.get());
+    }
+    /// The same with the configuration read from the file's metadata (nn::unet_config::from_metadata).
+    explicit unet_occupancy(const nn::safetensors_file& weights, unsigned threads = 1)
+        : unet_occupancy(nn::unet_config::from_metadata(weights), weights, threads) {}
+    /// The same from a weight file on disk.
+    explicit unet_occupancy(const std::filesystem::path& weights, unsigned threads = 1)
+        : unet_occupancy(nn::safetensors_file::read(weights), threads) {}
+
+    [[nodiscard]] const nn::unet_config& config() const noexcept { return net_.config(); }
+    [[nodiscard]] nn::ego_unet& network() noexcept { return net_; }
+    [[nodiscard]] unsigned threads() const noexcept { return pool_ ? pool_->size() : 1; }
+
+    /// Proposal-independent part: the encoder on X = ctx.inputs.
+    void encode(const occupancy_context& ctx) {
+        if (!ctx.inputs || ctx.inputs->empty())
+            throw invalid_argument("unet_occupancy: the context has no raster inputs X (turn planner_config::rasterize on)");
+        check_raster(*ctx.inputs, config().in_channels, ctx.grid, "X");
+        net_.encode(*ctx.inputs);
+        grid_ = ctx.grid;
+    }
+
+    /// Per-proposal part: the decoder on the proposal's E, written into `out`.
+    void decode(const occupancy_context& ctx, const proposal& /*p*/, const raster_tensor* e, occupancy_volume& out) {
+        if (net_.rows() == 0) throw invalid_argument("unet_occupancy: decode before encode");
+        if (!(ctx.grid == grid_)) throw invalid_argument("unet_occupancy: the context's grid differs from the encoded one");
+        if (ctx.steps > config().out_channels)
+            throw invalid_argument("unet_occupancy: " + std::to_string(ctx.steps) + " steps asked, the network predicts " +
+                                   std::to_string(config().out_channels));
+        const float* ep = nullptr;
+        if (config().conditioned) {
+            if (!e || e->empty())
+                throw invalid_argument("unet_occupancy: the conditioned network needs the proposal raster E (turn planner_config::rasterize on)");
+            check_raster(*e, config().ego_channels, ctx.grid, "E");
+            ep = e->data().data();
+        }
+        const nn::tensor& p = net_.decode(ep);
+        if (out.grid() != ctx.grid || out.steps() != ctx.steps) out.reset(ctx.grid, ctx.steps);
+        const std::size_t f = config().downsample, h = p.dim(1), w = p.dim(2), rows = h * f, cols = w * f;
+        write_job job{&p, &out, f, h, w, rows, cols};
+        const write_job* jp = &job;
+        auto write = [jp](std::size_t q0, std::size_t q1) {  // flattened (step index, grid row)
+            const write_job& j = *jp;
+            for (std::size_t q = q0; q < q1; ++q) {
+                const std::size_t t = q / j.rows, r = q % j.rows;
+                float* dst = j.out->row(t + 1, static_cast<int>(r), 0, static_cast<int>(j.cols));
+                nn::ego_unet::upsample_row(j.p->data() + (t * j.h + r / j.f) * j.w, j.w, j.f, dst);
+            }
+        };
+        const std::size_t n = ctx.steps * rows;
+        if (pool_ && n > 1)
+            pool_->parallel_for(n, write);
+        else
+            write(0, n);
+    }
+
+    /// OccupancyModel: encode then decode.
+    void predict(const occupancy_context& ctx, const proposal& p, const raster_tensor* e, occupancy_volume& out) {
+        encode(ctx);
+        decode(ctx, p, e, out);
+    }
+
+private:
+    struct write_job {
+        const nn::tensor* p;
+        occupancy_volume* out;
+        std::size_t f, h, w, rows, cols;
+    };
+    static void check_raster(const raster_tensor& t, std::size_t channels, const grid_spec& grid, const char* what) {
+        if (t.channels() != static_cast<int>(channels))
+            throw invalid_argument(std::string("unet_occupancy: ") + what + " has " + std::to_string(t.channels()) +
+                                   " channels, the network expects " + std::to_string(channels));
+        if (!(t.grid() == grid))
+            throw invalid_argument(std::string("unet_occupancy: ") + what + " is on a " + std::to_string(t.rows()) + " x " +
+                                   std::to_string(t.cols()) + " grid other than the context's " + std::to_string(grid.rows) +
+                                   " x " + std::to_string(grid.cols));
+    }
+
+    nn::ego_unet net_;
+    std::unique_ptr<thread_pool> pool_;
+    grid_spec grid_{};
+};
+
+}  // namespace HYPE_NN_KERNELS_ABI
+
+static_assert(OccupancyModel<unet_occupancy>);
+static_assert(SplitOccupancyModel<unet_occupancy>);
+
+}  // namespace hype
