@@ -38,7 +38,7 @@ void BM_Occupancy(benchmark::State& state, bool conditioned, std::size_t k) {
     const auto& u = urban();
     hype::lane_following_proposals proposer;
     const auto props = proposer.propose(u.pc, u.rt, k);
-    hype::constant_velocity_params p;
+    hype::constant_velocity_config p;
     p.ego_conditioned = conditioned;
     hype::constant_velocity_occupancy model(p);
     hype::occupancy_context ctx;

@@ -61,7 +61,7 @@ void BM_PlanningCycle(benchmark::State& state, std::size_t k, bool conditioned, 
     hype::planner_config cfg = paper ? hype::planner_config::paper() : hype::planner_config{};
     cfg.proposals = k;
     cfg.threads = threads;
-    hype::constant_velocity_params cv;
+    hype::constant_velocity_config cv;
     cv.ego_conditioned = conditioned;
     hype::planner<hype::lane_following_proposals, hype::constant_velocity_occupancy, Cost> planner(
         cfg, hype::lane_following_proposals{}, hype::constant_velocity_occupancy(cv));

@@ -23,7 +23,7 @@
 int main() {
     // The model: wheelbase 2.7 m, reference point on the rear axle, default limits.
     const hype::kinematic_bicycle bicycle;
-    const auto& p = bicycle.parameters();
+    const auto& p = bicycle.config();
     std::printf("kinematic bicycle: wheelbase %.2f m, accel [%.1f, %.1f] m/s^2, steer +-%.2f rad, "
                 "steer rate %.1f rad/s, jerk %.1f m/s^3\n",
                 p.wheelbase, p.accel_min, p.accel_max, p.max_steer, p.max_steer_rate, p.max_jerk);

@@ -24,11 +24,11 @@ struct volume_only {
     std::size_t steps() const { return 30; }
 };
 struct no_occupancy : volume_only {
-    explicit no_occupancy(const hype::grid_cost_params& p = {}) : p_(p) {}
-    const hype::grid_cost_params& params() const { return p_; }
-    void set_params(const hype::grid_cost_params& p) { p_ = p; }
+    explicit no_occupancy(const hype::grid_cost_config& p = {}) : p_(p) {}
+    const hype::grid_cost_config& config() const { return p_; }
+    void set_config(const hype::grid_cost_config& p) { p_ = p; }
     void set_reference(std::span<const hype::ego_state>) {}
-    hype::grid_cost_params p_;
+    hype::grid_cost_config p_;
 };
 static_assert(hype::GridCostPolicy<hype::exact_grid_cost> && hype::GridCostPolicy<hype::fast_grid_cost>);
 static_assert(hype::CostVolume<volume_only, hype::ego_state> && !hype::GridCostPolicy<volume_only>);
@@ -46,7 +46,7 @@ std::set<std::pair<int, int>> spans_as_cells(const grid_spec& g, const pose2& c,
     return cells;
 }
 
-// Literal reference: test every cell centre near the box.
+// Literal reference: test every cell center near the box.
 std::set<std::pair<int, int>> brute_force_cells(const grid_spec& g, const pose2& c, double L, double W) {
     std::set<std::pair<int, int>> cells;
     const double reach = std::hypot(L, W);
@@ -64,7 +64,7 @@ std::set<std::pair<int, int>> brute_force_cells(const grid_spec& g, const pose2&
 
 TEST(Footprint, AxisAlignedBoxCoversTheExpectedCells) {
     grid_spec g;  // 0.25 m cells, cell edges at multiples of 0.25
-    // A 1.0 x 0.5 box centred on a cell corner covers 4 x 2 cell centres.
+    // A 1.0 x 0.5 box centered on a cell corner covers 4 x 2 cell centers.
     EXPECT_EQ(spans_as_cells(g, {0.0, 0.0, 0.0}, 1.0, 0.5).size(), 8u);
     // Rotated by 90 degrees it covers 2 x 4.
     const auto rotated = spans_as_cells(g, {0.0, 0.0, std::numbers::pi / 2}, 1.0, 0.5);
@@ -117,10 +117,10 @@ scene random_scene(std::uint64_t seed, std::size_t steps = 5) {
 }
 
 TEST(GridCost, ExactEqualsALiteralSumOverTheBruteForceCellSet) {
-    // The reference against the definition itself: (1/N) sum over the cells whose centres are inside the
+    // The reference against the definition itself: (1/N) sum over the cells whose centers are inside the
     // box of alpha O + beta D, with off-grid cells at the outside value. Tolerance: rounding (1e-6
     // relative for the occupancy, summed in float within a row; 1e-9 for the deviation).
-    hype::grid_cost_params p;
+    hype::grid_cost_config p;
     p.alpha = 2.5;
     p.beta = 0.4;
     p.footprint = {4.2, 1.9, 0.8};
@@ -136,7 +136,7 @@ TEST(GridCost, ExactEqualsALiteralSumOverTheBruteForceCellSet) {
         const pose2 c = p.footprint.center(q);
         const auto cells = brute_force_cells(s.grid, c, p.footprint.length, p.footprint.width);
         double occ = 0.0, dev = 0.0;
-        // D is measured to the proposal's box centre, which is offset like the ego's.
+        // D is measured to the proposal's box center, which is offset like the ego's.
         const pose2 ref = p.footprint.center(s.reference[t].pose());
         for (const auto& [r, k] : cells) {
             occ += s.grid.contains_cell(r, k) ? s.occ.at(t, r, k) : p.outside_occupancy;
@@ -151,12 +151,12 @@ TEST(GridCost, ExactEqualsALiteralSumOverTheBruteForceCellSet) {
 }
 
 TEST(GridCost, FastAgreesWithExactOnRandomGridsAndPoses) {
-    // The fast policy quantizes the pose (centre to a quarter cell, heading to 1.4 degree bins), which
+    // The fast policy quantizes the pose (center to a quarter cell, heading to 1.4 degree bins), which
     // moves cells on the footprint's boundary. Stated tolerance, on white-noise grids (the worst case)
     // and on grids of random blobs, for poses inside, across the edge of and outside the grid:
     //   occupancy term: |fast - exact| <= 0.08 alpha for every pose, <= 0.02 alpha for 99% of poses;
     //   deviation term: relative difference <= 8% for every pose, <= 3% for 99% of poses.
-    hype::grid_cost_params p;
+    hype::grid_cost_config p;
     p.alpha = 3.0;
     p.beta = 0.2;
     p.footprint.center_offset = 1.3;
@@ -201,10 +201,10 @@ TEST(GridCost, FastAgreesWithExactOnRandomGridsAndPoses) {
 }
 
 TEST(GridCost, FastEqualsExactWhenThePoseIsOnTheQuantizationLattice) {
-    // Centre on a quarter-cell lattice point and heading on a bin centre: same cells, so the two
+    // Center on a quarter-cell lattice point and heading on a bin center: same cells, so the two
     // policies agree to float rounding (both terms).
     scene s = random_scene(4);
-    hype::grid_cost_params p;
+    hype::grid_cost_config p;
     p.beta = 0.3;
     hype::exact_grid_cost exact(p);
     hype::fast_grid_cost fast(p);
@@ -233,7 +233,7 @@ TEST(GridCost, FullOccupancyCostsAlphaAndTheOutsideRuleAppliesOffGrid) {
     hype::occupancy_volume occ(g, 3);
     for (std::size_t t = 1; t <= 3; ++t)
         for (float& v : occ.mutable_step(t)) v = 1.0f;
-    hype::grid_cost_params p;
+    hype::grid_cost_config p;
     p.alpha = 2.0;
     p.beta = 0.0;
     p.outside_occupancy = 0.5f;
@@ -260,7 +260,7 @@ TEST(GridCost, FullOccupancyCostsAlphaAndTheOutsideRuleAppliesOffGrid) {
 TEST(GridCost, DeviationTermIsZeroOffsetSecondMomentPlusSquaredOffset) {
     grid_spec g;
     hype::occupancy_volume occ(g, 1);
-    hype::grid_cost_params p;
+    hype::grid_cost_config p;
     p.alpha = 0.0;
     p.beta = 1.0;
     p.footprint = {4.0, 2.0, 0.0};  // a multiple of the cell size: the cell set is exactly symmetric
@@ -268,7 +268,7 @@ TEST(GridCost, DeviationTermIsZeroOffsetSecondMomentPlusSquaredOffset) {
     exact.set_occupancy(occ.view());
     const std::vector<hype::ego_state> ref{{}, {0.0, 0.0, 0.0, 0, 0, 0}};
     exact.set_reference(ref);
-    // Discrete second moment of the 16 x 8 cell centres, weighted by res^2 / (L W) = 1/128.
+    // Discrete second moment of the 16 x 8 cell centers, weighted by res^2 / (L W) = 1/128.
     double m2 = 0.0;
     for (int i = 0; i < 16; ++i)
         for (int j = 0; j < 8; ++j) {
@@ -291,7 +291,7 @@ TEST(GridCost, OffGridPosesUseTheOutsideValueOnBothPolicies) {
     g.y_min = -5;
     hype::occupancy_volume occ(g, 1);
     for (float& v : occ.mutable_step(1)) v = 0.5f;
-    hype::grid_cost_params p;
+    hype::grid_cost_config p;
     p.beta = 0.0;
     p.alpha = 1.0;
     p.outside_occupancy = 1.0f;
@@ -326,7 +326,7 @@ TEST(GridCost, RejectsBadStepsReferenceAndParameters) {
     auto bad = s.reference;
     bad[1].y = std::numeric_limits<double>::quiet_NaN();
     EXPECT_THROW(exact.set_reference(bad), hype::invalid_argument);
-    hype::grid_cost_params p;
+    hype::grid_cost_config p;
     p.alpha = -1.0;
     EXPECT_THROW(hype::exact_grid_cost{p}, hype::invalid_argument);
     p = {};
@@ -380,7 +380,7 @@ TEST(GridCost, RejectsNanAndFarAwayPosesAndTooSmallFootprints) {
         EXPECT_THROW((void)exact.footprint_cost(bad, 1), hype::invalid_argument);
         EXPECT_THROW((void)fast.footprint_cost(bad, 1), hype::invalid_argument);
     }
-    hype::grid_cost_params tiny;
+    hype::grid_cost_config tiny;
     tiny.footprint = {0.3, 0.3, 0.0};  // less than 1.5 cells of 0.25 m
     hype::fast_grid_cost f2(tiny);
     EXPECT_THROW(f2.set_occupancy(s.occ.view()), hype::invalid_argument);
@@ -417,11 +417,11 @@ namespace {
 TEST(GridCost, DeviationCapBoundsTheDeviationTermOnBothPolicies) {
     grid_spec g;
     hype::occupancy_volume occ(g, 1);
-    hype::grid_cost_params p;
+    hype::grid_cost_config p;
     p.alpha = 0.0;
     p.beta = 1.0;
     p.footprint = {4.0, 2.0, 0.0};
-    hype::grid_cost_params capped = p;
+    hype::grid_cost_config capped = p;
     capped.deviation_cap = 3.0;
     const std::vector<hype::ego_state> ref{{}, {0.0, 0.0, 0.0, 0, 0, 0}};
     hype::exact_grid_cost e0(p), e1(capped);
@@ -449,7 +449,7 @@ TEST(GridCost, OffRoadTermIsTheWeightedShareOfCornersOutsideTheMask) {
     for (int r = 0; r < g.rows; ++r)
         for (int c = 0; c < g.cols; ++c)
             if (std::abs(g.row_center(r)) <= 2.0) mask[g.index(r, c)] = 1.0f;
-    hype::grid_cost_params p;
+    hype::grid_cost_config p;
     p.alpha = 0.0;
     p.beta = 0.0;
     p.off_road_weight = 8.0;

@@ -16,7 +16,7 @@ using hype::ego_state;
 using hype::kinematic_bicycle;
 
 kinematic_bicycle unlimited(double wheelbase = 2.7, double lr = 0.0) {
-    kinematic_bicycle::params p;
+    hype::kinematic_bicycle_config p;
     p.wheelbase = wheelbase;
     p.rear_to_reference = lr;
     p.max_jerk = 1e6;
@@ -45,7 +45,7 @@ TEST(KinematicBicycle, ConstantSteeringTracesTheCircleOfRadiusLOverTanDelta) {
     const auto m = unlimited(L);
     const double R = L / std::tan(delta);
     ego_state s{0.0, 0.0, 0.0, 7.0, 0.0, delta};
-    // Centre of the circle: to the left of the start, at (0, R).
+    // Center of the circle: to the left of the start, at (0, R).
     for (int i = 0; i < 300; ++i) {
         s = m.step(s, {0.0, delta}, 0.05);
         ASSERT_NEAR(std::hypot(s.x - 0.0, s.y - R), R, 1e-9) << "step " << i;
@@ -78,7 +78,7 @@ TEST(KinematicBicycle, ReferencePointAheadOfRearAxleMovesOnCircleOfKnownRadius) 
     const double beta = std::atan(lr * std::tan(delta) / L);
     const double R = 1.0 / m.curvature(delta);
     EXPECT_NEAR(R, L / (std::tan(delta) * std::cos(beta)), 1e-12);
-    // Centre is at distance R perpendicular to the velocity direction (heading + beta).
+    // Center is at distance R perpendicular to the velocity direction (heading + beta).
     ego_state s{0.0, 0.0, 0.0, 5.0, 0.0, delta};
     const double cx = -R * std::sin(beta), cy = R * std::cos(beta);
     for (int i = 0; i < 100; ++i) {
@@ -99,7 +99,7 @@ TEST(KinematicBicycle, StopsAtZeroSpeedInsideTheStep) {
 }
 
 TEST(KinematicBicycle, ClipsToActuationLimits) {
-    kinematic_bicycle::params p;  // defaults: accel [-6, 3], steer 0.6, jerk 6, steer rate 1.0
+    hype::kinematic_bicycle_config p;  // defaults: accel [-6, 3], steer 0.6, jerk 6, steer rate 1.0
     p.max_jerk = 1e6;
     p.max_steer_rate = 1e6;
     const kinematic_bicycle m(p);
@@ -112,7 +112,7 @@ TEST(KinematicBicycle, ClipsToActuationLimits) {
 }
 
 TEST(KinematicBicycle, JerkAndSteeringRateLimitEachStep) {
-    kinematic_bicycle::params p;
+    hype::kinematic_bicycle_config p;
     p.max_jerk = 5.0;        // 0.5 m/s^2 per 0.1 s
     p.max_steer_rate = 0.4;  // 0.04 rad per 0.1 s
     const kinematic_bicycle m(p);
@@ -129,7 +129,7 @@ TEST(KinematicBicycle, JerkAndSteeringRateLimitEachStep) {
 }
 
 TEST(KinematicBicycle, SpeedSaturatesAtMaximum) {
-    kinematic_bicycle::params p;
+    hype::kinematic_bicycle_config p;
     p.max_speed = 10.0;
     const kinematic_bicycle m(p);
     const ego_state s{0, 0, 0, 9.9, 2.0, 0};
@@ -139,7 +139,7 @@ TEST(KinematicBicycle, SpeedSaturatesAtMaximum) {
 }
 
 TEST(KinematicBicycle, InvalidParametersAreRejected) {
-    kinematic_bicycle::params p;
+    hype::kinematic_bicycle_config p;
     p.wheelbase = -1.0;
     EXPECT_THROW(kinematic_bicycle{p}, hype::invalid_argument);
     p = {};

@@ -34,7 +34,7 @@ TEST(Metrics, BoxIntersectionKnownCases) {
     EXPECT_FALSE(hype::boxes_intersect({0, 0, 0}, 4, 2, {4.1, 0, 0}, 4, 2));
     EXPECT_TRUE(hype::boxes_intersect({0, 0, 0}, 4, 2, {0, 1.99, 0}, 4, 2));
     EXPECT_FALSE(hype::boxes_intersect({0, 0, 0}, 4, 2, {0, 2.01, 0}, 4, 2));
-    // A box turned by 45 degrees reaches sqrt(2) from its centre along x.
+    // A box turned by 45 degrees reaches sqrt(2) from its center along x.
     EXPECT_TRUE(hype::boxes_intersect({0, 0, std::numbers::pi / 4}, 2, 2, {2.4, 0, 0}, 2, 2));
     EXPECT_FALSE(hype::boxes_intersect({0, 0, std::numbers::pi / 4}, 2, 2, {2.45, 0, 0}, 2, 2));
 }
@@ -135,7 +135,7 @@ TEST(CollisionClasses, ClassifyKnownGeometries) {
     EXPECT_EQ(hype::classify_collision(ego, 4, 2, 0.05, {3.9, 0, 0}, 4, 2, 10.0), collision_type::stopped_ego);
     // Then a stopped track.
     EXPECT_EQ(hype::classify_collision(ego, 4, 2, 5.0, {3.9, 0, 0}, 4, 2, 0.0), collision_type::stopped_track);
-    // An agent whose centre is behind (seen from the rear axle, 0.28 x 4 = 1.12 m behind the centre).
+    // An agent whose center is behind (seen from the rear axle, 0.28 x 4 = 1.12 m behind the center).
     EXPECT_EQ(hype::classify_collision(ego, 4, 2, 5.0, {-3.9, 0, 0}, 4, 2, 8.0), collision_type::active_rear);
     // Straight ahead: the front edge (x = 2, y in [-1, 1]) meets the box.
     EXPECT_EQ(hype::classify_collision(ego, 4, 2, 5.0, {3.9, 0, 0}, 4, 2, 3.0), collision_type::active_front);
@@ -221,7 +221,7 @@ TEST(CollisionClasses, EvaluateChargesOnlyAtFaultCollisionsThatTheRecordingHasNo
     {
         hype::scene sc = road();
         sc.agents.push_back(mover(1, 0.0, 0.0, 10.0));
-        hype::agent cutter = mover(2, -0.5, 3.5, 10.0);  // alongside, its centre 0.5 m behind the ego's
+        hype::agent cutter = mover(2, -0.5, 3.5, 10.0);  // alongside, its center 0.5 m behind the ego's
         for (auto& s : cutter.track) s.y = 3.5 - std::min(2.0, 0.1 * std::max(0, s.step - 10));
         sc.agents.push_back(cutter);
         const auto c = hype::make_case(sc, 0, 10);

@@ -170,7 +170,7 @@ TEST(OccupancyVolume, ClearZeroesExactlyWhatWasWrittenAndAssignCopiesIt) {
 }
 
 TEST(BoxScan, CoversTheCellCentresInsideTheBox) {
-    // A 2.1 m x 1.1 m box at the centre of cell (20, 20) of a 0.25 m grid, heading 0: the centres within
+    // A 2.1 m x 1.1 m box at the center of cell (20, 20) of a 0.25 m grid, heading 0: the centers within
     // 4.2 columns and 2.2 rows, i.e. 9 x 5 cells.
     const grid_spec g = small_grid();
     const hype::pose2 c{g.col_center(20), g.row_center(20), 0.0};

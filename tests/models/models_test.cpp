@@ -49,7 +49,7 @@ using hype::agent;
 using hype::agent_state;
 using hype::vec2;
 
-// Two parallel lanes along +x from x = -100 to 300 (3.5 m wide: lane 1 centred on y = 0, lane 2 on
+// Two parallel lanes along +x from x = -100 to 300 (3.5 m wide: lane 1 centered on y = 0, lane 2 on
 // y = 3.5, same direction), speed limit 15 m/s.
 hype::scene two_lane_road() {
     hype::scene sc;
@@ -160,7 +160,7 @@ TEST(LaneFollowing, FallsBackOffTheRouteAndOffTheMapAndRejectsBadInput) {
     bad.agents[0].track[10].speed = std::numeric_limits<double>::quiet_NaN();
     const auto cb = hype::make_case(bad, 0, 10);
     EXPECT_THROW((void)model.propose(cb, hype::route{}, 1), hype::invalid_argument);
-    hype::lane_following_params p;
+    hype::lane_following_config p;
     p.speed_fractions.clear();
     EXPECT_THROW(hype::lane_following_proposals{p}, hype::invalid_argument);
 }
@@ -186,8 +186,8 @@ vec2 centroid(const hype::occupancy_volume& o, std::size_t t) {
 }
 
 // The constant-velocity prediction without ego conditioning (the default conditions on the proposal).
-hype::constant_velocity_params plain_params() {
-    hype::constant_velocity_params p;
+hype::constant_velocity_config plain_config() {
+    hype::constant_velocity_config p;
     p.ego_conditioned = false;
     return p;
 }
@@ -197,7 +197,7 @@ TEST(ConstantVelocity, MovesTheBoxAtConstantSpeedAndConservesItsArea) {
     sc.agents.push_back(straight_agent(7, 0.0, 0.0, 0.0, 60));   // ego, standing
     sc.agents.push_back(straight_agent(8, 10.0, 3.5, 8.0, 60));  // agent in the left lane at 8 m/s
     const auto c = hype::make_case(sc, 0, 10);
-    hype::constant_velocity_occupancy model(plain_params());
+    hype::constant_velocity_occupancy model(plain_config());
     hype::occupancy_volume out(hype::grid_spec{}, 30);
     hype::proposal p;
     model.predict(context_for(c), p, nullptr, out);
@@ -232,10 +232,10 @@ TEST(ConstantVelocity, FollowsTheYawRate) {
     sc.agents.push_back(straight_agent(7, 0.0, 0.0, 0.0, 60));
     sc.agents.push_back(straight_agent(8, 10.0, -10.0, 8.0, 60, 0.3));  // turning left at 0.3 rad/s
     const auto c = hype::make_case(sc, 0, 10);
-    hype::constant_velocity_occupancy model(plain_params());
+    hype::constant_velocity_occupancy model(plain_config());
     hype::occupancy_volume out(hype::grid_spec{}, 30);
     model.predict(context_for(c), hype::proposal{}, nullptr, out);
-    // Expected centre after 3 s on the arc of radius v / w through the current pose.
+    // Expected center after 3 s on the arc of radius v / w through the current pose.
     const agent_state& s = *sc.agents[1].state_at(10);
     const double R = 8.0 / 0.3, th = s.heading + 0.3 * 3.0;
     const vec2 end_world{s.x + R * (std::sin(th) - std::sin(s.heading)), s.y - R * (std::cos(th) - std::cos(s.heading))};
@@ -250,10 +250,10 @@ TEST(ConstantVelocity, EgoConditionedAgentYieldsOnlyWhenTheProposalIsOnItsPathAh
     sc.agents.push_back(straight_agent(7, 20.0, 0.0, 10.0, 60));  // ego at x = 20 (at step 10: x = 30)
     sc.agents.push_back(straight_agent(8, 0.0, 0.0, 10.0, 60));   // agent behind it in the same lane, faster
     const auto c = hype::make_case(sc, 0, 10);
-    hype::constant_velocity_params cp;
+    hype::constant_velocity_config cp;
     cp.ego_conditioned = true;
     hype::constant_velocity_occupancy cond(cp);
-    hype::constant_velocity_occupancy plain(plain_params());
+    hype::constant_velocity_occupancy plain(plain_config());
     hype::occupancy_volume a(hype::grid_spec{}, 30), b(hype::grid_spec{}, 30), d(hype::grid_spec{}, 30);
     // Proposal 1: the ego drives slowly in the lane (5 m/s): the agent behind catches up and must slow.
     hype::proposal slow;
@@ -291,7 +291,7 @@ TEST(ConstantVelocity, RejectsMisuse) {
     hype::occupancy_context empty;
     EXPECT_THROW(model.encode(empty), hype::invalid_argument);
     EXPECT_THROW(model.decode(empty, hype::proposal{}, nullptr, out), hype::invalid_argument);
-    hype::constant_velocity_params p;
+    hype::constant_velocity_config p;
     p.sigma0_long = 0.0;
     EXPECT_THROW(hype::constant_velocity_occupancy{p}, hype::invalid_argument);
 }
@@ -310,7 +310,7 @@ TEST(OracleOccupancy, WritesEveryOtherAgentsLoggedBoxAndNothingElse) {
     model.predict(context_for(c), p, nullptr, out);
     const hype::grid_spec& g = out.grid();
     for (std::size_t t : {1u, 7u, 14u, 15u, 30u}) {
-        // The expected cells: those whose centres lie in some logged box at step 10 + t (brute force).
+        // The expected cells: those whose centers lie in some logged box at step 10 + t (brute force).
         std::vector<float> want(g.cells(), 0.0f);
         for (std::size_t i = 1; i < sc.agents.size(); ++i) {
             const hype::agent_state* s = sc.agents[i].state_at(10 + static_cast<int>(t));
@@ -330,7 +330,7 @@ TEST(OracleOccupancy, WritesEveryOtherAgentsLoggedBoxAndNothingElse) {
             differ += (got[k] != want[k]);
             ones += got[k] > 0.0f;
         }
-        EXPECT_LE(differ, 2u) << "step " << t;  // cell centres exactly on a box edge may go either way
+        EXPECT_LE(differ, 2u) << "step " << t;  // cell centers exactly on a box edge may go either way
         // The stopped car is there until step 24 (future step 14), gone from step 25 on.
         const std::size_t boxes = t <= 14 ? 3 : 2;
         EXPECT_NEAR(static_cast<double>(ones) * g.cell_area(), boxes * 4.5 * 1.8, 0.1 * boxes * 4.5 * 1.8) << "step " << t;

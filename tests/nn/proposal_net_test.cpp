@@ -335,7 +335,7 @@ TEST(NnProposalNet, AdapterOnARealSceneReturnsKProposalsFromTheOrigin) {
     const hype::planning_case pc = hype::make_case(sc, ego, steps.front());
     const hype::route rt = hype::logged_route(pc);
     for (const bool route : {true, false}) {
-        hype::proposal_net_model_params p;
+        hype::proposal_net_model_config p;
         p.max_agents = 8;
         p.max_lane_segments = 40;
         hype::proposal_net_model model(loaded(route), p);
@@ -379,7 +379,7 @@ TEST(NnProposalNet, AdapterOnARealSceneReturnsKProposalsFromTheOrigin) {
     // A model with the paper's configuration and random weights, two threads.
     hype::nn::proposal_net big;
     big.init_random(3);
-    hype::proposal_net_model_params p2;
+    hype::proposal_net_model_config p2;
     p2.threads = 2;
     hype::proposal_net_model model(std::move(big), p2);
     const auto props = model.propose(pc, rt, 3);
@@ -405,7 +405,7 @@ TEST(NnProposalNet, AdapterRejectsBadRequests) {
     // Without a route the waypoints run straight ahead; it still proposes.
     EXPECT_EQ(model.propose(pc, hype::route{}, 2).size(), 2u);
     EXPECT_THROW(hype::proposal_net_model(proposal_net(loaded(true).config())), hype::invalid_argument);
-    hype::proposal_net_model_params p;
+    hype::proposal_net_model_config p;
     p.max_agents = 0;
     EXPECT_THROW(hype::proposal_net_model(loaded(true), p), hype::invalid_argument);
 }

@@ -238,7 +238,7 @@ TEST(PlannerOptions, WithOracleOccupancyTheDefaultStopsForCrossingTrafficAndTheP
     // safe one): the search alone has to avoid the truck.
     hype::planner_config d, p = hype::planner_config::paper();
     d.proposals = p.proposals = 1;
-    const hype::lane_following_proposals keep(hype::keep_lane_keep_speed_params());
+    const hype::lane_following_proposals keep(hype::keep_lane_keep_speed_config());
     oracle_planner hype_default{d, keep};
     const auto r = hype_default.plan(c, rt);
     const auto m = hype::evaluate_open_loop(c, r.world_poses(c));
@@ -260,7 +260,7 @@ TEST(PlannerOptions, StopFallbackReplacesARefinementThatCostsMore) {
     cfg.stop_decels = {-4.0};
     cfg.cost.deviation_cap = 5.0;  // stopping deviates by 17 m from the proposal: without a cap it costs 29
     cfg.search.iterations = 1;     // a search that cannot find a way out: the refinement is the proposal
-    oracle_planner planner{cfg, hype::lane_following_proposals(hype::keep_lane_keep_speed_params())};
+    oracle_planner planner{cfg, hype::lane_following_proposals(hype::keep_lane_keep_speed_config())};
     const auto r = planner.plan(c, route_of(c));
     bool any = false;
     for (const auto& cand : r.candidates) {
@@ -293,7 +293,7 @@ TEST(PlannerOptions, FootprintMarginAndOffRoadTermReachTheCost) {
     EXPECT_LT(ra.candidates[0].refined.nominal_cost, 0.5);
     EXPECT_GT(rb.candidates[0].refined.nominal_cost, ra.candidates[0].refined.nominal_cost + 1.0);
     // The off-road term: an ego whose box starts half off the lane (y = 1.5: its left corners at 2.4 m,
-    // the lane ends at 1.75 m) pays half the weight at the first steps, where the proposal re-centres it.
+    // the lane ends at 1.75 m) pays half the weight at the first steps, where the proposal re-centers it.
     hype::scene edge = road(1);
     edge.agents.push_back(mover(1, 0.0, 1.5, 10.0));
     const auto ce = hype::make_case(edge, 0, 10);

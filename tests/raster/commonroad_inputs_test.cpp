@@ -128,8 +128,8 @@ TEST(RealScene, DrivableAreaIsTheUnionOfLanePolygons) {
     const double fraction = static_cast<double>(n) / static_cast<double>(g.cells());
     EXPECT_GT(fraction, 0.15);  // an urban intersection: a good part of the grid is road
     EXPECT_LT(fraction, 0.75);
-    // Brute force on a sample of cells: a cell is drivable iff its centre (in the world) lies in some
-    // lane polygon, except centres within 1e-6 m of a lane edge.
+    // Brute force on a sample of cells: a cell is drivable iff its center (in the world) lies in some
+    // lane polygon, except centers within 1e-6 m of a lane edge.
     int in = 0, out = 0;
     for (int r = 0; r < g.rows; r += 3)
         for (int c = 0; c < g.cols; c += 3) {
@@ -169,7 +169,7 @@ TEST(RealScene, DirectionsAreUnitVectorsAlongTheLanes) {
             ASSERT_NEAR(std::hypot(cs, sn), 1.0, 1e-6) << r << ", " << c;
             if (r % 2 || c % 2) continue;  // the geometric checks on a sample
             const vec2 w = f.to_world(vec2{g.col_center(c), g.row_center(r)});
-            // Per lane, the directions (in the ego frame) of its quads strictly containing the centre.
+            // Per lane, the directions (in the ego frame) of its quads strictly containing the center.
             std::vector<double> all_cos, single_cos;  // all such quads; lanes with exactly one such quad
             double heading_at_projection = 0.0;
             bool near = false;
@@ -193,7 +193,7 @@ TEST(RealScene, DirectionsAreUnitVectorsAlongTheLanes) {
                 }
             }
             if (near || all_cos.empty()) continue;
-            // The direction is that of a quad holding the centre.
+            // The direction is that of a quad holding the center.
             const bool from_a_quad = std::any_of(all_cos.begin(), all_cos.end(),
                                                  [&](double v) { return std::abs(v - cs) < 1e-5; });
             ASSERT_TRUE(from_a_quad) << r << ", " << c;
@@ -257,7 +257,7 @@ TEST(RealScene, ProposalChannelsHoldTheBoxesAtThePoses) {
         EXPECT_TRUE(std::equal(want.begin(), want.end(), ch.begin())) << step;
         EXPECT_LE(std::abs(static_cast<double>(n) * g.cell_area() - ego.length * ego.width),
                   2.0 * (ego.length + ego.width) * g.resolution);
-        // The box centre's cell is set, and the ego moves forward.
+        // The box center's cell is set, and the ego moves forward.
         const pose2& p = rc->proposal[static_cast<std::size_t>(step - 1)];
         EXPECT_EQ(ch[g.index(g.row_of(p.y), g.col_of(p.x))], 1.0f);
     }

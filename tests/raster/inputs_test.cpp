@@ -43,7 +43,7 @@ bool all_zero(const raster_tensor& t) {
     return true;
 }
 
-// 80 x 80 cells of 0.5 m centred on the ego: centre of row r at y = -19.75 + 0.5 r, of column c at
+// 80 x 80 cells of 0.5 m centered on the ego: center of row r at y = -19.75 + 0.5 r, of column c at
 // x = -19.75 + 0.5 c. Three past steps, four future steps, markings one cell wide.
 input_layout small_layout() {
     input_layout l;
@@ -178,8 +178,8 @@ hype::scene make_scene() {
     return sc;
 }
 
-// Cells of the 4 x 2 box centred at ego-frame (x, 0) heading 0 on the small grid, x an integer:
-// y in [-1, 1] holds centres -0.75 .. 0.75 (rows 38..41), x in [x - 2, x + 2] columns 2x + 36 .. 2x + 43.
+// Cells of the 4 x 2 box centered at ego-frame (x, 0) heading 0 on the small grid, x an integer:
+// y in [-1, 1] holds centers -0.75 .. 0.75 (rows 38..41), x in [x - 2, x + 2] columns 2x + 36 .. 2x + 43.
 cell_set ego_box_cells(int x) { return rect(38, 41, 36 + 2 * x, 43 + 2 * x); }
 
 TEST(PoseHistory, HandMadeSceneGivesTheHandComputedBoxes) {
@@ -222,7 +222,7 @@ TEST(PoseHistory, BadInput) {
 
 // ------------------------------------------------------------------------------------------------
 // A hand-made map around the same ego frame (origin (100, 210), x along world +y, y along world -x).
-//   A: northbound, x in [98.2, 101.8] (ego y in [-1.8, 1.8]): centres rows 36..43, direction (1, 0).
+//   A: northbound, x in [98.2, 101.8] (ego y in [-1.8, 1.8]): centers rows 36..43, direction (1, 0).
 //   B: southbound, x in [94.6, 98.2] (ego y in [1.8, 5.4]): rows 44..50, direction (-1, 0). A and B are
 //      each other's left neighbour (opposite direction), so the bound x = 98.2 is no road edge.
 //   C: westbound, world y in [204.9, 208.4] (ego x in [-5.1, -1.6]): columns 30..36, direction (0, 1).
@@ -279,8 +279,8 @@ TEST(StaticWorld, HandMadeMapGivesTheHandComputedChannels) {
             ASSERT_NEAR(cs, want_c, eps) << r << ", " << c;
             ASSERT_NEAR(sn, want_s, eps) << r << ", " << c;
         }
-    // Markings: the road edges only. A's right edge at ego y = -1.8 (row 36, centre -1.75), B's right
-    // edge at y = 5.4 (row 50, centre 5.25), C's edges at x = -5.1 (column 29) and x = -1.6 (column 36).
+    // Markings: the road edges only. A's right edge at ego y = -1.8 (row 36, center -1.75), B's right
+    // edge at y = 5.4 (row 50, center 5.25), C's edges at x = -5.1 (column 29) and x = -1.6 (column 36).
     cell_set marks = rect(36, 36, 0, 79);
     for (const auto& cell : rect(50, 50, 0, 79)) marks.insert(cell);
     for (const auto& cell : rect(0, 79, 29, 29)) marks.insert(cell);
@@ -288,7 +288,7 @@ TEST(StaticWorld, HandMadeMapGivesTheHandComputedChannels) {
     EXPECT_EQ(cells_of(x, l.marking_channel()), marks);
     for (int k = 0; k < l.static_offset(); ++k) EXPECT_TRUE(cells_of(x, k).empty());
 
-    // A painted centre line is drawn too (ego y = 1.8: row 43, centre 1.75).
+    // A painted center line is drawn too (ego y = 1.8: row 43, center 1.75).
     hype::build_static_world(make_map(true), f, l, x);
     for (const auto& cell : rect(43, 43, 0, 79)) marks.insert(cell);
     EXPECT_EQ(cells_of(x, l.marking_channel()), marks);

@@ -24,7 +24,7 @@ using hype::pose2;
 using hype::raster_op;
 using hype::vec2;
 
-// A 10 x 10 grid of 1 m cells with its lower-left corner at the origin: cell (r, c) has its centre at
+// A 10 x 10 grid of 1 m cells with its lower-left corner at the origin: cell (r, c) has its center at
 // (c + 0.5, r + 0.5), which keeps hand-computed rasters readable.
 grid_spec unit_grid() {
     grid_spec g;
@@ -136,7 +136,7 @@ void expect_matches_brute_force(const grid_spec& g, const std::vector<vec2>& pol
 TEST(Polygon, UnitAlignedSquareCoversTheCellsWhoseCentresItContains) {
     const grid_spec g = unit_grid();
     std::vector<float> img(g.cells(), 0.0f);
-    // x in [2, 5], y in [3, 7]: centres x = 2.5, 3.5, 4.5 (cols 2..4) and y = 3.5 .. 6.5 (rows 3..6).
+    // x in [2, 5], y in [3, 7]: centers x = 2.5, 3.5, 4.5 (cols 2..4) and y = 3.5 .. 6.5 (rows 3..6).
     const std::vector<vec2> sq{{2, 3}, {5, 3}, {5, 7}, {2, 7}};
     EXPECT_EQ(hype::fill_polygon(g, sq, img, 1.0f), 12u);
     cell_set want;
@@ -147,7 +147,7 @@ TEST(Polygon, UnitAlignedSquareCoversTheCellsWhoseCentresItContains) {
 
 TEST(Polygon, CentresOnEdgesFollowTheHalfOpenRule) {
     const grid_spec g = unit_grid();
-    // Edges through cell centres: x = 2.5 and 5.5, y = 3.5 and 6.5. Left and lower edges are in, right
+    // Edges through cell centers: x = 2.5 and 5.5, y = 3.5 and 6.5. Left and lower edges are in, right
     // and upper edges are out: cols 2..4, rows 3..5.
     const std::vector<vec2> sq{{2.5, 3.5}, {5.5, 3.5}, {5.5, 6.5}, {2.5, 6.5}};
     cell_set want;
@@ -161,7 +161,7 @@ TEST(Polygon, CentresOnEdgesFollowTheHalfOpenRule) {
 
 TEST(Polygon, PolygonsSharingAnEdgeThroughCentresTileWithoutOverlapOrGap) {
     const grid_spec g = unit_grid();
-    // Two quads sharing the slanted edge (4.5, 1.5)-(5.5, 8.5), which passes through centres.
+    // Two quads sharing the slanted edge (4.5, 1.5)-(5.5, 8.5), which passes through centers.
     const std::vector<vec2> left{{1.5, 1.5}, {4.5, 1.5}, {5.5, 8.5}, {1.5, 8.5}};
     const std::vector<vec2> right{{4.5, 1.5}, {8.5, 1.5}, {8.5, 8.5}, {5.5, 8.5}};
     const std::vector<vec2> whole{{1.5, 1.5}, {8.5, 1.5}, {8.5, 8.5}, {1.5, 8.5}};
@@ -188,7 +188,7 @@ TEST(Polygon, RotatedSquareMatchesTheDiamond) {
     grid_spec g = unit_grid();
     g.x_min = -5.0;
     g.y_min = -5.0;
-    // |x| + |y| <= 2.5 around the origin: centres with |x| + |y| in {1, 2}.
+    // |x| + |y| <= 2.5 around the origin: centers with |x| + |y| in {1, 2}.
     const std::vector<vec2> diamond{{2.5, 0}, {0, 2.5}, {-2.5, 0}, {0, -2.5}};
     const std::vector<std::string> want{
         "..........", "..........", "..........", "....##....", "...####...",
@@ -239,7 +239,7 @@ TEST(Polygon, ConcaveLShapeRotated) {
     EXPECT_EQ(a.size(), 16u);  // 4 x 2 + 2 x 4 blocks of area 1
     cell_set a_rot;
     for (const auto& [r, c] : a) {
-        // centre (x, y) -> (-y, x); x = c - 4.5, y = r - 4.5
+        // center (x, y) -> (-y, x); x = c - 4.5, y = r - 4.5
         const double x = c - 4.5, y = r - 4.5;
         a_rot.insert({g.row_of(x), g.col_of(-y)});
     }
@@ -340,7 +340,7 @@ TEST(Polygon, RandomSelfIntersectingPolygonsFollowEvenOdd) {
 }
 
 TEST(Polygon, VerticesOnCellCentresMatchBruteForce) {
-    // Vertices snapped to the centre lattice: many centres lie on edges and vertices, the rest must agree.
+    // Vertices snapped to the center lattice: many centers lie on edges and vertices, the rest must agree.
     const grid_spec g = odd_grid();
     std::mt19937 rng(99);
     std::uniform_int_distribution<int> rr(-5, g.rows + 5), cc(-5, g.cols + 5);
@@ -417,7 +417,7 @@ TEST(Box, OffGridBoxesAndBadInput) {
 TEST(Polyline, HandComputedThickLine) {
     const grid_spec g = unit_grid();
     std::vector<float> img(g.cells(), 0.0f);
-    // A horizontal line y = 5 from x = 2 to x = 7, width 2 (radius 1), round caps: centres within 1.
+    // A horizontal line y = 5 from x = 2 to x = 7, width 2 (radius 1), round caps: centers within 1.
     // Rows 4 and 5 (y = 4.5, 5.5): x in [2 - sqrt(0.75), 7 + sqrt(0.75)] = [1.13, 7.87]: cols 1..7.
     const std::vector<vec2> line{{2, 5}, {7, 5}};
     EXPECT_EQ(hype::draw_polyline(g, line, 2.0, img, 1.0f), 14u);
@@ -429,7 +429,7 @@ TEST(Polyline, HandComputedThickLine) {
 
 TEST(Polyline, RoundJoinCoversTheCorner) {
     const grid_spec g = unit_grid();
-    // An L-shaped polyline with a right-angle corner at (5, 5), radius 1.6. The centres (5.5, 5.5),
+    // An L-shaped polyline with a right-angle corner at (5, 5), radius 1.6. The centers (5.5, 5.5),
     // (6.5, 5.5) and (5.5, 6.5) lie beyond the ends of both segments, within 0.71 and 1.58 of the
     // vertex: only the round join covers them. (6.5, 6.5) is 2.12 from the vertex: out.
     const std::vector<vec2> l{{1, 5}, {5, 5}, {5, 1}};
@@ -496,7 +496,7 @@ TEST(Polyline, BadInput) {
     EXPECT_THROW(hype::draw_polyline(g, std::vector<vec2>{{1, 1}, {nan, 2}}, 1.0, img, 1.0f), hype::invalid_argument);
     EXPECT_THROW(hype::draw_polyline(g, std::vector<vec2>{{1, 1}, {2, 2}}, -1.0, img, 1.0f), hype::invalid_argument);
     EXPECT_THROW(hype::draw_polyline(g, std::vector<vec2>{{1, 1}, {2, 2}}, nan, img, 1.0f), hype::invalid_argument);
-    // One point: a disk of radius 1 at (4.5, 4.5) covers the 5 centres within distance 1.
+    // One point: a disk of radius 1 at (4.5, 4.5) covers the 5 centers within distance 1.
     EXPECT_EQ(hype::draw_polyline(g, std::vector<vec2>{{4.5, 4.5}}, 2.0 + 1e-9, img, 1.0f, raster_op::add), 5u);
 }
 
@@ -542,7 +542,7 @@ TEST(Lane, CellsEqualThePolygonsAndSegmentsTheQuads) {
         for (const auto& [cell, s] : seg) got.insert(cell);
         ASSERT_EQ(got, want) << "trial " << trial;
         cells += got.size();
-        // Where a centre is strictly inside exactly one quad, that quad is reported.
+        // Where a center is strictly inside exactly one quad, that quad is reported.
         for (const auto& [cell, s] : seg) {
             const vec2 p{g.col_center(cell.second), g.row_center(cell.first)};
             int inside = 0;
@@ -568,7 +568,7 @@ TEST(Lane, CellsEqualThePolygonsAndSegmentsTheQuads) {
 TEST(Lane, StraightTwoQuadLaneHandComputed) {
     const grid_spec g = unit_grid();
     // Bounds y = 6 (left) and y = 2 (right), x from 0 to 10 with a rung at x = 5: rows 2..5; columns
-    // 0..4 (centres 0.5 .. 4.5) in quad 0, columns 5..9 in quad 1.
+    // 0..4 (centers 0.5 .. 4.5) in quad 0, columns 5..9 in quad 1.
     const std::vector<vec2> left{{0, 6}, {5, 6}, {10, 6}}, right{{0, 2}, {5, 2}, {10, 2}};
     std::vector<std::tuple<int, int, int, std::size_t>> spans;
     hype::for_each_lane_span(g, left, right, [&](int r, int c0, int c1, std::size_t s) { spans.emplace_back(r, c0, c1, s); });

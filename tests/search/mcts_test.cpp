@@ -61,7 +61,7 @@ TYPED_TEST(MctsBothPolicies, RefinementAvoidsABlobOnTheProposal) {
     double proposal_occ = 0.0;
     for (std::size_t t = 1; t <= s.cfg.horizon; ++t)
         proposal_occ = std::max(proposal_occ, cost.footprint_terms(s.proposal[t].pose(), t).occupancy);
-    const double alpha = cost.params().alpha;
+    const double alpha = cost.config().alpha;
     EXPECT_GT(proposal_occ, 0.5 * alpha);
     EXPECT_GT(r.nominal_cost, proposal_occ);
 
@@ -82,7 +82,7 @@ TYPED_TEST(MctsBothPolicies, RefinementAvoidsABlobOnTheProposal) {
     }
     EXPECT_DOUBLE_EQ(c, r.cost);
     // The controls respect the actuation limits.
-    const auto& p = s.bicycle.parameters();
+    const auto& p = s.bicycle.config();
     for (std::size_t t = 0; t < r.controls.size(); ++t) {
         EXPECT_LE(std::abs(r.controls[t].steer), p.max_steer + 1e-12);
         const double prev_a = t == 0 ? s.start.accel : r.controls[t - 1].accel;

@@ -8,7 +8,7 @@
 namespace hype_test {
 
 /// `lanes` parallel lanes along +x from x = -100 to 300 m (points every 25 m), 3.5 m wide, lane k
-/// centred on y = 3.5 k, all driven in the same direction, neighbours of each other; speed limit `limit`.
+/// centered on y = 3.5 k, all driven in the same direction, neighbours of each other; speed limit `limit`.
 inline hype::scene straight_road(int lanes = 2, double limit = 15.0) {
     hype::scene sc;
     sc.id = "straight-road";

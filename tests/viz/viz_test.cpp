@@ -122,7 +122,7 @@ TEST(RasterCanvas, FillsStrokesAndBlendsAtThePixelsTheGeometryCovers) {
         return std::vector<int>{p[o], p[o + 1], p[o + 2]};
     };
     EXPECT_EQ(px(0, 0), (std::vector<int>{255, 255, 255}));
-    // An opaque red box of 4 x 2 m centred at (5, 5), no stroke: pixels (8..11, 8..11) are red.
+    // An opaque red box of 4 x 2 m centered at (5, 5), no stroke: pixels (8..11, 8..11) are red.
     c.box({5.0, 5.0, 0.0}, 4.0, 2.0, {"#ff0000", "none", 0.0, 1.0, ""});
     EXPECT_EQ(px(10, 10), (std::vector<int>{255, 0, 0}));
     EXPECT_EQ(px(6, 10), (std::vector<int>{255, 0, 0}));   // x = 3.25: inside [3, 7]
@@ -151,7 +151,7 @@ TEST(RasterCanvas, FillsStrokesAndBlendsAtThePixelsTheGeometryCovers) {
     EXPECT_EQ(png[1], 'P');
     EXPECT_EQ(be32(png, 16), 40u);
     EXPECT_EQ(be32(png, 20), 20u);
-    // Bad colours are ignored (no fill), bad sizes refused.
+    // Bad colors are ignored (no fill), bad sizes refused.
     c.box({15.0, 5.0, 0.0}, 2.0, 2.0, {"red", "none", 0.0, 1.0, ""});
     EXPECT_EQ(px(30, 10), (std::vector<int>{255, 255, 255}));
     hype::aabb huge;

@@ -17,7 +17,7 @@
 
 namespace hype {
 
-/// A point or vector in the plane, metres.
+/// A point or vector in the plane, meters.
 using vec2 = Eigen::Vector2d;
 
 /// 2-D cross product (z component).

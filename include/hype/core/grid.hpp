@@ -4,9 +4,9 @@
 ///
 /// Geometry: the grid lives in the ego frame (ego at the origin, heading +x). Cell (row r, col c)
 /// covers x in [x_min + c*res, x_min + (c+1)*res) and y in [y_min + r*res, y_min + (r+1)*res);
-/// its centre is at (x_min + (c + 0.5) res, y_min + (r + 0.5) res). Rows therefore grow with +y
+/// its center is at (x_min + (c + 0.5) res, y_min + (r + 0.5) res). Rows therefore grow with +y
 /// (to the ego's left) and columns with +x (ahead). Grids are stored row-major: index r*cols + c.
-/// The paper's default is 400 x 400 cells of 0.25 m with the ego at the centre.
+/// The paper's default is 400 x 400 cells of 0.25 m with the ego at the center.
 
 #include <cmath>
 #include <cstddef>
@@ -39,9 +39,9 @@ struct grid_spec {
     [[nodiscard]] double x_max() const noexcept { return x_min + cols * resolution; }
     [[nodiscard]] double y_max() const noexcept { return y_min + rows * resolution; }
     [[nodiscard]] double cell_area() const noexcept { return resolution * resolution; }
-    /// x of the centre of column c (c may lie outside the grid).
+    /// x of the center of column c (c may lie outside the grid).
     [[nodiscard]] double col_center(int c) const noexcept { return x_min + (c + 0.5) * resolution; }
-    /// y of the centre of row r (r may lie outside the grid).
+    /// y of the center of row r (r may lie outside the grid).
     [[nodiscard]] double row_center(int r) const noexcept { return y_min + (r + 0.5) * resolution; }
     /// Column containing x (may be outside [0, cols)).
     [[nodiscard]] int col_of(double x) const noexcept {

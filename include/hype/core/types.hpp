@@ -3,7 +3,7 @@
 /// Vocabulary types shared by every module: planar poses, the ego state of the kinematic
 /// bicycle, controls and time-indexed trajectories.
 ///
-/// Conventions: SI units (metres, seconds, radians); angles counter-clockwise from +x; the
+/// Conventions: SI units (meters, seconds, radians); angles counter-clockwise from +x; the
 /// heading of a state is the heading of the vehicle body.
 
 #include <cmath>
@@ -53,7 +53,7 @@ struct control {
 /// State of the ego vehicle: reference-point pose, speed, and the controls currently applied
 /// (acceleration and steering are state so that jerk and steering-rate limits can be enforced).
 struct ego_state {
-    double x = 0.0;        ///< m, reference point (see kinematic_bicycle::params::rear_to_reference)
+    double x = 0.0;        ///< m, reference point (see kinematic_bicycle_config::rear_to_reference)
     double y = 0.0;        ///< m
     double heading = 0.0;  ///< rad, body heading
     double speed = 0.0;    ///< m/s, along the direction of motion, never negative

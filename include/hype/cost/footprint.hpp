@@ -1,7 +1,7 @@
 #pragma once
 /// \file
 /// The ego-shaped kernel W_ego: the vehicle's oriented box, and precomputed tables of the grid cells
-/// whose centres it covers (the exact scan conversion is hype::for_each_box_row, grid/box_scan.hpp).
+/// whose centers it covers (the exact scan conversion is hype::for_each_box_row, grid/box_scan.hpp).
 
 #include <algorithm>
 #include <cmath>
@@ -19,13 +19,13 @@
 
 namespace hype {
 
-/// The vehicle's box. Its centre lies `center_offset` metres ahead of the state's reference point along
+/// The vehicle's box. Its center lies `center_offset` meters ahead of the state's reference point along
 /// the heading (e.g. half the wheelbase plus the rear overhang difference when the state is the rear
-/// axle; 0 when states already describe the box centre).
+/// axle; 0 when states already describe the box center).
 struct vehicle_footprint {
     double length = default_ego_length;  ///< m, along the heading
     double width = default_ego_width;    ///< m
-    double center_offset = 0.0;  ///< m, box centre ahead of the reference point
+    double center_offset = 0.0;  ///< m, box center ahead of the reference point
 
     void validate() const {
         detail::require_positive(length, "vehicle_footprint.length");
@@ -33,7 +33,7 @@ struct vehicle_footprint {
         detail::require_finite(center_offset, "vehicle_footprint.center_offset");
     }
 
-    /// Pose of the box centre for a reference pose.
+    /// Pose of the box center for a reference pose.
     [[nodiscard]] pose2 center(const pose2& reference) const noexcept {
         if (center_offset == 0.0) return reference;
         return {reference.x + center_offset * std::cos(reference.heading),
@@ -44,12 +44,12 @@ struct vehicle_footprint {
 
 /// Precomputed footprint patterns: the cell set of the box for quantized poses.
 ///
-/// The box centre is quantized to 1/`subcells` of a cell in x and y and the heading to one of
+/// The box center is quantized to 1/`subcells` of a cell in x and y and the heading to one of
 /// `heading_bins` bins; for each combination the table stores the row spans of the covered cells
-/// relative to the cell containing the centre (the anchor), and the moments of those cells about the
-/// quantized centre (count, first and second moments), which give quadratic terms in closed form.
+/// relative to the cell containing the center (the anchor), and the moments of those cells about the
+/// quantized center (count, first and second moments), which give quadratic terms in closed form.
 /// `heading_bins` and `subcells` must be powers of two. Defaults: 256 heading bins (1.4 degrees) and 4 x 4 sub-cell offsets (a quarter cell), i.e. the
-/// pattern's centre is within res / 8 of the true one in x and y and its heading within 0.7 degrees.
+/// pattern's center is within res / 8 of the true one in x and y and its heading within 0.7 degrees.
 class footprint_table {
 public:
     struct span {
@@ -60,12 +60,12 @@ public:
         std::uint32_t first = 0;  ///< index of the first span
         std::uint32_t count = 0;  ///< number of spans
         double n = 0.0;           ///< number of cells
-        double sx = 0.0, sy = 0.0;  ///< sum of (cell centre - quantized centre), m
-        double s2 = 0.0;            ///< sum of |cell centre - quantized centre|^2, m^2
+        double sx = 0.0, sy = 0.0;  ///< sum of (cell center - quantized center), m
+        double s2 = 0.0;            ///< sum of |cell center - quantized center|^2, m^2
         int dr_min = 0, dr_max = -1;  ///< rows covered, relative to the anchor (inclusive)
         int dc_min = 0, dc_max = -1;  ///< columns covered, relative to the anchor (inclusive)
     };
-    /// A pose resolved against the table: the anchor cell, the pattern and the quantized centre (m).
+    /// A pose resolved against the table: the anchor cell, the pattern and the quantized center (m).
     struct lookup {
         int row, col;
         const pattern* pat;
@@ -137,7 +137,7 @@ public:
     [[nodiscard]] int subcells() const noexcept { return sub_; }
     [[nodiscard]] const span* spans() const noexcept { return spans_.data(); }
 
-    /// Resolves the box centre `c` on grid `g` (whose resolution must equal the table's). Throws
+    /// Resolves the box center `c` on grid `g` (whose resolution must equal the table's). Throws
     /// hype::invalid_argument for NaN or poses farther than max_footprint_distance.
     [[nodiscard]] lookup find(const grid_spec& g, const pose2& c) const {
         const double fx = (c.x - g.x_min) * inv_res_, fy = (c.y - g.y_min) * inv_res_;

@@ -7,15 +7,15 @@
 /// with the ego-shaped kernel W_ego placed at the ego's pose and heading at step t.
 ///
 /// Definitions used here (all policies compute the same quantity):
-///  - W_ego has weight 1/N on each of the N cells whose centres lie inside the ego's oriented box
+///  - W_ego has weight 1/N on each of the N cells whose centers lie inside the ego's oriented box
 ///    (hype::for_each_box_row) and 0 elsewhere: it sums to 1, so the occupancy term is the mean
 ///    occupancy under the vehicle, independent of the grid resolution and of where the box sits within
 ///    a cell (a fixed weight res^2 / area would make a uniform field's cost jitter by several percent
 ///    as the cell count changes with the sub-cell position). Cells off the grid count in N.
 ///  - O^t is the occupancy probability at future step t (t = 1..T) from an occupancy_view.
-///  - D^t(x, y) = (x - p_t.x)^2 + (y - p_t.y)^2, in m^2, where p_t is the box centre of the guiding
+///  - D^t(x, y) = (x - p_t.x)^2 + (y - p_t.y)^2, in m^2, where p_t is the box center of the guiding
 ///    proposal at step t (the "deviation map"). Its kernel sum is the squared distance between the
-///    ego's and the proposal's box centres plus the box's own second moment (length^2 + width^2) / 12,
+///    ego's and the proposal's box centers plus the box's own second moment (length^2 + width^2) / 12,
 ///    which is therefore the minimum of the deviation term, reached when following the proposal.
 ///  - Off-grid rule: a cell outside the grid has occupancy `outside_occupancy` (default 0: the grid
 ///    has no prediction there); D is analytic and defined everywhere. No policy reads outside the grid.
@@ -58,7 +58,7 @@
 namespace hype {
 
 /// Weights and geometry of the HYPE grid cost.
-struct grid_cost_params {
+struct grid_cost_config {
     double alpha = 100.0;          ///< weight of the occupancy term (mean occupancy under the ego)
     double beta = 0.1;             ///< weight of the deviation term, 1/m^2
     vehicle_footprint footprint{};  ///< the ego's box
@@ -72,14 +72,14 @@ struct grid_cost_params {
     double off_road_weight = 0.0;
 
     void validate() const {
-        detail::require_non_negative(alpha, "grid_cost_params.alpha");
-        detail::require_non_negative(beta, "grid_cost_params.beta");
+        detail::require_non_negative(alpha, "grid_cost_config.alpha");
+        detail::require_non_negative(beta, "grid_cost_config.beta");
         footprint.validate();
         detail::require(outside_occupancy >= 0.0f && outside_occupancy <= 1.0f,
-                        "grid_cost_params.outside_occupancy must be in [0, 1]");
+                        "grid_cost_config.outside_occupancy must be in [0, 1]");
         detail::require(!std::isnan(deviation_cap) && deviation_cap >= 0.0,
-                        "grid_cost_params.deviation_cap must be >= 0 (infinity: no cap)");
-        detail::require_non_negative(off_road_weight, "grid_cost_params.off_road_weight");
+                        "grid_cost_config.deviation_cap must be >= 0 (infinity: no cap)");
+        detail::require_non_negative(off_road_weight, "grid_cost_config.off_road_weight");
     }
 };
 
@@ -94,21 +94,21 @@ struct cost_terms {
 
 namespace detail {
 
-/// State shared by the grid cost policies: the occupancy volume, the reference (proposal) centres and
+/// State shared by the grid cost policies: the occupancy volume, the reference (proposal) centers and
 /// the parameters.
 class grid_cost_base {
 public:
-    explicit grid_cost_base(const grid_cost_params& p) : p_(p) {
+    explicit grid_cost_base(const grid_cost_config& p) : p_(p) {
         p_.validate();
         second_moment_ =
             (p_.footprint.length * p_.footprint.length + p_.footprint.width * p_.footprint.width) / 12.0;
     }
 
-    [[nodiscard]] const grid_cost_params& params() const noexcept { return p_; }
+    [[nodiscard]] const grid_cost_config& config() const noexcept { return p_; }
     [[nodiscard]] const occupancy_view& occupancy() const noexcept { return occ_; }
 
     /// Replaces the parameters (validated), keeping the buffers. Bind the occupancy again afterwards.
-    void set_params(const grid_cost_params& p) {
+    void set_config(const grid_cost_config& p) {
         p.validate();
         p_ = p;
         second_moment_ =
@@ -123,8 +123,8 @@ public:
     [[nodiscard]] double minimum_deviation_term() const noexcept { return p_.beta * second_moment_; }
 
     /// The guiding proposal: `reference[t]` is its state at step t (reference[0] = now), so a horizon of
-    /// T steps needs T + 1 states. Only positions and headings are used (box centres are derived with
-    /// the footprint's centre offset). Reuses the buffer's capacity.
+    /// T steps needs T + 1 states. Only positions and headings are used (box centers are derived with
+    /// the footprint's center offset). Reuses the buffer's capacity.
     /// Any contiguous range of planar states (a std::vector, a std::span, an array).
     template <std::ranges::contiguous_range R>
         requires PlanarState<std::ranges::range_value_t<R>>
@@ -145,7 +145,7 @@ protected:
     void set_occupancy_base(const occupancy_view& occ) {
         occ.grid().validate();
         detail::require(occ.data() != nullptr || occ.steps() == 0, "grid cost: occupancy data is null");
-        // A box at least 1.5 cells wide always covers a cell centre, whatever its pose.
+        // A box at least 1.5 cells wide always covers a cell center, whatever its pose.
         detail::require(std::min(p_.footprint.length, p_.footprint.width) >= 1.5 * occ.grid().resolution,
                         "grid cost: the footprint must be at least 1.5 cells long and wide");
         occ_ = occ;
@@ -155,10 +155,10 @@ protected:
 
     // off_road_weight x the share of the box corners on non-drivable cells of the mask (corners off the
     // grid count as drivable: the grid has no map there); 0 without a mask.
-    [[nodiscard]] double off_road_term(const pose2& centre) const noexcept {
+    [[nodiscard]] double off_road_term(const pose2& center) const noexcept {
         if (drivable_.empty() || p_.off_road_weight == 0.0) return 0.0;
         const grid_spec& g = drivable_grid_;
-        const auto corners = box_corners(centre, p_.footprint.length, p_.footprint.width);
+        const auto corners = box_corners(center, p_.footprint.length, p_.footprint.width);
         int off = 0;
         for (const vec2& q : corners) {
             if (!g.contains_point(q.x(), q.y())) continue;
@@ -178,7 +178,7 @@ protected:
     struct point {
         double x, y;
     };
-    grid_cost_params p_;
+    grid_cost_config p_;
     occupancy_view occ_{};
     std::vector<point> ref_;
     double second_moment_ = 0.0;
@@ -205,7 +205,7 @@ public:
 /// Exact reference policy: sums alpha O + beta D over every cell under the footprint.
 class exact_grid_cost : public detail::grid_cost_base {
 public:
-    explicit exact_grid_cost(const grid_cost_params& p = {}) : grid_cost_base(p) {}
+    explicit exact_grid_cost(const grid_cost_config& p = {}) : grid_cost_base(p) {}
 
     /// Binds an occupancy volume (not copied: it must outlive the uses of this object).
     void set_occupancy(const occupancy_view& occ) { set_occupancy_base(occ); }
@@ -274,10 +274,10 @@ public:
 ///  - Tiles of 8 x 8 cells remember (lazily, per step) whether they hold any occupancy; a footprint inside the grid whose bounding box touches only empty tiles
 ///    skips the row sums (exactly: its occupancy term is 0). Most of a road scene is empty, so most
 ///    evaluations take this path.
-///  - The deviation sum follows from the pattern's moments about its centre: with the pattern's cells
-///    moved rigidly to the true box centre b, sum |c - p|^2 = s2 + 2 (b - p) . (sx, sy) + n |b - p|^2,
+///  - The deviation sum follows from the pattern's moments about its center: with the pattern's cells
+///    moved rigidly to the true box center b, sum |c - p|^2 = s2 + 2 (b - p) . (sx, sy) + n |b - p|^2,
 ///    which is continuous in the pose (no jumps at quantization boundaries).
-/// The only approximation is the pose quantization (centre within res / 8, heading within 0.7 degrees
+/// The only approximation is the pose quantization (center within res / 8, heading within 0.7 degrees
 /// by default), which can move cells on the footprint's boundary in or out.
 class fast_grid_cost : public detail::grid_cost_base {
 public:
@@ -286,7 +286,7 @@ public:
     static constexpr int tile = 8;  ///< side of the occupancy-emptiness tiles, cells
     static constexpr int log2_tile = 3;
 
-    explicit fast_grid_cost(const grid_cost_params& p = {}, int heading_bins = 256, int subcells = 4)
+    explicit fast_grid_cost(const grid_cost_config& p = {}, int heading_bins = 256, int subcells = 4)
         : grid_cost_base(p), heading_bins_(heading_bins), subcells_(subcells) {
         detail::require(heading_bins >= 4 && heading_bins <= 4096 && (heading_bins & (heading_bins - 1)) == 0,
                         "fast_grid_cost: heading_bins must be a power of two in [4, 4096]");
@@ -309,9 +309,9 @@ public:
 
     /// Replaces the parameters, keeping the buffers; a new footprint drops the table (rebuilt by the next
     /// set_occupancy unless use_table provides one).
-    void set_params(const grid_cost_params& p) {
+    void set_config(const grid_cost_config& p) {
         const bool same_box = p.footprint.length == p_.footprint.length && p.footprint.width == p_.footprint.width;
-        grid_cost_base::set_params(p);
+        grid_cost_base::set_config(p);
         if (!same_box) table_.reset();
     }
 
@@ -343,18 +343,18 @@ public:
     [[nodiscard]] cost_terms footprint_terms(const pose2& pose, std::size_t t) const {
         check_step(t);
         const grid_spec& g = occ_.grid();
-        const pose2 centre = p_.footprint.center(pose);
-        const footprint_table::lookup lk = table_->find(g, centre);
+        const pose2 center = p_.footprint.center(pose);
+        const footprint_table::lookup lk = table_->find(g, center);
         const footprint_table::pattern& pat = *lk.pat;
         const point ref = ref_[t];
         const double outside = p_.outside_occupancy;
-        // The centre's pattern, moved rigidly from the quantized centre to the true one: continuous in the pose.
-        const double dx = centre.x - ref.x, dy = centre.y - ref.y;
+        // The center's pattern, moved rigidly from the quantized center to the true one: continuous in the pose.
+        const double dx = center.x - ref.x, dy = center.y - ref.y;
         const double dev_sum = pat.s2 + 2.0 * (dx * pat.sx + dy * pat.sy) + pat.n * (dx * dx + dy * dy);
         const double w = 1.0 / std::max(pat.n, 1.0);
         // Fast path: a footprint that lies inside the grid over tiles without any occupancy has no occupancy term.
         if (inside_and_empty(t, lk.row + pat.dr_min, lk.row + pat.dr_max, lk.col + pat.dc_min, lk.col + pat.dc_max))
-            return {0.0, capped(p_.beta * w * dev_sum), off_road_term(centre)};
+            return {0.0, capped(p_.beta * w * dev_sum), off_road_term(center)};
         // Locals, so that the compiler need not reload members after the cache writes below.
         const int rows = g.rows, cols = g.cols;
         const std::size_t bpr = static_cast<std::size_t>(blocks_per_row_);
@@ -398,7 +398,7 @@ public:
             }
         }
         const double occ_total = static_cast<double>(occ_sum) + off_grid * outside;
-        return {p_.alpha * w * occ_total, capped(p_.beta * w * dev_sum), off_road_term(centre)};
+        return {p_.alpha * w * occ_total, capped(p_.beta * w * dev_sum), off_road_term(center)};
     }
 
     [[nodiscard]] double footprint_cost(const pose2& pose, std::size_t t) const { return footprint_terms(pose, t).total(); }
@@ -494,13 +494,13 @@ private:
 };
 
 /// A cost policy the planner can drive (hype::planner's `Cost`): a cost volume over ego states, built
-/// from grid_cost_params, whose parameters, occupancy and reference can be replaced every cycle.
+/// from grid_cost_config, whose parameters, occupancy and reference can be replaced every cycle.
 template <class C>
 concept GridCostPolicy =
-    CostVolume<C, ego_state> && std::constructible_from<C, const grid_cost_params&> &&
-    requires(C& c, const C& cc, const grid_cost_params& p, const occupancy_view& occ, const std::vector<ego_state>& ref) {
-        { cc.params() } -> std::convertible_to<const grid_cost_params&>;
-        c.set_params(p);
+    CostVolume<C, ego_state> && std::constructible_from<C, const grid_cost_config&> &&
+    requires(C& c, const C& cc, const grid_cost_config& p, const occupancy_view& occ, const std::vector<ego_state>& ref) {
+        { cc.config() } -> std::convertible_to<const grid_cost_config&>;
+        c.set_config(p);
         c.set_occupancy(occ);
         c.set_reference(ref);
     };

@@ -3,11 +3,11 @@
 /// The kinematic bicycle model used by HYPE to propagate tree nodes and rollouts, its actuation
 /// limits, and the inverse that recovers the controls of a sampled trajectory.
 ///
-/// Model. The reference point sits `rear_to_reference` (l_r) metres ahead of the rear axle on the
+/// Model. The reference point sits `rear_to_reference` (l_r) meters ahead of the rear axle on the
 /// vehicle's axis (l_r = 0: the rear axle, the classic model). With steering angle delta the slip
 /// angle is beta = atan(l_r tan(delta) / L) and the reference point moves on a circle of curvature
 /// kappa = tan(delta) cos(beta) / L, in the direction heading + beta; the body heading turns by kappa
-/// per metre travelled. For l_r = 0 the radius is L / tan(delta).
+/// per meter travelled. For l_r = 0 the radius is L / tan(delta).
 ///
 /// Exactness. For controls held constant over a step the path is exactly a circular arc (or a
 /// segment), and the distance travelled follows from the constant acceleration, so `step` is the
@@ -34,45 +34,48 @@
 
 namespace hype {
 
+/// Geometry and limits of the kinematic bicycle.
+struct kinematic_bicycle_config {
+    double wheelbase = 2.7;          ///< L, m
+    double rear_to_reference = 0.0;  ///< l_r in [0, L]: reference point ahead of the rear axle, m
+    double accel_min = -6.0;         ///< m/s^2 (braking)
+    double accel_max = 3.0;          ///< m/s^2
+    double max_steer = 0.6;          ///< rad
+    double max_steer_rate = 1.0;     ///< rad/s
+    double max_jerk = 6.0;           ///< m/s^3
+    double max_speed = 50.0;         ///< m/s
+
+    /// Throws hype::invalid_argument naming the first bad field.
+    void validate() const {
+        detail::require_positive(wheelbase, "kinematic_bicycle.wheelbase");
+        detail::require_non_negative(rear_to_reference, "kinematic_bicycle.rear_to_reference");
+        detail::require(rear_to_reference <= wheelbase,
+                        "kinematic_bicycle.rear_to_reference must not exceed the wheelbase");
+        detail::require_finite(accel_min, "kinematic_bicycle.accel_min");
+        detail::require_finite(accel_max, "kinematic_bicycle.accel_max");
+        detail::require(accel_min <= 0.0 && accel_max >= 0.0,
+                        "kinematic_bicycle: need accel_min <= 0 <= accel_max");
+        detail::require(max_steer > 0.0 && max_steer < 1.5,
+                        "kinematic_bicycle.max_steer must be in (0, 1.5) rad");
+        detail::require_positive(max_steer_rate, "kinematic_bicycle.max_steer_rate");
+        detail::require_positive(max_jerk, "kinematic_bicycle.max_jerk");
+        detail::require_positive(max_speed, "kinematic_bicycle.max_speed");
+    }
+};
+
 class kinematic_bicycle {
 public:
     using state_type = ego_state;
     using action_type = control;
 
-    struct params {
-        double wheelbase = 2.7;          ///< L, m
-        double rear_to_reference = 0.0;  ///< l_r in [0, L]: reference point ahead of the rear axle, m
-        double accel_min = -6.0;         ///< m/s^2 (braking)
-        double accel_max = 3.0;          ///< m/s^2
-        double max_steer = 0.6;          ///< rad
-        double max_steer_rate = 1.0;     ///< rad/s
-        double max_jerk = 6.0;           ///< m/s^3
-        double max_speed = 50.0;         ///< m/s
+    using config_type = kinematic_bicycle_config;
 
-        /// Throws hype::invalid_argument naming the first bad field.
-        void validate() const {
-            detail::require_positive(wheelbase, "kinematic_bicycle.wheelbase");
-            detail::require_non_negative(rear_to_reference, "kinematic_bicycle.rear_to_reference");
-            detail::require(rear_to_reference <= wheelbase,
-                            "kinematic_bicycle.rear_to_reference must not exceed the wheelbase");
-            detail::require_finite(accel_min, "kinematic_bicycle.accel_min");
-            detail::require_finite(accel_max, "kinematic_bicycle.accel_max");
-            detail::require(accel_min <= 0.0 && accel_max >= 0.0,
-                            "kinematic_bicycle: need accel_min <= 0 <= accel_max");
-            detail::require(max_steer > 0.0 && max_steer < 1.5,
-                            "kinematic_bicycle.max_steer must be in (0, 1.5) rad");
-            detail::require_positive(max_steer_rate, "kinematic_bicycle.max_steer_rate");
-            detail::require_positive(max_jerk, "kinematic_bicycle.max_jerk");
-            detail::require_positive(max_speed, "kinematic_bicycle.max_speed");
-        }
-    };
-
-    kinematic_bicycle() : kinematic_bicycle(params{}) {}
-    explicit kinematic_bicycle(const params& p) : p_(p) {
+    kinematic_bicycle() : kinematic_bicycle(kinematic_bicycle_config{}) {}
+    explicit kinematic_bicycle(const kinematic_bicycle_config& p) : p_(p) {
         p_.validate();
     }
 
-    [[nodiscard]] const params& parameters() const noexcept { return p_; }
+    [[nodiscard]] const kinematic_bicycle_config& config() const noexcept { return p_; }
 
     /// The control actually applied when `requested` is asked for in state `s` over `dt`.
     [[nodiscard]] control constrain(const ego_state& s, const control& requested, double dt) const noexcept {
@@ -170,7 +173,7 @@ public:
     }
 
 private:
-    params p_;
+    kinematic_bicycle_config p_;
 };
 
 static_assert(ConstrainedDynamics<kinematic_bicycle>);

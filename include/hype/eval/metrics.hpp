@@ -2,10 +2,10 @@
 /// \file
 /// Open-loop planning metrics as the HYPE paper defines them for DeepUrban, computed against the
 /// logged future of a planning case:
-///  - collision: the ego's box (the ego agent's length and width, centred on the planned position with
+///  - collision: the ego's box (the ego agent's length and width, centered on the planned position with
 ///    the planned heading) intersects another agent's logged box at any future step (agents absent at a
 ///    step are not there to hit);
-///  - off-road: the share of the planned future points (box centres, steps 1..T) outside the drivable
+///  - off-road: the share of the planned future points (box centers, steps 1..T) outside the drivable
 ///    area (the union of the lane polygons);
 ///  - progress ratio: the distance travelled along the closest lane centerlines by the plan over the same
 ///    distance for the logged trajectory, capped at 1. Each point is projected onto the centerline of the
@@ -19,8 +19,8 @@
 /// touches is one collision_event, at the first step of contact, classified in this order:
 ///  - stopped ego: the ego's speed (from the plan's positions) is at most `stopped_speed`;
 ///  - stopped track: the agent's logged speed is at most `stopped_speed`;
-///  - active rear: the agent's centre lies more than `rear_angle` from the ego's heading, seen from the
-///    ego's rear axle (`rear_axle_offset` x length behind the box centre);
+///  - active rear: the agent's center lies more than `rear_angle` from the ego's heading, seen from the
+///    ego's rear axle (`rear_axle_offset` x length behind the box center);
 ///  - active front: the ego's front edge (front-left to front-right corner) meets the agent's box;
 ///  - active lateral: otherwise.
 /// At fault: active front, stopped track, and active lateral when the ego is not within one lane or a
@@ -72,11 +72,11 @@ namespace hype {
     return std::max(0.0, total);
 }
 
-struct open_loop_options {
+struct open_loop_config {
     double min_logged_progress = 1.0;  ///< m: below, the progress ratio is 1
     double stopped_speed = 5e-2;       ///< m/s: nuPlan's "stopped" threshold for the ego and the agents
     double rear_angle = 150.0 * std::numbers::pi / 180.0;  ///< rad: an agent farther off the heading is behind
-    double rear_axle_offset = 0.28;    ///< rear axle behind the box centre, as a share of the ego length
+    double rear_axle_offset = 0.28;    ///< rear axle behind the box center, as a share of the ego length
 };
 
 /// nuPlan's collision classes (no_ego_at_fault_collisions).
@@ -144,7 +144,7 @@ struct collision_event {
 [[nodiscard]] inline collision_type classify_collision(const pose2& ego, double ego_length, double ego_width,
                                                        double ego_speed, const pose2& other, double other_length,
                                                        double other_width, double other_speed,
-                                                       const open_loop_options& opt = {}) noexcept {
+                                                       const open_loop_config& opt = {}) noexcept {
     if (ego_speed <= opt.stopped_speed) return collision_type::stopped_ego;
     if (other_speed <= opt.stopped_speed) return collision_type::stopped_track;
     const double ch = std::cos(ego.heading), sh = std::sin(ego.heading);
@@ -183,7 +183,7 @@ struct open_loop_metrics {
 /// logged future of case c (T = c.future.size()). Throws hype::invalid_argument if the plan is shorter
 /// than the logged future or has a NaN pose.
 [[nodiscard]] inline open_loop_metrics evaluate_open_loop(const planning_case& c, std::span<const pose2> plan,
-                                                          const open_loop_options& opt = {}) {
+                                                          const open_loop_config& opt = {}) {
     if (!c.source) throw invalid_argument("evaluate_open_loop: empty planning case");
     const std::size_t T = c.future.size();
     if (plan.size() < T + 1)
@@ -212,7 +212,7 @@ struct open_loop_metrics {
             const agent& a = sc.agents[i];
             const agent_state* s = a.state_at(step);
             if (!s) continue;
-            // Cheap rejection by centre distance before the separating axis test.
+            // Cheap rejection by center distance before the separating axis test.
             const double reach = 0.5 * (std::hypot(ego.length, ego.width) + std::hypot(a.length, a.width));
             if (std::abs(s->x - p.x) > reach || std::abs(s->y - p.y) > reach) continue;
             if (!boxes_intersect(p, ego.length, ego.width, s->pose(), a.length, a.width)) continue;

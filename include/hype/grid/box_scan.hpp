@@ -1,6 +1,6 @@
 #pragma once
 /// \file
-/// Scan conversion of an oriented box on a grid: the exact set of cells whose centres it covers,
+/// Scan conversion of an oriented box on a grid: the exact set of cells whose centers it covers,
 /// enumerated row by row as column spans. The primitive under the cost's footprints, the rasterizer's
 /// boxes and the occupancy models' agents.
 
@@ -29,18 +29,18 @@ namespace detail {
 
 }  // namespace detail
 
-/// Largest distance (m) between a box centre and the grid origin that the footprint functions accept;
+/// Largest distance (m) between a box center and the grid origin that the footprint functions accept;
 /// farther poses (or NaN) are rejected with hype::invalid_argument instead of overflowing cell indices.
 inline constexpr double max_footprint_distance = 1e7;
 
 /// Calls `fn(row, col_begin, col_end)` (half-open column range, never empty) for every grid row that
-/// has cell centres inside the closed oriented box of size `length` x `width` centred at `c`.
+/// has cell centers inside the closed oriented box of size `length` x `width` centered at `c`.
 ///
-/// The spans are the exact cell set {cells whose centre (x, y) satisfies |u| <= length/2 and
-/// |v| <= width/2} where (u, v) are the centre's coordinates in the box frame, up to floating-point
-/// rounding for centres lying exactly on an edge. Rows and columns are *not* clipped to the grid:
+/// The spans are the exact cell set {cells whose center (x, y) satisfies |u| <= length/2 and
+/// |v| <= width/2} where (u, v) are the center's coordinates in the box frame, up to floating-point
+/// rounding for centers lying exactly on an edge. Rows and columns are *not* clipped to the grid:
 /// they may be negative or beyond rows/cols, so that the caller decides how off-grid cells count.
-/// Throws hype::invalid_argument if the centre is NaN or farther than max_footprint_distance.
+/// Throws hype::invalid_argument if the center is NaN or farther than max_footprint_distance.
 ///
 /// Implementation: in column units, each of the box's two slab constraints bounds a row's span by two
 /// lines in the row index, so a row costs a few multiply-adds, a min, a max and two roundings.
@@ -57,7 +57,7 @@ void for_each_box_row(const grid_spec& g, const pose2& c, double length, double 
     const double acs = std::abs(cs), asn = std::abs(sn);
     const double ey = hl * asn + hw * acs;  // half extent of the box along y
     const double inv_res = 1.0 / g.resolution;
-    // Rows whose centre y_r = y_min + (r + 0.5) res lies in [c.y - ey, c.y + ey].
+    // Rows whose center y_r = y_min + (r + 0.5) res lies in [c.y - ey, c.y + ey].
     const int r0 = detail::ceil_to_int((rel_y - ey) * inv_res - 0.5);
     const int r1 = detail::floor_to_int((rel_y + ey) * inv_res - 0.5);
     if (r1 < r0) return;

@@ -84,7 +84,7 @@ public:
     /// Unchecked: all inside the grid (the caller clips). Different rows may be written concurrently.
     [[nodiscard]] float* row(std::size_t t, int r, int c0, int c1) noexcept { return s_.row(t - 1, r, c0, c1); }
 
-    /// Raises the occupancy of every cell whose centre lies within `radius` of (x, y) at step t to at
+    /// Raises the occupancy of every cell whose center lies within `radius` of (x, y) at step t to at
     /// least `p` (cells off the grid are ignored). A simple way to build synthetic scenes.
     void add_disk(std::size_t t, double x, double y, double radius, float p) {
         check(t);

@@ -226,7 +226,7 @@ struct where {
     return {child_number(p, "x", w), child_number(p, "y", w)};
 }
 
-/// A state's `<position>`: a point, or the centre of a rectangle or circle.
+/// A state's `<position>`: a point, or the center of a rectangle or circle.
 [[nodiscard]] inline vec2 position_of(const pugi::xml_node& state, const where& w) {
     const pugi::xml_node pos = child(state, "position", w);
     const where wp = w.sub("position");

@@ -8,7 +8,7 @@
 /// current pose. Its box is spread by a position uncertainty that grows linearly with time: uniform
 /// along its heading with half-width r_long(t) = sigma_long(t) sqrt(3) and across it with
 /// r_lat(t) = sigma_lat(t) sqrt(3) (a uniform law with standard deviation sigma), sigma(t) = sigma0 +
-/// rate t. The occupancy of a cell is then exactly the probability that its centre lies in the box,
+/// rate t. The occupancy of a cell is then exactly the probability that its center lies in the box,
 /// i.e. the box indicator convolved with that uniform density: the product, along and across the
 /// heading, of |[u - r, u + r] intersected with [-h, h]| / (2 r). Agents combine as independent events,
 /// p = 1 - prod(1 - p_i). All values lie in [0, 1].
@@ -43,7 +43,7 @@
 
 namespace hype {
 
-struct constant_velocity_params {
+struct constant_velocity_config {
     double sigma0_long = 0.3;      ///< m, longitudinal position uncertainty at t = 0
     double sigma_rate_long = 0.5;  ///< m/s, its growth
     double sigma0_lat = 0.2;       ///< m, lateral position uncertainty at t = 0
@@ -57,32 +57,32 @@ struct constant_velocity_params {
     double ego_width = default_ego_width;    ///< m
     double reaction_time = 0.5;    ///< s before a conditioned agent starts to react
     double max_yield_decel = 4.0;  ///< m/s^2: a conditioned agent brakes no harder than this
-    idm_params idm{};
+    idm_config idm{};
 
     void validate() const {
-        detail::require_non_negative(reaction_time, "constant_velocity_params.reaction_time");
-        detail::require_positive(max_yield_decel, "constant_velocity_params.max_yield_decel");
-        detail::require_positive(sigma0_long, "constant_velocity_params.sigma0_long");
-        detail::require_non_negative(sigma_rate_long, "constant_velocity_params.sigma_rate_long");
-        detail::require_positive(sigma0_lat, "constant_velocity_params.sigma0_lat");
-        detail::require_non_negative(sigma_rate_lat, "constant_velocity_params.sigma_rate_lat");
+        detail::require_non_negative(reaction_time, "constant_velocity_config.reaction_time");
+        detail::require_positive(max_yield_decel, "constant_velocity_config.max_yield_decel");
+        detail::require_positive(sigma0_long, "constant_velocity_config.sigma0_long");
+        detail::require_non_negative(sigma_rate_long, "constant_velocity_config.sigma_rate_long");
+        detail::require_positive(sigma0_lat, "constant_velocity_config.sigma0_lat");
+        detail::require_non_negative(sigma_rate_lat, "constant_velocity_config.sigma_rate_lat");
         detail::require(yaw_rate_window >= 1 && yaw_rate_window <= 100,
-                        "constant_velocity_params.yaw_rate_window must be in [1, 100]");
-        detail::require_non_negative(max_yaw_rate, "constant_velocity_params.max_yaw_rate");
-        detail::require_non_negative(min_speed_for_yaw, "constant_velocity_params.min_speed_for_yaw");
-        detail::require_non_negative(yield_margin, "constant_velocity_params.yield_margin");
-        detail::require_positive(ego_length, "constant_velocity_params.ego_length");
-        detail::require_positive(ego_width, "constant_velocity_params.ego_width");
+                        "constant_velocity_config.yaw_rate_window must be in [1, 100]");
+        detail::require_non_negative(max_yaw_rate, "constant_velocity_config.max_yaw_rate");
+        detail::require_non_negative(min_speed_for_yaw, "constant_velocity_config.min_speed_for_yaw");
+        detail::require_non_negative(yield_margin, "constant_velocity_config.yield_margin");
+        detail::require_positive(ego_length, "constant_velocity_config.ego_length");
+        detail::require_positive(ego_width, "constant_velocity_config.ego_width");
         idm.validate();
     }
 };
 
 class constant_velocity_occupancy {
 public:
-    constant_velocity_occupancy() : constant_velocity_occupancy(constant_velocity_params{}) {}
-    explicit constant_velocity_occupancy(const constant_velocity_params& p) : p_(p) { p_.validate(); }
+    constant_velocity_occupancy() : constant_velocity_occupancy(constant_velocity_config{}) {}
+    explicit constant_velocity_occupancy(const constant_velocity_config& p) : p_(p) { p_.validate(); }
 
-    [[nodiscard]] const constant_velocity_params& params() const noexcept { return p_; }
+    [[nodiscard]] const constant_velocity_config& config() const noexcept { return p_; }
 
     /// Proposal-independent part: the agents in the ego frame and the unconditioned prediction.
     void encode(const occupancy_context& ctx) {
@@ -191,7 +191,7 @@ private:
         double length = 0.0, width = 0.0;
     };
 
-    // Pose after travelling `s` metres along the agent's arc.
+    // Pose after travelling `s` meters along the agent's arc.
     static pose2 along(const tracked& t, double s) noexcept {
         const double dtheta = t.curvature * s;
         const double chord = s * kinematic_sinc(0.5 * dtheta);
@@ -244,7 +244,7 @@ private:
             hq = t.start.heading;
             return;
         }
-        // Circle centre at (0, R) in the start frame, R = 1 / curvature (signed; left for R > 0). The angle
+        // Circle center at (0, R) in the start frame, R = 1 / curvature (signed; left for R > 0). The angle
         // travelled from the start to q's projection, in the direction of motion, in (-pi, pi]: negative
         // means behind the agent.
         const double R = 1.0 / t.curvature;
@@ -255,7 +255,7 @@ private:
         hq = wrap_angle(t.start.heading + t.curvature * sq);
     }
 
-    // Adds the spread box of agent t along distance profile `prof` (metres at steps 0..steps) to `out`.
+    // Adds the spread box of agent t along distance profile `prof` (meters at steps 0..steps) to `out`.
     void render(const tracked& t, const std::vector<double>& prof, occupancy_volume& out) const {
         const grid_spec& g = grid_;
         constexpr double sqrt3 = 1.7320508075688772;
@@ -267,7 +267,7 @@ private:
             const double hl = 0.5 * t.length, hw = 0.5 * t.width;
             const double cs = std::cos(c.heading), sn = std::sin(c.heading);
             const double inv_l = 1.0 / (2.0 * rl), inv_w = 1.0 / (2.0 * rw);
-            // Along a grid row, the cell centre's coordinates (u, v) in the agent's frame change linearly,
+            // Along a grid row, the cell center's coordinates (u, v) in the agent's frame change linearly,
             // so the inner loop is branch-free float arithmetic that the compiler vectorizes.
             const float fl = static_cast<float>(rl), fw = static_cast<float>(rw);
             const float fhl = static_cast<float>(hl), fhw = static_cast<float>(hw);
@@ -292,7 +292,7 @@ private:
         }
     }
 
-    constant_velocity_params p_;
+    constant_velocity_config p_;
     std::vector<tracked> agents_;
     grid_spec grid_{};
     std::size_t steps_ = 0;

@@ -11,7 +11,7 @@
 
 namespace hype {
 
-struct idm_params {
+struct idm_config {
     double max_accel = 1.5;     ///< a, m/s^2
     double comfort_decel = 2.0; ///< b, m/s^2
     double time_headway = 1.5;  ///< T, s
@@ -20,12 +20,12 @@ struct idm_params {
     double max_decel = 8.0;     ///< the acceleration is never below -max_decel, m/s^2
 
     void validate() const {
-        detail::require_positive(max_accel, "idm_params.max_accel");
-        detail::require_positive(comfort_decel, "idm_params.comfort_decel");
-        detail::require_non_negative(time_headway, "idm_params.time_headway");
-        detail::require_non_negative(min_gap, "idm_params.min_gap");
-        detail::require_positive(exponent, "idm_params.exponent");
-        detail::require_positive(max_decel, "idm_params.max_decel");
+        detail::require_positive(max_accel, "idm_config.max_accel");
+        detail::require_positive(comfort_decel, "idm_config.comfort_decel");
+        detail::require_non_negative(time_headway, "idm_config.time_headway");
+        detail::require_non_negative(min_gap, "idm_config.min_gap");
+        detail::require_positive(exponent, "idm_config.exponent");
+        detail::require_positive(max_decel, "idm_config.max_decel");
     }
 };
 
@@ -33,7 +33,7 @@ struct idm_params {
 /// distance `gap` (m) moving at `lead_speed` (m/s); without a leader pass gap = +infinity.
 /// a = a_max (1 - (v / v_des)^delta - (s* / gap)^2), s* = s0 + v T + v (v - v_lead) / (2 sqrt(a_max b)),
 /// clamped to [-max_decel, max_accel].
-[[nodiscard]] inline double idm_accel(const idm_params& p, double v, double v_desired, double gap,
+[[nodiscard]] inline double idm_accel(const idm_config& p, double v, double v_desired, double gap,
                                       double lead_speed = 0.0) noexcept {
     const double v_des = std::max(v_desired, 0.1);
     double a = 1.0 - std::pow(std::max(v, 0.0) / v_des, p.exponent);

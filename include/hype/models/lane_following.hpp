@@ -7,7 +7,7 @@
 ///  - paths: the route's centerline, and, where the map has them, the centerlines of the neighbouring
 ///    lanes driven in the same direction (lane changes), each continued straight on along successors;
 ///    the ego's current lateral offset from a path decays to 0 over `lane_change_time` with a quintic
-///    smoothstep (so keeping the lane also re-centres a slightly off-centre ego);
+///    smoothstep (so keeping the lane also re-centers a slightly off-center ego);
 ///  - speed profiles: IDM towards `speed_fractions` of the speed limit (the limit of the lane the ego is
 ///    on, or `default_speed_limit`), behind the nearest agent ahead on that path (its speed along the
 ///    path held constant), integrated over the horizon.
@@ -43,7 +43,7 @@
 
 namespace hype {
 
-struct lane_following_params {
+struct lane_following_config {
     std::size_t steps = 30;  ///< future steps per proposal
     double dt = 0.1;         ///< s
     std::vector<double> speed_fractions{1.0, 0.7, 0.4};  ///< of the speed limit
@@ -60,35 +60,35 @@ struct lane_following_params {
     double unsafe_penalty = 1.0;        ///< utility subtracted from a candidate that the safety check flags
     bool ignore_leads = false;          ///< free-flow speed profiles (no leader): "keep speed" proposals
     bool keep_current_speed = false;    ///< desired speed = the ego's current speed (fractions apply to it)
-    idm_params idm{};
+    idm_config idm{};
 
     void validate() const {
-        detail::require(steps >= 1 && steps <= 10000, "lane_following_params.steps must be in [1, 10000]");
-        detail::require_positive(dt, "lane_following_params.dt");
-        detail::require(!speed_fractions.empty(), "lane_following_params.speed_fractions is empty");
+        detail::require(steps >= 1 && steps <= 10000, "lane_following_config.steps must be in [1, 10000]");
+        detail::require_positive(dt, "lane_following_config.dt");
+        detail::require(!speed_fractions.empty(), "lane_following_config.speed_fractions is empty");
         for (double f : speed_fractions)
             detail::require(std::isfinite(f) && f >= 0.0 && f <= 2.0,
-                            "lane_following_params.speed_fractions must be in [0, 2]");
-        detail::require_positive(default_speed_limit, "lane_following_params.default_speed_limit");
-        detail::require_positive(lane_change_time, "lane_following_params.lane_change_time");
-        detail::require_non_negative(lane_change_penalty, "lane_following_params.lane_change_penalty");
-        detail::require_positive(score_temperature, "lane_following_params.score_temperature");
-        detail::require_non_negative(max_route_distance, "lane_following_params.max_route_distance");
-        detail::require_non_negative(lead_margin, "lane_following_params.lead_margin");
-        detail::require_positive(ego_length, "lane_following_params.ego_length");
-        detail::require_positive(ego_width, "lane_following_params.ego_width");
-        detail::require_non_negative(safety_margin, "lane_following_params.safety_margin");
-        detail::require_non_negative(unsafe_penalty, "lane_following_params.unsafe_penalty");
+                            "lane_following_config.speed_fractions must be in [0, 2]");
+        detail::require_positive(default_speed_limit, "lane_following_config.default_speed_limit");
+        detail::require_positive(lane_change_time, "lane_following_config.lane_change_time");
+        detail::require_non_negative(lane_change_penalty, "lane_following_config.lane_change_penalty");
+        detail::require_positive(score_temperature, "lane_following_config.score_temperature");
+        detail::require_non_negative(max_route_distance, "lane_following_config.max_route_distance");
+        detail::require_non_negative(lead_margin, "lane_following_config.lead_margin");
+        detail::require_positive(ego_length, "lane_following_config.ego_length");
+        detail::require_positive(ego_width, "lane_following_config.ego_width");
+        detail::require_non_negative(safety_margin, "lane_following_config.safety_margin");
+        detail::require_non_negative(unsafe_penalty, "lane_following_config.unsafe_penalty");
         idm.validate();
     }
 };
 
 class lane_following_proposals {
 public:
-    lane_following_proposals() : lane_following_proposals(lane_following_params{}) {}
-    explicit lane_following_proposals(lane_following_params p) : p_(std::move(p)) { p_.validate(); }
+    lane_following_proposals() : lane_following_proposals(lane_following_config{}) {}
+    explicit lane_following_proposals(lane_following_config p) : p_(std::move(p)) { p_.validate(); }
 
-    [[nodiscard]] const lane_following_params& params() const noexcept { return p_; }
+    [[nodiscard]] const lane_following_config& config() const noexcept { return p_; }
 
     /// k proposals (k >= 1) for case c along route r (world frame; may be empty), best first, in the
     /// ego frame. Throws hype::invalid_argument for k = 0 or a NaN ego state.
@@ -287,7 +287,7 @@ private:
         return false;
     }
 
-    lane_following_params p_;
+    lane_following_config p_;
 };
 
 static_assert(ProposalModel<lane_following_proposals>);

@@ -5,7 +5,7 @@
 /// that remains is the search's, the cost's or the selection's fault, not the prediction's.
 ///
 /// For each future step t = 1..ctx.steps, every agent other than the ego that the recording has at step
-/// `case.step + t` writes `value` into the cells whose centres lie in its box (grown by `margin` on each
+/// `case.step + t` writes `value` into the cells whose centers lie in its box (grown by `margin` on each
 /// side), moved into the ego frame; boxes combine by max. Agents that leave the recording are not
 /// predicted past their last logged step (there is nothing to hit there either). The prediction does
 /// not depend on the proposal: encode() renders it once per cycle and decode() copies it.
@@ -24,23 +24,23 @@
 
 namespace hype {
 
-struct oracle_occupancy_params {
+struct oracle_occupancy_config {
     double margin = 0.0;  ///< m added to each side of every logged box
     float value = 1.0f;   ///< occupancy written inside the boxes, in (0, 1]
 
     void validate() const {
         detail::require(std::isfinite(margin) && margin >= 0.0 && margin <= 10.0,
-                        "oracle_occupancy_params.margin must be in [0, 10] m");
-        detail::require(value > 0.0f && value <= 1.0f, "oracle_occupancy_params.value must be in (0, 1]");
+                        "oracle_occupancy_config.margin must be in [0, 10] m");
+        detail::require(value > 0.0f && value <= 1.0f, "oracle_occupancy_config.value must be in (0, 1]");
     }
 };
 
 class oracle_occupancy {
 public:
-    oracle_occupancy() : oracle_occupancy(oracle_occupancy_params{}) {}
-    explicit oracle_occupancy(const oracle_occupancy_params& p) : p_(p) { p_.validate(); }
+    oracle_occupancy() : oracle_occupancy(oracle_occupancy_config{}) {}
+    explicit oracle_occupancy(const oracle_occupancy_config& p) : p_(p) { p_.validate(); }
 
-    [[nodiscard]] const oracle_occupancy_params& params() const noexcept { return p_; }
+    [[nodiscard]] const oracle_occupancy_config& config() const noexcept { return p_; }
 
     /// Renders the logged future of every other agent of the case.
     void encode(const occupancy_context& ctx) {
@@ -85,7 +85,7 @@ public:
     }
 
 private:
-    oracle_occupancy_params p_;
+    oracle_occupancy_config p_;
     occupancy_volume base_;
     bool encoded_ = false;
 };

@@ -30,7 +30,7 @@
 namespace hype {
 
 /// How proposal_net_model builds the network's input from a planning case.
-struct proposal_net_model_params {
+struct proposal_net_model_config {
     std::size_t max_agents = 50;         ///< agents given to the network, the ego included (nearest first)
     std::size_t max_lane_segments = 100; ///< lane segments (nearest start point first) within the radius of the ego
     double lane_segment_length = 5.0;    ///< m: longer pieces of a centerline are split evenly
@@ -39,11 +39,11 @@ struct proposal_net_model_params {
     unsigned threads = 1;                ///< threads of the network's forward pass
 
     void validate() const {
-        detail::require(max_agents >= 1, "proposal_net_model_params.max_agents must be at least 1 (the ego)");
-        detail::require_positive(lane_segment_length, "proposal_net_model_params.lane_segment_length");
-        detail::require_positive(route_spacing, "proposal_net_model_params.route_spacing");
-        detail::require_positive(dt, "proposal_net_model_params.dt");
-        detail::require(threads >= 1 && threads <= 256, "proposal_net_model_params.threads must be in [1, 256]");
+        detail::require(max_agents >= 1, "proposal_net_model_config.max_agents must be at least 1 (the ego)");
+        detail::require_positive(lane_segment_length, "proposal_net_model_config.lane_segment_length");
+        detail::require_positive(route_spacing, "proposal_net_model_config.route_spacing");
+        detail::require_positive(dt, "proposal_net_model_config.dt");
+        detail::require(threads >= 1 && threads <= 256, "proposal_net_model_config.threads must be in [1, 256]");
     }
 };
 
@@ -52,7 +52,7 @@ struct proposal_net_model_params {
 /// steps unobserved); then the other agents present at the current step, nearest first (ties: lower
 /// id), at most max_agents - 1, with their states over the same steps; the lane centerline segments of
 /// the map whose start point lies within the network's radius of the ego, nearest first, at most
-/// max_lane_segments; and L route waypoints every route_spacing metres along r from the ego's projection
+/// max_lane_segments; and L route waypoints every route_spacing meters along r from the ego's projection
 /// onto it (clamped at its end; a straight line along the ego's heading if r is empty). It returns the
 /// k most likely of the K trajectories (best first) as proposals in the ego frame with F + 1 states:
 /// states[0] is the ego at the origin, the rest come from the predicted positions through
@@ -60,7 +60,7 @@ struct proposal_net_model_params {
 /// the k returned. Throws hype::invalid_argument for k = 0 or k > K, an empty case, or NaN states.
 class proposal_net_model {
 public:
-    explicit proposal_net_model(nn::proposal_net net, proposal_net_model_params p = {})
+    explicit proposal_net_model(nn::proposal_net net, proposal_net_model_config p = {})
         : net_(std::move(net)), p_(p) {
         p_.validate();
         if (!net_.loaded()) throw invalid_argument("proposal_net_model: the network has no weights");
@@ -68,7 +68,7 @@ public:
     }
 
     [[nodiscard]] const nn::proposal_net& network() const noexcept { return net_; }
-    [[nodiscard]] const proposal_net_model_params& params() const noexcept { return p_; }
+    [[nodiscard]] const proposal_net_model_config& config() const noexcept { return p_; }
     /// The input of the last call (for inspection).
     [[nodiscard]] const nn::proposal_net_input& last_input() const noexcept { return in_; }
 
@@ -203,7 +203,7 @@ private:
     };
 
     nn::proposal_net net_;
-    proposal_net_model_params p_;
+    proposal_net_model_config p_;
     std::unique_ptr<thread_pool> pool_;
     nn::proposal_net_input in_;
     nn::proposal_net_output out_;

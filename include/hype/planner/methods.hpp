@@ -118,16 +118,16 @@ private:
 };
 
 /// The lane-following parameters of the IDM baseline: the current lane towards the speed limit.
-[[nodiscard]] inline lane_following_params idm_lane_following_params() {
-    lane_following_params p;
+[[nodiscard]] inline lane_following_config idm_lane_following_config() {
+    lane_following_config p;
     p.speed_fractions = {1.0};
     p.lane_changes = false;
     return p;
 }
 
 /// The reference of the uninformed tree search: keep the lane, keep the speed, ignore the others.
-[[nodiscard]] inline lane_following_params keep_lane_keep_speed_params() {
-    lane_following_params p;
+[[nodiscard]] inline lane_following_config keep_lane_keep_speed_config() {
+    lane_following_config p;
     p.speed_fractions = {1.0};
     p.lane_changes = false;
     p.ignore_leads = true;
@@ -149,18 +149,18 @@ struct method_set {
 
     static method_set paper(const planner_config& cfg, bool conditioned = true) {
         method_set s;
-        constant_velocity_params cv;
+        constant_velocity_config cv;
         cv.ego_conditioned = conditioned;
-        constant_velocity_params unconditioned;  // the uninformed tree search ignores the ego's plan
+        constant_velocity_config unconditioned;  // the uninformed tree search ignores the ego's plan
         unconditioned.ego_conditioned = false;
         s.methods.push_back(std::make_unique<planner_method<hype_planner>>(
             "hype", hype_planner(cfg, lane_following_proposals{}, constant_velocity_occupancy(cv))));
         s.methods.push_back(std::make_unique<proposal_only_method<>>(lane_following_proposals{}, cfg.proposals));
         s.methods.push_back(std::make_unique<planner_method<hype_planner>>(
-            "tree-search", hype_planner(tree_search_config(cfg), lane_following_proposals(keep_lane_keep_speed_params()),
+            "tree-search", hype_planner(tree_search_config(cfg), lane_following_proposals(keep_lane_keep_speed_config()),
                                         constant_velocity_occupancy(unconditioned))));
         s.methods.push_back(std::make_unique<constant_velocity_method>(cfg.search.horizon, cfg.search.dt));
-        s.methods.push_back(std::make_unique<proposal_only_method<>>(lane_following_proposals(idm_lane_following_params()), 1,
+        s.methods.push_back(std::make_unique<proposal_only_method<>>(lane_following_proposals(idm_lane_following_config()), 1,
                                                                      "idm-lane-following"));
         return s;
     }
@@ -179,7 +179,7 @@ struct method_set {
                 s.methods.push_back(std::make_unique<planner_method<oracle_planner>>(prefix + name, oracle_planner(c)));
                 return;
             }
-            constant_velocity_params p;
+            constant_velocity_config p;
             p.ego_conditioned = conditioned;
             s.methods.push_back(std::make_unique<planner_method<hype_planner>>(
                 prefix + name, hype_planner(c, lane_following_proposals{}, constant_velocity_occupancy(p))));

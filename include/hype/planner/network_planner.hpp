@@ -72,15 +72,15 @@ inline namespace HYPE_NN_KERNELS_ABI {
 /// hype::invalid_argument when `cfg` does not fit the networks (see check_network_config).
 [[nodiscard]] inline network_planner make_network_planner(const std::filesystem::path& proposal_weights,
                                                           const std::filesystem::path& unet_weights, planner_config cfg = {},
-                                                          proposal_net_model_params proposal_params = {},
+                                                          proposal_net_model_config proposal_cfg = {},
                                                           network_threads threads = {}) {
     nn::proposal_net net = nn::proposal_net::from_file(proposal_weights);
     const nn::safetensors_file uf = nn::safetensors_file::read(unet_weights);
     const nn::unet_config ucfg = nn::unet_config::from_metadata(uf);
     check_network_config(cfg, net.config(), ucfg);
-    proposal_params.threads = threads.proposal;
-    proposal_params.dt = cfg.search.dt;
-    return network_planner(std::move(cfg), proposal_net_model(std::move(net), proposal_params),
+    proposal_cfg.threads = threads.proposal;
+    proposal_cfg.dt = cfg.search.dt;
+    return network_planner(std::move(cfg), proposal_net_model(std::move(net), proposal_cfg),
                            unet_occupancy(ucfg, uf, threads.occupancy));
 }
 

@@ -59,16 +59,16 @@ struct planner_config {
         m.mean_weight = 0.3;
         return m;
     }
-    [[nodiscard]] static grid_cost_params default_cost() {
-        grid_cost_params p;
+    [[nodiscard]] static grid_cost_config default_cost() {
+        grid_cost_config p;
         p.deviation_cap = 5.0;
         return p;
     }
 
     std::size_t proposals = 3;             ///< K
     mcts_config search = default_search();  ///< 200 iterations, 30 steps of 0.1 s, 5 steps per level; mean weight 0.3
-    grid_cost_params cost = default_cost();  ///< alpha, beta, footprint (overwritten by the ego's box), outside rule, caps
-    kinematic_bicycle::params vehicle{};   ///< wheelbase and limits; the box centre is the reference point
+    grid_cost_config cost = default_cost();  ///< alpha, beta, footprint (overwritten by the ego's box), outside rule, caps
+    kinematic_bicycle_config vehicle{};   ///< wheelbase and limits; the box center is the reference point
     double accel_step = 0.5;               ///< candidate perturbation of the acceleration, m/s^2
     double steer_step = 0.1;               ///< candidate perturbation of the steering, rad
     int perturbation_levels = 1;           ///< offsets -n..n of each step (1: the paper's nine candidates)
@@ -81,7 +81,7 @@ struct planner_config {
     /// the footprint occupied; the paper preset: 0.05, i.e. the lowest cost up to rounding).
     double tie_margin = 2.0;
     /// m added to each side of the ego box in the cost (a safety buffer: the grid sees an overlap only
-    /// where it covers cell centres, so a box that grazes another by less than a cell costs nothing).
+    /// where it covers cell centers, so a box that grazes another by less than a cell costs nothing).
     double footprint_margin = 0.3;
     /// Extra acceleration offsets (m/s^2) of the search's candidates, tried right after the zero offset
     /// (e.g. {-2, -4}: braking beyond the paper's +-0.5 m/s^2, which cannot stop a proposal that drives
@@ -181,15 +181,15 @@ struct plan_result {
         s.accel = now.accel;
     else if (c.history.size() >= 2)
         s.accel = (now.speed - c.history[c.history.size() - 2].speed) / dt;
-    s.accel = std::clamp(s.accel, bicycle.parameters().accel_min, bicycle.parameters().accel_max);
-    // Curvature over the history: heading change per metre travelled.
+    s.accel = std::clamp(s.accel, bicycle.config().accel_min, bicycle.config().accel_max);
+    // Curvature over the history: heading change per meter travelled.
     double dist = 0.0;
     for (std::size_t k = 1; k < c.history.size(); ++k)
         dist += std::hypot(c.history[k].x - c.history[k - 1].x, c.history[k].y - c.history[k - 1].y);
     if (dist > 1.0) {
         const double kappa = wrap_angle(now.heading - c.history.front().heading) / dist;
-        s.steer = std::clamp(bicycle.steer_for_curvature(kappa), -bicycle.parameters().max_steer,
-                             bicycle.parameters().max_steer);
+        s.steer = std::clamp(bicycle.steer_for_curvature(kappa), -bicycle.config().max_steer,
+                             bicycle.config().max_steer);
     }
     return s;
 }
@@ -421,13 +421,13 @@ private:
     }
 
     void prepare_cost(slot& sl, const proposal& p) {
-        grid_cost_params cp = cfg_.cost;
+        grid_cost_config cp = cfg_.cost;
         cp.footprint = sl.footprint;
         if (!sl.cost) {
             sl.cost = std::make_unique<Cost>(cp);
-        } else if (sl.cost->params().footprint.length != cp.footprint.length ||
-                   sl.cost->params().footprint.width != cp.footprint.width) {
-            sl.cost->set_params(cp);  // keeps the volume's buffers
+        } else if (sl.cost->config().footprint.length != cp.footprint.length ||
+                   sl.cost->config().footprint.width != cp.footprint.width) {
+            sl.cost->set_config(cp);  // keeps the volume's buffers
         }
         if constexpr (requires(Cost& a) { a.use_table(std::shared_ptr<const footprint_table>{}); a.table(); }) {
             // Footprint tables depend only on the box: keep the last few, shared by all slots.
@@ -464,7 +464,7 @@ private:
 };
 
 /// The default HYPE planner: lane-following proposals, ego-conditioned constant-velocity occupancy,
-/// the fast cost policy. (The conditioning is the occupancy model's default: constant_velocity_params::ego_conditioned.)
+/// the fast cost policy. (The conditioning is the occupancy model's default: constant_velocity_config::ego_conditioned.)
 using hype_planner = planner<lane_following_proposals, constant_velocity_occupancy, fast_grid_cost>;
 
 }  // namespace hype

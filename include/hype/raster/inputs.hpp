@@ -14,7 +14,7 @@
 /// |---------------------|---------|--------------------------------------------------------------------|
 /// | 0 .. T_pose-1       | 0 .. 10 | ego box at steps t-10 .. t (oldest first; channel 10 is the current step), binary |
 /// | T_pose .. 2T_pose-1 | 11 .. 21| other agents' boxes at steps t-10 .. t (oldest first), binary       |
-/// | 2 T_pose            | 22      | drivable area: 1 where the centre is inside some lane polygon       |
+/// | 2 T_pose            | 22      | drivable area: 1 where the center is inside some lane polygon       |
 /// | 2 T_pose + 1        | 23      | lane direction, cos of the lane heading in the ego frame (0 off-road) |
 /// | 2 T_pose + 2        | 24      | lane direction, sin of the lane heading in the ego frame (0 off-road) |
 /// | 2 T_pose + 3        | 25      | lane markings: 1 on drawn lane bounds (see build_static_world)      |
@@ -51,7 +51,7 @@
 namespace hype {
 
 /// Channel counts and offsets of the raster inputs, and the grid they are drawn on. The defaults are
-/// the paper's: a 400 x 400 grid of 0.25 m centred on the ego, 10 past steps plus the current one
+/// the paper's: a 400 x 400 grid of 0.25 m centered on the ego, 10 past steps plus the current one
 /// (T_pose = 11), 30 future steps (T_future = 30), D_static = 4.
 struct input_layout {
     grid_spec grid{};          ///< the ego-centric grid of every channel
@@ -267,7 +267,7 @@ inline void check_size(const agent& a) {
 ///   step is not drawn there.
 ///
 /// Every box is transformed into the ego frame of the current step (c.ego_frame), drawn closed with
-/// value 1 (see for_each_box_span), and clipped to the grid; states are box centres. Throws
+/// value 1 (see for_each_box_span), and clipped to the grid; states are box centers. Throws
 /// hype::invalid_argument if the case has no scene or history, the tensor does not match the layout, an
 /// agent's pose is NaN or its size is NaN or negative.
 inline void build_pose_history(const planning_case& c, const input_layout& layout, raster_tensor& x) {
@@ -306,7 +306,7 @@ inline void build_pose_history(const planning_case& c, const input_layout& layou
 /// Only lanes whose bounding box (hype::lane::box, widened by half the marking width) intersects the
 /// grid's area in the world are drawn. For each, in map order, with the lane polygon transformed into
 /// the ego frame:
-/// - drivable: 1 on the cells whose centre is inside the lane polygon (for_each_lane_span: even-odd,
+/// - drivable: 1 on the cells whose center is inside the lane polygon (for_each_lane_span: even-odd,
 ///   half-open edges), so the channel is the union of the lane polygons.
 /// - direction (cos, sin): the unit direction, in the ego frame, of the centerline segment i of the
 ///   quad (left[i], left[i+1], right[i+1], right[i]) holding the cell (a zero-length segment takes the
@@ -422,8 +422,8 @@ inline void build_static_world(const lane_map& map, const frame2& ego_frame, con
 
 /// Draws the ego future proposal E into `e` (shaped for E of the layout: layout.proposal_channels()
 /// channels of layout.grid), after zeroing it: channel i holds the closed box of `length` x `width` (m)
-/// centred at poses_ego_frame[i], the proposal's pose at future step i + 1 in the ego frame of the
-/// current step (box centres; for a rear-axle reference use hype::vehicle_footprint::center first).
+/// centered at poses_ego_frame[i], the proposal's pose at future step i + 1 in the ego frame of the
+/// current step (box centers; for a rear-axle reference use hype::vehicle_footprint::center first).
 ///
 /// Throws hype::invalid_argument if the number of poses is not layout.future_steps, a pose is NaN or
 /// infinite, a size is not positive and finite, or the tensor does not match the layout.

@@ -4,17 +4,17 @@
 /// width, and lanes (a polygon split into the quads between consecutive bound points), each either as
 /// a stream of row spans `fn(row, col_begin, col_end)` or written into a row-major float image.
 ///
-/// Coordinates are in the grid's frame (the ego frame for the planner's grids), metres. Every primitive
-/// decides cell by cell from the cell *centre* (x_min + (c + 0.5) res, y_min + (r + 0.5) res):
+/// Coordinates are in the grid's frame (the ego frame for the planner's grids), meters. Every primitive
+/// decides cell by cell from the cell *center* (x_min + (c + 0.5) res, y_min + (r + 0.5) res):
 ///
-/// - polygons and lanes: a centre is inside iff it is inside the polygon by the even-odd rule, with a
-///   centre lying exactly on an edge decided by a half-open convention: an edge counts for a scanline
+/// - polygons and lanes: a center is inside iff it is inside the polygon by the even-odd rule, with a
+///   center lying exactly on an edge decided by a half-open convention: an edge counts for a scanline
 ///   at height y iff y_low <= y < y_high (its lower end is included, its upper end is not; horizontal
 ///   edges never count), and on a scanline the covered x are the half-open intervals [x_0, x_1),
 ///   [x_2, x_3), ... between the sorted crossings (left end included, right end excluded). Two polygons
-///   sharing an edge therefore never both cover a centre on it, and a tiling of the plane by polygons
-///   covers every centre exactly once.
-/// - boxes: the closed box (centres on the boundary are inside), as hype::for_each_box_row.
+///   sharing an edge therefore never both cover a center on it, and a tiling of the plane by polygons
+///   covers every center exactly once.
+/// - boxes: the closed box (centers on the boundary are inside), as hype::for_each_box_row.
 /// - polylines with width w: the closed set of points within w/2 of the polyline, i.e. the union of the
 ///   segments' w-wide rectangles with round joins and round end caps (a capsule per segment).
 ///
@@ -58,9 +58,9 @@ inline constexpr double max_raster_distance = 1e9;
 
 namespace detail {
 
-/// One polygon edge prepared for the scanline: rows [r_begin, r_end) are those whose centre lies in
+/// One polygon edge prepared for the scanline: rows [r_begin, r_end) are those whose center lies in
 /// [y_low, y_high); at row r the crossing is at column coordinate col0 + (r - r_begin) * dcol, where the
-/// column coordinate of x is (x - x_min) / res - 0.5 (so column c's centre is at c).
+/// column coordinate of x is (x - x_min) / res - 0.5 (so column c's center is at c).
 struct scan_edge {
     double col0 = 0.0;
     double dcol = 0.0;
@@ -235,14 +235,14 @@ void scan_edges(scanline_scratch& s, RowFn&& row_fn) {
     }
 }
 
-/// Half-open column range [ceil(a), ceil(b)) of the centres in [a, b) (column coordinates), clipped.
+/// Half-open column range [ceil(a), ceil(b)) of the centers in [a, b) (column coordinates), clipped.
 inline bool interval_cols(double a, double b, int cols, int& c0, int& c1) noexcept {
     c0 = ceil_clamped(a, 0, cols);
     c1 = ceil_clamped(b, 0, cols);
     return c0 < c1;
 }
 
-/// Calls fn(row, c0, c1), clipped to the grid, for the cells whose centres lie within `rad` of the
+/// Calls fn(row, c0, c1), clipped to the grid, for the cells whose centers lie within `rad` of the
 /// segment a-b (closed set; a and b in the grid frame, m). Per row, the covered x form one interval: the
 /// union of the slices of the two end disks and of the segment's rectangle (the capsule is convex).
 template <class Fn>
@@ -304,7 +304,7 @@ void capsule_rows(const grid_spec& g, const vec2& a, const vec2& b, double rad, 
 }  // namespace detail
 
 /// Calls `fn(row, col_begin, col_end)` (half-open, clipped to the grid, never empty) for the cells whose
-/// centre lies inside the simple or self-intersecting polygon `polygon` (vertices in the grid frame, m;
+/// center lies inside the simple or self-intersecting polygon `polygon` (vertices in the grid frame, m;
 /// implicitly closed; either orientation) by the even-odd rule with the half-open edge convention of
 /// this file. Rows are visited in increasing order and the spans of a row from left to right, disjoint.
 ///
@@ -342,7 +342,7 @@ void for_each_polygon_span(const grid_spec& g, std::span<const vec2> polygon, Fn
 ///
 /// The cell set is exactly that of for_each_polygon_span on the lane polygon (same crossings, same
 /// rule). The quads are separated by the "rungs" left[i]-right[i]; a cell gets the quad whose even-odd
-/// parity is odd at its centre (the most recently entered one, scanning from the left, if several
+/// parity is odd at its center (the most recently entered one, scanning from the left, if several
 /// are: quads of a sharply curving lane may overlap). Spans are disjoint; a row may hold several spans
 /// of different segments. Throws hype::invalid_argument for unequal or too short bounds and for NaN,
 /// infinite or too distant points.
@@ -417,11 +417,11 @@ void for_each_lane_span(const grid_spec& g, std::span<const vec2> left, std::spa
     detail::with_thread_scratch([&](scanline_scratch& s) { for_each_lane_span(g, left, right, fn, s); });
 }
 
-/// Calls `fn(row, col_begin, col_end)` (clipped, never empty) for the cells whose centre lies in the
-/// closed oriented box of `length` x `width` (m) centred at `center` (grid frame; heading along the
+/// Calls `fn(row, col_begin, col_end)` (clipped, never empty) for the cells whose center lies in the
+/// closed oriented box of `length` x `width` (m) centered at `center` (grid frame; heading along the
 /// length). A box entirely off the grid costs O(1), however far it is. Throws hype::invalid_argument if
 /// the pose is NaN or infinite, or a size is negative or NaN (and, as hype::for_each_box_row, for a box
-/// that reaches the grid from a centre farther than max_footprint_distance).
+/// that reaches the grid from a center farther than max_footprint_distance).
 template <class Fn>
 void for_each_box_span(const grid_spec& g, const pose2& center, double length, double width, Fn&& fn) {
     if (!center.is_finite()) [[unlikely]]
@@ -441,7 +441,7 @@ void for_each_box_span(const grid_spec& g, const pose2& center, double length, d
     });
 }
 
-/// Calls `fn(row, col_begin, col_end)` for the cells whose centre lies within width/2 of the polyline
+/// Calls `fn(row, col_begin, col_end)` for the cells whose center lies within width/2 of the polyline
 /// `points` (grid frame, m): the union of each segment's width-wide rectangle, with round joins and
 /// round caps (one point: a disk of diameter `width`). The spans are disjoint, sorted by row then
 /// column, and cover each cell once, so raster_op::add adds once per cell.

@@ -30,7 +30,7 @@ enum class agent_class : std::uint8_t { unknown, car, truck, bus, motorcycle, bi
     }
 }
 
-/// One timed state of a track. Position is the centre of the agent's box; `speed` is along `heading`.
+/// One timed state of a track. Position is the center of the agent's box; `speed` is along `heading`.
 struct agent_state {
     int step = 0;          ///< time step index: time = step * scene.dt
     double x = 0.0;        ///< m

@@ -154,7 +154,7 @@ struct route {
 }
 
 /// The route of a planning case for evaluation: the lanes its ego's logged history and future drive
-/// through (route_through), at least `min_length` metres long.
+/// through (route_through), at least `min_length` meters long.
 [[nodiscard]] inline route logged_route(const planning_case& c, double min_length = 120.0) {
     if (!c.source) throw invalid_argument("logged_route: empty planning case");
     std::vector<pose2> driven;

@@ -11,9 +11,9 @@
 
 namespace hype {
 
-/// A town of (2 half_streets + 1) east-west and as many north-south two-way streets, `spacing` metres
+/// A town of (2 half_streets + 1) east-west and as many north-south two-way streets, `spacing` meters
 /// apart, each direction one 3.5 m lane of 13 points from -90 to +90 m; and `agents` cars (4.5 x 1.8 m)
-/// driving east at 8 m/s along the east-west streets for `steps` steps of 0.1 s, `agent_gap` metres apart.
+/// driving east at 8 m/s along the east-west streets for `steps` steps of 0.1 s, `agent_gap` meters apart.
 /// Lanes have no topology; agent i starts at x = -80 + agent_gap i.
 [[nodiscard]] inline scene synthetic_town(int half_streets = 3, int agents = 30, double spacing = 30.0,
                                           double agent_gap = 2.5, int steps = 61) {

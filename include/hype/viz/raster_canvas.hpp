@@ -3,7 +3,7 @@
 /// A raster (PNG) canvas with the drawing interface of viz::svg_canvas: polygons, polylines, boxes,
 /// circles and RGBA images in metric coordinates (y up), alpha-blended into an RGB image, so that the
 /// scene helpers of viz/svg.hpp draw into either (they are templates over the canvas). Shapes are filled
-/// by the rasterization primitives of hype/raster (a pixel is covered when its centre is); strokes are
+/// by the rasterization primitives of hype/raster (a pixel is covered when its center is); strokes are
 /// polylines `stroke_width` pixels wide, solid (dash patterns are drawn solid). Text is not rendered: a
 /// PNG is for looking at, the SVG twin carries the labels.
 
@@ -26,18 +26,18 @@ namespace hype::viz {
 
 class raster_canvas {
 public:
-    /// An image of the metric rectangle `view` at `pixels_per_metre`, white (at most 4096 pixels a side).
-    explicit raster_canvas(const aabb& view, double pixels_per_metre = 8.0) : view_(view) {
+    /// An image of the metric rectangle `view` at `pixels_per_meter`, white (at most 4096 pixels a side).
+    explicit raster_canvas(const aabb& view, double pixels_per_meter = 8.0) : view_(view) {
         if (view.empty()) throw invalid_argument("raster_canvas: empty view");
-        hype::detail::require_positive(pixels_per_metre, "raster_canvas: pixels_per_metre");
-        const double w = std::ceil((view.max.x() - view.min.x()) * pixels_per_metre);
-        const double h = std::ceil((view.max.y() - view.min.y()) * pixels_per_metre);
+        hype::detail::require_positive(pixels_per_meter, "raster_canvas: pixels_per_meter");
+        const double w = std::ceil((view.max.x() - view.min.x()) * pixels_per_meter);
+        const double h = std::ceil((view.max.y() - view.min.y()) * pixels_per_meter);
         if (!(w >= 1.0 && h >= 1.0 && w <= 4096.0 && h <= 4096.0))
             throw invalid_argument("raster_canvas: the image would be " + std::to_string(w) + " x " + std::to_string(h) +
                                    " pixels (at most 4096 a side)");
         grid_.cols = static_cast<int>(w);
         grid_.rows = static_cast<int>(h);
-        grid_.resolution = 1.0 / pixels_per_metre;
+        grid_.resolution = 1.0 / pixels_per_meter;
         grid_.x_min = view.min.x();
         grid_.y_min = view.min.y();
         rgb_.assign(grid_.cells() * 3, 255);
@@ -59,8 +59,8 @@ public:
             for_each_polygon_span(grid_, pts, [&](int r, int c0, int c1) { blend_span(r, c0, c1, c, s.opacity); });
         stroke(pts, s);
     }
-    void box(const pose2& centre, double length, double width, const style& s) {
-        const auto c = box_corners(centre, length, width);
+    void box(const pose2& center, double length, double width, const style& s) {
+        const auto c = box_corners(center, length, width);
         polygon(c, s);
     }
     void circle(const vec2& c, double radius_m, const style& s) {

@@ -28,7 +28,7 @@
 
 namespace hype::viz {
 
-/// Style of a shape: SVG colour strings ("#rrggbb", "none", ...), stroke width in pixels, opacity.
+/// Style of a shape: SVG color strings ("#rrggbb", "none", ...), stroke width in pixels, opacity.
 struct style {
     std::string fill = "none";
     std::string stroke = "#000000";
@@ -37,12 +37,12 @@ struct style {
     std::string dash;  ///< e.g. "4,3"; empty: solid
 };
 
-/// An SVG drawing of the metric rectangle `view` at `pixels_per_metre`.
+/// An SVG drawing of the metric rectangle `view` at `pixels_per_meter`.
 class svg_canvas {
 public:
-    svg_canvas(const aabb& view, double pixels_per_metre = 8.0) : view_(view), scale_(pixels_per_metre) {
+    svg_canvas(const aabb& view, double pixels_per_meter = 8.0) : view_(view), scale_(pixels_per_meter) {
         if (view.empty()) throw invalid_argument("svg_canvas: empty view");
-        detail_require_positive(pixels_per_metre);
+        detail_require_positive(pixels_per_meter);
         width_ = (view.max.x() - view.min.x()) * scale_;
         height_ = (view.max.y() - view.min.y()) * scale_;
         body_ << "<rect x=\"0\" y=\"0\" width=\"" << width_ << "\" height=\"" << height_ << "\" fill=\"#ffffff\"/>\n";
@@ -50,8 +50,8 @@ public:
 
     void polygon(std::span<const vec2> pts, const style& s) { shape("polygon", pts, s); }
     void polyline(std::span<const vec2> pts, const style& s) { shape("polyline", pts, s); }
-    void box(const pose2& centre, double length, double width, const style& s) {
-        const auto c = box_corners(centre, length, width);
+    void box(const pose2& center, double length, double width, const style& s) {
+        const auto c = box_corners(center, length, width);
         polygon(c, s);
     }
     void circle(const vec2& c, double radius_m, const style& s) {
@@ -89,7 +89,7 @@ public:
     [[nodiscard]] const aabb& view() const noexcept { return view_; }
 
 private:
-    static void detail_require_positive(double v) { hype::detail::require_positive(v, "svg_canvas: pixels_per_metre"); }
+    static void detail_require_positive(double v) { hype::detail::require_positive(v, "svg_canvas: pixels_per_meter"); }
     [[nodiscard]] double px(double x) const noexcept { return (x - view_.min.x()) * scale_; }
     [[nodiscard]] double py(double y) const noexcept { return (view_.max.y() - y) * scale_; }
     void shape(const char* tag, std::span<const vec2> pts, const style& s) {
@@ -231,7 +231,7 @@ void draw_trajectory(C& canvas, const R& states, const std::string& color, doubl
         canvas.circle(pts[k], 0.25, {color, "none", 0.0, 1.0, ""});
 }
 
-/// Draws the occupancy of steps 1..T as one heat map: each cell's colour encodes when it is most
+/// Draws the occupancy of steps 1..T as one heat map: each cell's color encodes when it is most
 /// likely occupied (red early, green mid, blue late) and its opacity the largest probability.
 template <Canvas C>
 void draw_occupancy(C& canvas, const occupancy_view& occ) {
@@ -265,9 +265,9 @@ void draw_occupancy(C& canvas, const occupancy_view& occ) {
 template <Canvas C>
 void draw_occupancy_step(C& canvas, const occupancy_view& occ, std::size_t t, const std::string& rgb = "#d62728") {
     if (t < 1 || t > occ.steps()) throw invalid_argument("draw_occupancy_step: step " + std::to_string(t) + " outside the volume");
-    std::uint8_t colour[3];
-    if (!detail::parse_color(rgb, colour))
-        throw invalid_argument("draw_occupancy_step: colour '" + rgb + "' is not #rrggbb");
+    std::uint8_t color[3];
+    if (!detail::parse_color(rgb, color))
+        throw invalid_argument("draw_occupancy_step: color '" + rgb + "' is not #rrggbb");
     const grid_spec& g = occ.grid();
     std::vector<std::uint8_t> rgba(g.cells() * 4, 0);
     for (int r = 0; r < g.rows; ++r)
@@ -275,9 +275,9 @@ void draw_occupancy_step(C& canvas, const occupancy_view& occ, std::size_t t, co
             const float v = occ.at(t, r, c);
             if (!(v > 0.0f)) continue;
             const std::size_t o = (static_cast<std::size_t>(g.rows - 1 - r) * static_cast<std::size_t>(g.cols) + static_cast<std::size_t>(c)) * 4;
-            rgba[o + 0] = colour[0];
-            rgba[o + 1] = colour[1];
-            rgba[o + 2] = colour[2];
+            rgba[o + 0] = color[0];
+            rgba[o + 1] = color[1];
+            rgba[o + 2] = color[2];
             rgba[o + 3] = static_cast<std::uint8_t>(std::lround(255.0 * std::min(1.0f, v)));
         }
     canvas.image(rgba, g.cols, g.rows, grid_area(g), 0.8);

@@ -507,7 +507,7 @@ private:
                 f[5] = std::sin(dth);
                 aa_neighbor_.hidden(f, w.hidden.data() + row * E);
             }
-            // The query's own centre embedding, first layer (into feat; second layer below).
+            // The query's own center embedding, first layer (into feat; second layer below).
             detail_pn::rotate(c, s, disp_[slot * 2], disp_[slot * 2 + 1], f);
             center_hidden(f, w.feat.data() + qi * E);
         }
