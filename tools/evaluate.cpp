@@ -350,8 +350,7 @@ int main(int argc, char** argv) {
         for (auto& m : base.methods)
             if (opt.baselines || m->name() == "hype") methods.push_back(std::move(m));
     }
-    using oracle_planner = hype::planner<hype::lane_following_proposals, hype::oracle_occupancy, hype::fast_grid_cost>;
-    methods.push_back(std::make_unique<hype::planner_method<oracle_planner>>("hype-oracle", oracle_planner(cfg)));
+    methods.push_back(std::make_unique<hype::planner_method<hype::oracle_planner>>("hype-oracle", hype::oracle_planner(cfg)));
     if (opt.ablations)
         for (auto& m : hype::method_set::ablations(cfg).methods) methods.push_back(std::move(m));
     if (opt.oracle_ablations)

@@ -198,7 +198,7 @@ hype::scene crossing_scene() {
     return sc;
 }
 
-using oracle_planner = hype::planner<hype::lane_following_proposals, hype::oracle_occupancy, hype::fast_grid_cost>;
+using hype::oracle_planner;
 
 TEST(PlannerOptions, PaperPresetTurnsEveryExtensionOff) {
     const hype::planner_config d, p = hype::planner_config::paper();

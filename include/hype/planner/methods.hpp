@@ -142,6 +142,10 @@ private:
     return cfg;
 }
 
+/// HYPE planning with the oracle occupancy (the other agents' logged future boxes): the diagnostic that
+/// leaves the search, the cost and the selection as the only sources of failure.
+using oracle_planner = planner<lane_following_proposals, oracle_occupancy, fast_grid_cost>;
+
 /// The methods of the paper's comparison, configured from one planner configuration. `conditioned`
 /// selects ego-conditioned occupancy for HYPE.
 struct method_set {
@@ -171,7 +175,6 @@ struct method_set {
     /// occupancy not conditioned on the proposal. With `oracle`, the same variants plan with the oracle
     /// occupancy (names "hype-oracle-..."; no conditioning variant).
     static method_set ablations(const planner_config& cfg, bool oracle = false) {
-        using oracle_planner = planner<lane_following_proposals, oracle_occupancy, fast_grid_cost>;
         method_set s;
         const std::string prefix = oracle ? "hype-oracle-" : "hype-";
         auto add = [&](const std::string& name, const planner_config& c, bool conditioned = true) {

@@ -385,22 +385,10 @@ private:
     // Scores the stop fallbacks of a slot; replaces `best` (and returns true) when one costs less.
     bool try_stops(slot& sl, const ego_state& root, search_result<ego_state, control>& best) {
         bool replaced = false;
-        const std::size_t T = cfg_.search.horizon;
         for (double decel : cfg_.stop_decels) {
-            sl.stop_states.resize(T + 1);
-            sl.stop_controls.resize(T);
-            sl.stop_states[0] = root;
-            double worst = 0.0, sum = 0.0;
-            for (std::size_t t = 0; t < T; ++t) {
-                const control want{decel, sl.heuristic.nominal(t).steer};
-                const control u = bicycle_.constrain(sl.stop_states[t], want, cfg_.search.dt);
-                sl.stop_controls[t] = u;
-                sl.stop_states[t + 1] = bicycle_.step(sl.stop_states[t], u, cfg_.search.dt);
-                const double c = sl.cost->step_cost(sl.stop_states[t + 1], t + 1);
-                worst = std::max(worst, c);
-                sum += c;
-            }
-            const double total = cfg_.search.trajectory_cost(worst, sum);
+            const double total = sl.search->simulate(
+                root, [&](std::size_t t, const ego_state&) { return control{decel, sl.heuristic.nominal(t).steer}; },
+                *sl.cost, sl.stop_states, sl.stop_controls);
             if (total < best.cost) {
                 best.states.assign(sl.stop_states.begin(), sl.stop_states.end());
                 best.controls.assign(sl.stop_controls.begin(), sl.stop_controls.end());

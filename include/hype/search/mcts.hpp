@@ -48,6 +48,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <concepts>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -203,21 +204,11 @@ public:
 
         const std::size_t horizon = cfg_.horizon;
         const std::size_t levels = cfg_.levels();
-        out.states.resize(horizon + 1);
-        out.controls.resize(horizon);
         out.stats = {};
 
         // The guiding proposal itself: nominal actions, no noise. It is the initial best.
-        out.states[0] = root;
-        double nominal_max = 0.0, nominal_sum = 0.0;
-        for (std::size_t t = 0; t < horizon; ++t) {
-            const action_type a = apply(out.states[t], heuristic.nominal(t), out.states[t + 1]);
-            out.controls[t] = a;
-            const double ct = static_cast<double>(cost.step_cost(out.states[t + 1], t + 1));
-            nominal_max = std::max(nominal_max, ct);
-            nominal_sum += ct;
-        }
-        const double nominal = cfg_.trajectory_cost(nominal_max, nominal_sum);
+        const double nominal = simulate(
+            root, [&](std::size_t t, const state_type&) { return heuristic.nominal(t); }, cost, out.states, out.controls);
         out.nominal_cost = nominal;
         out.cost = nominal;
 
@@ -291,6 +282,31 @@ public:
         out.stats.max_depth = depth;
         out.stats.root_children = nodes_[0].num_children;
         out.stats.elapsed_s = std::chrono::duration<double>(clock::now() - t_start).count();
+    }
+
+    /// Simulates the actions `action_at(t, state)` from `root` over the horizon without noise, each
+    /// through the dynamics' constraints, into `states` (horizon + 1, states[0] = root) and the applied
+    /// `controls` (horizon), and returns the trajectory's cost under `cost` (the search's aggregation).
+    /// The search prices its guiding proposal this way; callers price fixed alternatives (e.g. braking
+    /// along the proposal) on the same terms. No allocation once the vectors have the horizon's size.
+    template <class ActionAt, class Cost>
+        requires CostVolume<Cost, state_type> && requires(ActionAt& f, std::size_t t, const state_type& s) {
+            { f(t, s) } -> std::convertible_to<action_type>;
+        }
+    double simulate(const state_type& root, ActionAt&& action_at, const Cost& cost, std::vector<state_type>& states,
+                    std::vector<action_type>& controls) const {
+        const std::size_t horizon = cfg_.horizon;
+        states.resize(horizon + 1);
+        controls.resize(horizon);
+        states[0] = root;
+        double worst = 0.0, sum = 0.0;
+        for (std::size_t t = 0; t < horizon; ++t) {
+            controls[t] = apply(states[t], action_at(t, states[t]), states[t + 1]);
+            const double ct = static_cast<double>(cost.step_cost(states[t + 1], t + 1));
+            worst = std::max(worst, ct);
+            sum += ct;
+        }
+        return cfg_.trajectory_cost(worst, sum);
     }
 
 private:
