@@ -21,6 +21,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <span>
 #include <vector>
 
 #include <hype/hype.hpp>
@@ -146,13 +147,20 @@ int main(int argc, char** argv) {
     // and ends near it, and the networks' cycle planned a complete, finite trajectory.
     const double v0 = pc.current().speed;
     const auto& braked = r1.candidates[0].prop.traj.states.back();
+    // "Near it": near the proposal, or near the proposal as the bicycle drives it from the ego's real state
+    // (its controls through the jerk limit from the logged acceleration), which is what the planner keeps
+    // when the search gains less than planner_config::refine_margin.
+    const auto driven = hype::simulate(mine.bicycle(), r1.plan.states[0], std::span<const hype::control>(r1.candidates[0].nominal),
+                                       cfg.search.dt);
+    const double end_x = r1.plan.states.back().x;
     const bool brakes = r1.plan.states.back().speed <= std::max(0.0, v0 - 6.0) + 1.5 &&
-                        std::abs(r1.plan.states.back().x - braked.x) < 2.0;
+                        std::min(std::abs(end_x - braked.x), std::abs(end_x - driven.back().x)) < 2.0;
     bool finite = r2.plan.states.size() == 31 && !r2.candidates.empty();
     for (const auto& st : r2.plan.states) finite = finite && st.is_finite();
     if (!brakes || !finite) {
-        std::printf("check failed: lambda plan %s, network plan %s\n", brakes ? "ok" : "does not brake",
-                    finite ? "ok" : "incomplete");
+        std::printf("check failed: lambda plan %s (from %.2f m/s to %.2f m/s, ends %.2f m from its proposal), network plan %s\n",
+                    brakes ? "ok" : "does not brake", v0, r1.plan.states.back().speed,
+                    r1.plan.states.back().x - braked.x, finite ? "ok" : "incomplete");
         return 1;
     }
     return 0;

@@ -165,6 +165,10 @@ void apply_set(hype::planner_config& cfg, const std::string& kv) {
     else if (key == "tie_margin") cfg.tie_margin = number(value);
     else if (key == "brake_offsets") cfg.brake_offsets = list();
     else if (key == "stop_decels") cfg.stop_decels = list();
+    else if (key == "stop_jerk") cfg.stop_jerk = number(value);
+    else if (key == "path_steering") cfg.path_steering = number(value) != 0.0;
+    else if (key == "refine_margin") cfg.refine_margin = number(value);
+    else if (key == "tie_nominal") cfg.tie_nominal = number(value) != 0.0;
     else if (key == "search.mean_weight") cfg.search.mean_weight = number(value);
     else if (key == "search.iterations") {
         const double n = number(value);
@@ -178,7 +182,7 @@ void apply_set(hype::planner_config& cfg, const std::string& kv) {
     else if (key == "vehicle.max_steer_rate") cfg.vehicle.max_steer_rate = number(value);
     else
         usage(("--set: unknown key " + key +
-               " (footprint_margin, tie_margin, brake_offsets, stop_decels, search.mean_weight, search.iterations, "
+               " (footprint_margin, tie_margin, brake_offsets, stop_decels, stop_jerk, path_steering, refine_margin, tie_nominal, search.mean_weight, search.iterations, "
                "cost.deviation_cap, cost.off_road_weight, vehicle.max_jerk, vehicle.accel_min, vehicle.max_steer_rate)")
                   .c_str());
 }

@@ -145,6 +145,35 @@ TEST(LaneFollowing, SlowLeadMakesTheLaneChangeBestAndKeepLaneNeverReachesIt) {
     }
 }
 
+TEST(LaneFollowing, AStoppingProposalDoesNotSlideSideways) {
+    // The ego, 1 m left of its lane's center at 5 m/s, behind a car standing 10 m ahead: the keep-lane
+    // proposals stop within a few meters. Their re-centering waits for the ego to move (at most
+    // max_lateral_slope meters sideways per meter driven), so no state heads across the road; a
+    // time-only decay would slide the stopped ego 1 m sideways (headings near 90 degrees).
+    hype::scene sc = two_lane_road();
+    sc.agents.push_back(straight_agent(7, 0.0, 1.0, 5.0, 60));   // ego
+    sc.agents.push_back(straight_agent(8, 10.0, 0.0, 0.0, 60));  // standing car
+    const auto c = hype::make_case(sc, 0, 10);
+    const auto r = hype::straight_route(sc.map, 0, 200.0);
+    hype::lane_following_config cfg;
+    cfg.lane_changes = false;
+    const hype::lane_following_proposals model(cfg);
+    const double slope = cfg.max_lateral_slope;
+    int stopped = 0;
+    for (const auto& p : model.propose(c, r, 3)) {
+        const auto& st = p.traj.states;
+        if (st.back().speed < 0.05) ++stopped;
+        for (std::size_t t = 1; t < st.size(); ++t) {
+            const double dx = st[t].x - st[t - 1].x, dy = st[t].y - st[t - 1].y;
+            EXPECT_LE(std::abs(dy), slope * std::abs(dx) + 1e-9) << p.label << " t=" << t;
+            EXPECT_LT(std::abs(st[t].heading), std::atan(slope) + 1e-6) << p.label << " t=" << t;
+        }
+    }
+    EXPECT_GE(stopped, 1);
+    cfg.max_lateral_slope = 0.0;
+    EXPECT_THROW(hype::lane_following_proposals{cfg}, hype::invalid_argument);
+}
+
 TEST(LaneFollowing, FallsBackOffTheRouteAndOffTheMapAndRejectsBadInput) {
     hype::scene sc = two_lane_road();
     sc.agents.push_back(straight_agent(7, 0.0, 50.0, 8.0, 60));  // 50 m beside the road: on no lane

@@ -1,10 +1,12 @@
 // The planning cycle: composition, determinism (sequential = parallel), input errors, and behaviour.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
 #include <numbers>
+#include <span>
 #include <vector>
 
 #include <hype/eval/metrics.hpp>
@@ -204,12 +206,19 @@ TEST(PlannerOptions, PaperPresetTurnsEveryExtensionOff) {
     const hype::planner_config d, p = hype::planner_config::paper();
     EXPECT_GT(d.footprint_margin, 0.0);
     EXPECT_FALSE(d.brake_offsets.empty());
-    EXPECT_TRUE(d.stop_decels.empty());  // implemented, measured, not worth it (docs/evaluation.md)
+    EXPECT_FALSE(d.stop_decels.empty());
+    EXPECT_GT(d.stop_jerk, d.vehicle.max_jerk);
+    EXPECT_TRUE(d.path_steering);
+    EXPECT_GT(d.refine_margin, 0.0);
+    EXPECT_TRUE(d.tie_nominal);
     EXPECT_GT(d.search.mean_weight, 0.0);
     EXPECT_TRUE(std::isfinite(d.cost.deviation_cap));
     EXPECT_EQ(p.footprint_margin, 0.0);
     EXPECT_TRUE(p.brake_offsets.empty());
     EXPECT_TRUE(p.stop_decels.empty());
+    EXPECT_FALSE(p.path_steering);
+    EXPECT_EQ(p.refine_margin, 0.0);
+    EXPECT_FALSE(p.tie_nominal);
     EXPECT_EQ(p.search.mean_weight, 0.0);
     EXPECT_TRUE(std::isinf(p.cost.deviation_cap));
     EXPECT_EQ(p.cost.off_road_weight, 0.0);
@@ -222,6 +231,10 @@ TEST(PlannerOptions, PaperPresetTurnsEveryExtensionOff) {
     for (auto bad : {std::function<void(hype::planner_config&)>([](auto& c) { c.footprint_margin = -0.1; }),
                      std::function<void(hype::planner_config&)>([](auto& c) { c.brake_offsets = {1.0}; }),
                      std::function<void(hype::planner_config&)>([](auto& c) { c.stop_decels = {std::nan("")}; }),
+                     std::function<void(hype::planner_config&)>([](auto& c) { c.stop_jerk = -1.0; }),
+                     std::function<void(hype::planner_config&)>([](auto& c) { c.stop_jerk = std::nan(""); }),
+                     std::function<void(hype::planner_config&)>([](auto& c) { c.refine_margin = -0.5; }),
+                     std::function<void(hype::planner_config&)>([](auto& c) { c.refine_margin = std::nan(""); }),
                      std::function<void(hype::planner_config&)>([](auto& c) { c.cost.off_road_weight = -1.0; }),
                      std::function<void(hype::planner_config&)>([](auto& c) { c.search.mean_weight = -1.0; })}) {
         hype::planner_config c;
@@ -277,6 +290,145 @@ TEST(PlannerOptions, StopFallbackReplacesARefinementThatCostsMore) {
     }
     EXPECT_TRUE(any) << "refined cost " << r.candidates[0].refined.cost << ", nominal " << r.candidates[0].refined.nominal_cost;
     EXPECT_FALSE(hype::evaluate_open_loop(c, r.world_poses(c)).collision);
+}
+
+// The paper's preset with one proposal, a search that cannot refine (one iteration), a capped deviation
+// term and a -6 m/s^2 stop fallback: the plan is the stop whenever the proposal meets an obstacle.
+hype::planner_config stop_only_config() {
+    hype::planner_config cfg = hype::planner_config::paper();
+    cfg.proposals = 1;
+    cfg.search.iterations = 1;
+    cfg.cost.deviation_cap = 5.0;
+    cfg.stop_decels = {-6.0};
+    return cfg;
+}
+
+TEST(PlannerOptions, TheStopFallbackBrakesAtItsOwnJerkLimit) {
+    // The crossing truck with a search that cannot refine (one iteration): the plan is the stop
+    // fallback at -6 m/s^2. With stop_jerk 20 m/s^3 it reaches -6 in three steps (-2, -4, -6); with
+    // the vehicle's comfort limit (6 m/s^3) it would take ten (-0.6, -1.2, ...).
+    const hype::scene sc = crossing_scene();
+    const auto c = hype::make_case(sc, 0, 10);
+    hype::planner_config cfg = stop_only_config();
+    for (double jerk : {20.0, 0.0}) {
+        cfg.stop_jerk = jerk;
+        oracle_planner planner{cfg, hype::lane_following_proposals(hype::keep_lane_keep_speed_config())};
+        const auto r = planner.plan(c, route_of(c));
+        ASSERT_TRUE(r.candidates[0].stopped) << "stop_jerk " << jerk;
+        const double step = (jerk > 0.0 ? jerk : cfg.vehicle.max_jerk) * cfg.search.dt;
+        for (std::size_t t = 0; t < 3; ++t)
+            EXPECT_NEAR(r.plan.controls[t].accel, std::max(-6.0, -step * static_cast<double>(t + 1)), 1e-9) << "t=" << t;
+        EXPECT_NEAR(r.plan.states.back().speed, 0.0, 1e-9);
+    }
+}
+
+// One fixed proposal at 10 m/s: 10 m straight on, then a left turn (steering 0.3 rad for 1 s), then
+// straight on again (ego frame).
+struct turn_proposal {
+    std::vector<hype::proposal> propose(const hype::planning_case&, const hype::route&, std::size_t) const {
+        std::vector<hype::control> u;
+        for (int t = 0; t < 30; ++t) u.push_back({0.0, t >= 10 && t < 20 ? 0.3 : 0.0});
+        hype::kinematic_bicycle_config v;
+        v.max_steer_rate = 10.0;
+        hype::proposal p;
+        p.score = 1.0;
+        p.traj.dt = 0.1;
+        p.traj.states = hype::simulate(hype::kinematic_bicycle(v), hype::ego_state{0.0, 0.0, 0.0, 10.0, 0.0, 0.0},
+                                       std::span<const hype::control>(u), 0.1);
+        return {p};
+    }
+};
+
+// An obstacle standing on the proposal's path at its step 18, after the turn.
+struct blocked_turn {
+    void predict(const hype::occupancy_context& ctx, const hype::proposal& p, const hype::raster_tensor*,
+                 hype::occupancy_volume& out) const {
+        for (std::size_t t = 1; t <= ctx.steps; ++t) out.add_disk(t, p.traj.states[18].x, p.traj.states[18].y, 1.5, 1.0f);
+    }
+};
+
+TEST(PlannerOptions, PathSteeringKeepsAStopOnTheProposalsPath) {
+    // An obstacle after the turn forces a stop (-6 m/s^2 from 10 m/s: about 9 m, before the turn).
+    // Steering by position, the stop stays straight, on the proposal's path; steering by time, it turns
+    // from 1 s on, where the proposal turns but the braking ego has not reached the turn.
+    hype::scene sc = road(1);
+    sc.agents.push_back(mover(1, 0.0, 0.0, 10.0));
+    const auto c = hype::make_case(sc, 0, 10);
+    hype::planner_config cfg = stop_only_config();
+    cfg.stop_jerk = 20.0;
+    cfg.vehicle.max_steer_rate = 10.0;  // the steering can follow either program
+    auto final_heading = [&](bool by_position) {
+        cfg.path_steering = by_position;
+        hype::planner<turn_proposal, blocked_turn> p(cfg);
+        const auto r = p.plan(c, route_of(c));
+        EXPECT_TRUE(r.candidates[0].stopped);
+        EXPECT_LT(r.plan.states.back().x, 10.0);  // stopped before the turn
+        return r.plan.states.back().heading;
+    };
+    EXPECT_NEAR(final_heading(true), 0.0, 0.01);
+    EXPECT_GT(final_heading(false), 0.05);
+}
+
+TEST(PlannerOptions, RefineMarginKeepsTheProposalUnlessTheSearchGainsMore) {
+    // The crossing truck: the search lowers the proposal's cost from a collision to a few units. With a
+    // margin larger than that gain every candidate is its proposal as simulated (the search's own
+    // nominal trajectory); with none, the refinement is taken.
+    const hype::scene sc = crossing_scene();
+    const auto c = hype::make_case(sc, 0, 10);
+    hype::planner_config cfg = hype::planner_config::paper();
+    cfg.cost.deviation_cap = 5.0;
+    oracle_planner refining{cfg};
+    const auto r0 = refining.plan(c, route_of(c));
+    cfg.refine_margin = 1000.0;
+    oracle_planner keeping{cfg};
+    const auto rk = keeping.plan(c, route_of(c));
+    bool refined_any = false;
+    ASSERT_EQ(rk.candidates.size(), r0.candidates.size());
+    for (std::size_t i = 0; i < rk.candidates.size(); ++i) {
+        const auto& k = rk.candidates[i];
+        EXPECT_EQ(k.refined.cost, k.refined.nominal_cost);
+        // The proposal's controls simulated through the bicycle from the ego's state.
+        const auto sim = hype::simulate(keeping.bicycle(), k.refined.states[0], std::span<const hype::control>(k.nominal),
+                                        cfg.search.dt);
+        ASSERT_EQ(sim.size(), k.refined.states.size());
+        for (std::size_t t = 0; t < sim.size(); ++t) EXPECT_NEAR(k.refined.states[t].x, sim[t].x, 1e-12) << "t=" << t;
+        refined_any |= r0.candidates[i].refined.cost < r0.candidates[i].refined.nominal_cost - 1.0;
+    }
+    EXPECT_TRUE(refined_any);
+}
+
+hype::plan_candidate candidate(double score, double nominal_cost, double cost, bool stopped = false) {
+    hype::plan_candidate c;
+    c.prop.score = score;
+    c.refined.nominal_cost = nominal_cost;
+    c.refined.cost = cost;
+    c.stopped = stopped;
+    return c;
+}
+
+TEST(PlannerOptions, SelectionAmongTies) {
+    // Known answers of the selection rule (tie margin 2).
+    using hype::select_candidate;
+    // The lowest cost wins outright when nothing else is within the margin.
+    std::vector<hype::plan_candidate> c{candidate(0.9, 40.0, 9.0), candidate(0.1, 1.0, 1.0)};
+    EXPECT_EQ(select_candidate(c, 2.0, false), 1u);
+    // Within the margin the better-scored proposal wins ...
+    c = {candidate(0.6, 30.0, 2.5), candidate(0.4, 0.5, 0.5)};
+    EXPECT_EQ(select_candidate(c, 2.0, false), 0u);
+    // ... unless, with tie_nominal, it had to be refined out of a conflict its rival did not have.
+    EXPECT_EQ(select_candidate(c, 2.0, true), 1u);
+    // Nominal costs within the margin of each other still tie on the score.
+    c = {candidate(0.6, 2.0, 1.5), candidate(0.4, 0.5, 0.5)};
+    EXPECT_EQ(select_candidate(c, 2.0, true), 0u);
+    // The nominal comparison is among the ties only: a far worse candidate's low nominal cost is no rival.
+    c = {candidate(0.6, 30.0, 2.5), candidate(0.3, 29.0, 0.5), candidate(0.1, 0.1, 50.0)};
+    EXPECT_EQ(select_candidate(c, 2.0, true), 0u);
+    // A stop fallback wins a tie only against other stops.
+    c = {candidate(0.7, 5.0, 1.0, true), candidate(0.3, 5.0, 2.0)};
+    EXPECT_EQ(select_candidate(c, 2.0, false), 1u);
+    c = {candidate(0.7, 5.0, 1.0, true), candidate(0.3, 5.0, 2.0, true)};
+    EXPECT_EQ(select_candidate(c, 2.0, false), 0u);
+    EXPECT_THROW((void)select_candidate({}, 2.0, false), hype::invalid_argument);
 }
 
 TEST(PlannerOptions, FootprintMarginAndOffRoadTermReachTheCost) {

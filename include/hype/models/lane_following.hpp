@@ -7,7 +7,8 @@
 ///  - paths: the route's centerline, and, where the map has them, the centerlines of the neighbouring
 ///    lanes driven in the same direction (lane changes), each continued straight on along successors;
 ///    the ego's current lateral offset from a path decays to 0 over `lane_change_time` with a quintic
-///    smoothstep (so keeping the lane also re-centers a slightly off-center ego);
+///    smoothstep (so keeping the lane also re-centers a slightly off-center ego), never faster than
+///    `max_lateral_slope` meters per meter driven;
 ///  - speed profiles: IDM towards `speed_fractions` of the speed limit (the limit of the lane the ego is
 ///    on, or `default_speed_limit`), behind the nearest agent ahead on that path (its speed along the
 ///    path held constant), integrated over the horizon.
@@ -50,6 +51,10 @@ struct lane_following_config {
     double default_speed_limit = 13.4;  ///< m/s (30 mph) where the map has none
     bool lane_changes = true;           ///< also propose the same-direction neighbour lanes
     double lane_change_time = 3.0;      ///< s to reach a path's centerline
+    /// Largest lateral move per meter driven along the path (tan of the angle to it): the time-based
+    /// decay of the offset waits for the ego to move, so a proposal that brakes to a stop does not slide
+    /// sideways on the spot (which gives its states a heading across the road).
+    double max_lateral_slope = 0.3;
     double lane_change_penalty = 0.15;  ///< utility subtracted from lane changes
     double score_temperature = 0.1;     ///< softmax temperature of the utilities
     double max_route_distance = 5.0;    ///< m: farther from the route, follow the current lane instead
@@ -71,6 +76,7 @@ struct lane_following_config {
                             "lane_following_config.speed_fractions must be in [0, 2]");
         detail::require_positive(default_speed_limit, "lane_following_config.default_speed_limit");
         detail::require_positive(lane_change_time, "lane_following_config.lane_change_time");
+        detail::require_positive(max_lateral_slope, "lane_following_config.max_lateral_slope");
         detail::require_non_negative(lane_change_penalty, "lane_following_config.lane_change_penalty");
         detail::require_positive(score_temperature, "lane_following_config.score_temperature");
         detail::require_non_negative(max_route_distance, "lane_following_config.max_route_distance");
@@ -230,11 +236,14 @@ private:
         double s = ep.s, v = e.speed;
         double ls = lead_s;
         const double t_lc = p_.lane_change_time;
+        double d = d0, s_prev = s;
         for (std::size_t t = 0; t <= p_.steps; ++t) {
             const double time = static_cast<double>(t) * p_.dt;
             const double u = std::min(1.0, time / t_lc);
             const double blend = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);  // quintic smoothstep
-            const double d = d0 * (1.0 - blend);
+            const double reach = p_.max_lateral_slope * (s - s_prev);
+            d += std::clamp(d0 * (1.0 - blend) - d, -reach, reach);
+            s_prev = s;
             const pose2 on = interpolate(pa.pts, pa.s, s);
             const vec2 normal{-std::sin(on.heading), std::cos(on.heading)};
             const vec2 w = vec2{on.x, on.y} + d * normal;

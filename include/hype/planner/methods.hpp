@@ -170,8 +170,8 @@ struct method_set {
     }
 
     /// HYPE's ablations, each from configuration `cfg` (hype's preset by default): the paper's method
-    /// (planner_config::paper()), each of hype's extensions turned off alone, the options that are off by
-    /// default turned on (the drivable-area term, the stop fallback), other proposal counts, and the
+    /// (planner_config::paper()), each of hype's extensions turned off alone, the option that is off by
+    /// default turned on (the drivable-area term), other proposal counts, and the
     /// occupancy not conditioned on the proposal. With `oracle`, the same variants plan with the oracle
     /// occupancy (names "hype-oracle-..."; no conditioning variant).
     static method_set ablations(const planner_config& cfg, bool oracle = false) {
@@ -210,8 +210,17 @@ struct method_set {
         c.cost.off_road_weight = 10.0;
         add("off-road-term", c);
         c = cfg;
-        c.stop_decels = {-2.0, -4.0};
-        add("stop-fallback", c);
+        c.stop_decels.clear();
+        add("no-stop-fallback", c);
+        c = cfg;
+        c.path_steering = false;
+        add("no-path-steering", c);
+        c = cfg;
+        c.refine_margin = 0.0;
+        add("no-refine-margin", c);
+        c = cfg;
+        c.tie_nominal = false;
+        add("no-tie-nominal", c);
         for (std::size_t k : {std::size_t{1}, std::size_t{2}, std::size_t{6}}) {
             c = cfg;
             c.proposals = k;

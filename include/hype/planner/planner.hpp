@@ -43,6 +43,7 @@
 #include "hype/scene/route.hpp"
 #include "hype/scene/scene.hpp"
 #include "hype/search/mcts.hpp"
+#include "hype/search/path_steering_heuristic.hpp"
 #include "hype/search/perturbation_heuristic.hpp"
 #include "hype/search/structured_rollout.hpp"
 
@@ -50,9 +51,11 @@ namespace hype {
 
 /// Configuration of the planner. The defaults are hype's preset: the paper's method and values plus the
 /// named extensions that fix its failures on real traffic (docs/evaluation.md, "Why the refinement made
-/// proposals worse"): a footprint margin, braking candidates, a mean-over-time term, a cap on the
-/// deviation term and a wider tie margin. planner_config::paper() turns every extension off. The
-/// drivable-area term (cost.off_road_weight) and the stop fallbacks (stop_decels) are off in both.
+/// proposals worse" and "The oracle failures one by one"): a footprint margin, braking candidates, a
+/// mean-over-time term, a cap on the deviation term, a wider tie margin, an emergency stop fallback,
+/// steering along the proposal's path, a refinement margin and ties that also compare the proposals'
+/// own costs. planner_config::paper() turns every extension off. The drivable-area term
+/// (cost.off_road_weight) is off in both.
 struct planner_config {
     [[nodiscard]] static mcts_config default_search() {
         mcts_config m;
@@ -88,10 +91,29 @@ struct planner_config {
     /// into a standing queue). Empty: the paper's candidates.
     std::vector<double> brake_offsets{-2.0, -4.0};
     /// Stop fallbacks: for each proposal and each deceleration here (m/s^2, < 0), the trajectory that
-    /// brakes at it (jerk-limited) along the proposal's steering is scored with the proposal's cost; when
-    /// one costs less than the refined trajectory it replaces it. So a plan is never worse, by its own
-    /// cost, than stopping. Empty: none (the paper).
-    std::vector<double> stop_decels{};
+    /// brakes at it (limited by stop_jerk) along the proposal's steering is scored with the proposal's
+    /// cost; when one costs less than the refined trajectory by more than tie_margin it replaces it. So
+    /// a plan is never clearly worse, by its own cost, than stopping. Empty: none (the paper).
+    std::vector<double> stop_decels{-6.0};
+    /// Jerk limit of the stop fallbacks, m/s^3 (0: the vehicle's max_jerk). An emergency stop may brake
+    /// harder and more suddenly than the comfort limit of the search's rollouts (NGSIM drivers braked with
+    /// 15-20 m/s^3): the fallbacks run on a copy of the vehicle with this jerk limit and with accel_min
+    /// lowered to the strongest stop deceleration. Only fallbacks that cost less than the refined plan
+    /// replace it, so the search's trajectories keep the vehicle's limits.
+    double stop_jerk = 20.0;
+    /// Steer along the proposal's path by position (hype::path_steering_heuristic) rather than by time:
+    /// a candidate slower than its proposal then stays on the proposal's path instead of cutting its
+    /// curves and lane changes short; the stop fallbacks steer the same way. false: the paper's
+    /// time-indexed actions.
+    bool path_steering = true;
+    /// The search's trajectory replaces its proposal only when it lowers the proposal's cost by more
+    /// than this; otherwise the candidate is the proposal as proposed (simulated through the bicycle). A
+    /// refinement that buys a negligible cost with a deviation from a lane-centered proposal is not
+    /// taken. 0: the paper (any improvement is taken).
+    double refine_margin = 2.0;
+    /// Ties (see tie_margin) must also be ties in their nominal cost, the proposal's cost before the
+    /// search. false: the paper's rule (refined cost and score only).
+    bool tie_nominal = true;
     std::uint64_t seed = 0;                ///< searches draw from rng::derive(seed, k)
     unsigned threads = 1;                  ///< > 1: run the K searches in parallel
 
@@ -103,10 +125,14 @@ struct planner_config {
         c.footprint_margin = 0.0;
         c.brake_offsets.clear();
         c.stop_decels.clear();
+        c.stop_jerk = 0.0;
         c.search.mean_weight = 0.0;
         c.cost.deviation_cap = std::numeric_limits<double>::infinity();
         c.cost.off_road_weight = 0.0;
         c.tie_margin = 0.05;
+        c.path_steering = false;
+        c.refine_margin = 0.0;
+        c.tie_nominal = false;
         return c;
     }
 
@@ -119,6 +145,10 @@ struct planner_config {
         detail::require(stop_decels.size() <= 16, "planner_config.stop_decels has more than 16 entries");
         for (double b : stop_decels)
             detail::require(std::isfinite(b) && b < 0.0 && b >= -20.0, "planner_config.stop_decels must be in [-20, 0) m/s^2");
+        detail::require(std::isfinite(stop_jerk) && stop_jerk >= 0.0 && stop_jerk <= 100.0,
+                        "planner_config.stop_jerk must be in [0, 100] m/s^3");
+        detail::require(std::isfinite(refine_margin) && refine_margin >= 0.0,
+                        "planner_config.refine_margin must be finite and >= 0");
         detail::require(proposals >= 1 && proposals <= 64, "planner_config.proposals must be in [1, 64]");
         search.validate();
         cost.validate();
@@ -194,6 +224,37 @@ struct plan_result {
     return s;
 }
 
+/// The plan among refined candidates (not empty): the lowest refined cost; among the candidates within
+/// `tie_margin` of it (e.g. several collision-free ones, whose costs differ only by rounding), the
+/// best-scored proposal. A stop fallback wins a tie only when no tied candidate moves on. With
+/// `tie_nominal`, a tie must also have a nominal cost (its proposal's own, before the search) within
+/// `tie_margin` of the lowest nominal cost among the ties: a proposal that had to be refined out of a
+/// conflict does not win on its score over one that had none.
+[[nodiscard]] inline std::size_t select_candidate(std::span<const plan_candidate> candidates, double tie_margin,
+                                                  bool tie_nominal) {
+    const std::size_t k = candidates.size();
+    if (k == 0) throw invalid_argument("select_candidate: no candidate");
+    double lowest = candidates[0].refined.cost;
+    for (std::size_t i = 1; i < k; ++i) lowest = std::min(lowest, candidates[i].refined.cost);
+    double lowest_nominal = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < k; ++i)
+        if (candidates[i].refined.cost <= lowest + tie_margin)
+            lowest_nominal = std::min(lowest_nominal, candidates[i].refined.nominal_cost);
+    std::size_t best = k;
+    for (std::size_t i = 0; i < k; ++i) {
+        const plan_candidate& a = candidates[i];
+        if (a.refined.cost > lowest + tie_margin) continue;
+        if (tie_nominal && a.refined.nominal_cost > lowest_nominal + tie_margin) continue;
+        if (best == k) {
+            best = i;
+            continue;
+        }
+        const plan_candidate& b = candidates[best];
+        if (a.stopped != b.stopped ? !a.stopped : a.prop.score > b.prop.score) best = i;
+    }
+    return best;
+}
+
 template <ProposalModel PM = lane_following_proposals, OccupancyModel OM = constant_velocity_occupancy,
           GridCostPolicy Cost = fast_grid_cost>
 class planner {
@@ -204,7 +265,7 @@ public:
 
     explicit planner(planner_config cfg = {}, PM proposal_model = PM{}, OM occupancy_model = OM{})
         : cfg_(std::move(cfg)), proposals_(std::move(proposal_model)), occupancy_(std::move(occupancy_model)),
-          bicycle_(cfg_.vehicle) {
+          bicycle_(cfg_.vehicle), stop_search_(stop_bicycle(cfg_), stop_search_config(cfg_.search)) {
         cfg_.validate();
         offsets_ = control_perturbations(cfg_.accel_step, cfg_.steer_step, cfg_.perturbation_levels);
         std::vector<control> brakes;
@@ -306,6 +367,10 @@ public:
             sl.nominal = controls_from_states(bicycle_, out.candidates[i].prop.traj.states, cfg_.search.dt);
             sl.heuristic.set_offsets(offsets_);
             sl.heuristic.set_nominal(sl.nominal);
+            if (cfg_.path_steering)
+                sl.heuristic.set_path(out.candidates[i].prop.traj.states);
+            else
+                sl.heuristic.clear_path();
             sl.footprint = cfg_.use_ego_size ? vehicle_footprint{ego_agent.length, ego_agent.width, 0.0} : cfg_.cost.footprint;
             sl.footprint.length += 2.0 * cfg_.footprint_margin;
             sl.footprint.width += 2.0 * cfg_.footprint_margin;
@@ -315,7 +380,12 @@ public:
             slot& sl = *slots_[i];
             const structured_rollout rollout(sl.heuristic, cfg_.noise);
             rng g = rng::derive(cfg_.seed, i);
-            sl.search->search_into(root, sl.heuristic, *sl.cost, rollout, g, out.candidates[i].refined);
+            search_result<ego_state, control>& r = out.candidates[i].refined;
+            sl.search->search_into(root, sl.heuristic, *sl.cost, rollout, g, r);
+            if (cfg_.refine_margin > 0.0 && r.cost >= r.nominal_cost - cfg_.refine_margin && r.cost < r.nominal_cost)
+                r.cost = sl.search->simulate(
+                    root, [&](std::size_t t, const ego_state& s) { return sl.heuristic.nominal(t, s); }, *sl.cost,
+                    r.states, r.controls);
             out.candidates[i].nominal = sl.nominal;
             out.candidates[i].stopped = try_stops(sl, root, out.candidates[i].refined);
         };
@@ -330,15 +400,8 @@ public:
         }
         out.timings.mcts = seconds_since(t);
 
-        // 6. The plan: the lowest refined cost; among the candidates within tie_margin of it (e.g. several
-        //    collision-free ones, whose costs differ only by rounding), the best-scored proposal.
-        double lowest = out.candidates[0].refined.cost;
-        for (std::size_t i = 1; i < k; ++i) lowest = std::min(lowest, out.candidates[i].refined.cost);
-        out.best = k;
-        for (std::size_t i = 0; i < k; ++i) {
-            if (out.candidates[i].refined.cost > lowest + cfg_.tie_margin) continue;
-            if (out.best == k || out.candidates[i].prop.score > out.candidates[out.best].prop.score) out.best = i;
-        }
+        // 6. The plan.
+        out.best = select_candidate(out.candidates, cfg_.tie_margin, cfg_.tie_nominal);
         const search_result<ego_state, control>& best = out.candidates[out.best].refined;
         out.plan.dt = cfg_.search.dt;
         out.plan.states = best.states;
@@ -351,7 +414,7 @@ public:
 private:
     // Per-proposal workspace, reused across cycles.
     struct slot {
-        perturbation_heuristic<control> heuristic;
+        path_steering_heuristic<control> heuristic;
         std::vector<control> nominal;
         std::unique_ptr<Cost> cost;
         std::unique_ptr<mcts<kinematic_bicycle>> search;
@@ -386,10 +449,10 @@ private:
     bool try_stops(slot& sl, const ego_state& root, search_result<ego_state, control>& best) {
         bool replaced = false;
         for (double decel : cfg_.stop_decels) {
-            const double total = sl.search->simulate(
-                root, [&](std::size_t t, const ego_state&) { return control{decel, sl.heuristic.nominal(t).steer}; },
+            const double total = stop_search_.simulate(
+                root, [&](std::size_t t, const ego_state& s) { return control{decel, sl.heuristic.nominal(t, s).steer}; },
                 *sl.cost, sl.stop_states, sl.stop_controls);
-            if (total < best.cost) {
+            if (total + cfg_.tie_margin < best.cost) {
                 best.states.assign(sl.stop_states.begin(), sl.stop_states.end());
                 best.controls.assign(sl.stop_controls.begin(), sl.stop_controls.end());
                 best.cost = total;
@@ -397,6 +460,20 @@ private:
             }
         }
         return replaced;
+    }
+
+    // The vehicle the stop fallbacks drive: the planner's, with the stop jerk limit and accel_min down to
+    // the strongest stop deceleration.
+    static kinematic_bicycle stop_bicycle(const planner_config& c) {
+        c.validate();
+        kinematic_bicycle_config v = c.vehicle;
+        if (c.stop_jerk > 0.0) v.max_jerk = c.stop_jerk;
+        for (double d : c.stop_decels) v.accel_min = std::min(v.accel_min, d);
+        return kinematic_bicycle(v);
+    }
+    static mcts_config stop_search_config(mcts_config m) {
+        m.iterations = 1;  // only simulate() is used: no tree
+        return m;
     }
 
     void ensure_slots(std::size_t k) {
@@ -443,6 +520,7 @@ private:
     PM proposals_;
     OM occupancy_;
     kinematic_bicycle bicycle_;
+    mcts<kinematic_bicycle> stop_search_;  // prices the stop fallbacks (simulate() is const: shared by the K searches)
     std::vector<control> offsets_;
     std::vector<std::unique_ptr<slot>> slots_;
     raster_tensor x_;

@@ -9,7 +9,9 @@
 /// Tree. The root holds the initial state. A node at tree level l (root: l = 0) has children that
 /// each hold one heuristic candidate for `steps_per_level` simulation steps: child i of a level-l node
 /// applies heuristic.candidate(i, t) at steps t = l*steps_per_level, ..., (l+1)*steps_per_level - 1
-/// (the last level may be shorter). The tree has ceil(horizon / steps_per_level) levels.
+/// (the last level may be shorter). The tree has ceil(horizon / steps_per_level) levels. A heuristic
+/// with the state-aware overloads candidate(i, t, state) and nominal(t, state) (for example
+/// hype::path_steering_heuristic) is asked with the state being advanced.
 ///
 /// One iteration.
 ///  1. Selection: from the root, while the node is not terminal and has as many children as progressive
@@ -208,7 +210,8 @@ public:
 
         // The guiding proposal itself: nominal actions, no noise. It is the initial best.
         const double nominal = simulate(
-            root, [&](std::size_t t, const state_type&) { return heuristic.nominal(t); }, cost, out.states, out.controls);
+            root, [&](std::size_t t, const state_type& s) { return nominal_of(heuristic, t, s); }, cost, out.states,
+            out.controls);
         out.nominal_cost = nominal;
         out.cost = nominal;
 
@@ -319,6 +322,23 @@ private:
         scratch_actions_.resize(cfg_.horizon);
     }
 
+    // The heuristic's actions in state `s` at step t: its state-aware overloads when it has them
+    // (e.g. path_steering_heuristic), else the time-indexed ones.
+    template <class Heuristic>
+    static action_type candidate_of(const Heuristic& h, std::size_t index, std::size_t t, const state_type& s) {
+        if constexpr (requires { h.candidate(index, t, s); })
+            return h.candidate(index, t, s);
+        else
+            return h.candidate(index, t);
+    }
+    template <class Heuristic>
+    static action_type nominal_of(const Heuristic& h, std::size_t t, const state_type& s) {
+        if constexpr (requires { h.nominal(t, s); })
+            return h.nominal(t, s);
+        else
+            return h.nominal(t);
+    }
+
     // Applies `want` in state `s` (constrained when the dynamics support it), writes the next state
     // and returns the applied action.
     action_type apply(const state_type& s, const action_type& want, state_type& next) const {
@@ -370,7 +390,7 @@ private:
         double prefix = parent.prefix_cost, prefix_sum = parent.prefix_sum;
         for (std::size_t t = t0; t < t1; ++t) {
             state_type next;
-            apply(s, heuristic.candidate(ch.candidate, t), next);
+            apply(s, candidate_of(heuristic, ch.candidate, t, s), next);
             s = next;
             const double ct = static_cast<double>(cost.step_cost(s, t + 1));
             prefix = std::max(prefix, ct);
@@ -393,7 +413,8 @@ private:
         for (auto p = path_.rbegin(); p != path_.rend(); ++p) {
             const node& n = nodes_[*p];
             const std::size_t t1 = std::min(cfg_.horizon, static_cast<std::size_t>(n.depth) * cfg_.steps_per_level);
-            for (; t < t1; ++t) out.controls[t] = apply(out.states[t], heuristic.candidate(n.candidate, t), out.states[t + 1]);
+            for (; t < t1; ++t)
+                out.controls[t] = apply(out.states[t], candidate_of(heuristic, n.candidate, t, out.states[t]), out.states[t + 1]);
         }
         for (; t < cfg_.horizon && t >= start; ++t) {
             out.controls[t] = scratch_actions_[t];

@@ -36,9 +36,14 @@ public:
     /// The rollout points at its guide, so the guide cannot be a temporary.
     structured_rollout(const Guide&& guide, Noise noise) = delete;
 
+    /// The guide's action at `step` plus noise; a guide with a state-aware `nominal(step, state)` (e.g.
+    /// path_steering_heuristic) is asked with the state.
     template <class State>
-    [[nodiscard]] auto action(const State& /*state*/, std::size_t step, rng& g) const {
-        return guide_->nominal(step) + noise_(g);
+    [[nodiscard]] auto action(const State& state, std::size_t step, rng& g) const {
+        if constexpr (requires { guide_->nominal(step, state); })
+            return guide_->nominal(step, state) + noise_(g);
+        else
+            return guide_->nominal(step) + noise_(g);
     }
 
     [[nodiscard]] const Guide& guide() const noexcept { return *guide_; }
