@@ -314,6 +314,34 @@ TEST(ConstantVelocity, EgoConditionedAgentYieldsOnlyWhenTheProposalIsOnItsPathAh
         for (std::size_t i = 0; i < e.grid().cells(); i += 31) ASSERT_EQ(std::as_const(e).step(t)[i], std::as_const(a).step(t)[i]);
 }
 
+TEST(ConstantVelocity, TheConditioningUsesTheCasesEgoBox) {
+    // A proposal 2.5 m beside the agent's lane center: "on its path" when half the two widths plus the
+    // yield margin (0.5 m) reach it. A 2.6 m wide bus does (0.5 (1.8 + 2.6) + 0.5 = 2.7 m), a car of the
+    // default 1.8 m width does not (2.3 m); an ego agent without a box uses the configured one.
+    hype::proposal beside;
+    for (int t = 0; t <= 30; ++t) beside.traj.states.push_back({0.5 * t, 2.5, 0.0, 5.0, 0.0, 0.0});
+    auto conditioned = [&](double length, double width, const hype::constant_velocity_config& cp) {
+        hype::scene sc = two_lane_road();
+        sc.agents.push_back(straight_agent(7, 20.0, 0.0, 10.0, 60));  // ego
+        sc.agents.push_back(straight_agent(8, 0.0, 0.0, 10.0, 60));   // agent behind it
+        sc.agents[0].length = length;
+        sc.agents[0].width = width;
+        const auto c = hype::make_case(sc, 0, 10);
+        hype::constant_velocity_occupancy cv(cp);
+        hype::occupancy_volume out(hype::grid_spec{}, 30);
+        cv.predict(context_for(c), beside, nullptr, out);
+        return cv.conditioned_agents().size();
+    };
+    const hype::constant_velocity_config defaults;
+    EXPECT_EQ(conditioned(12.0, 2.6, defaults), 1u);
+    EXPECT_EQ(conditioned(4.5, 1.8, defaults), 0u);
+    hype::constant_velocity_config wide;
+    wide.ego_width = 2.6;
+    EXPECT_EQ(conditioned(0.0, 0.0, wide), 1u);
+    EXPECT_EQ(conditioned(0.0, 0.0, defaults), 0u);
+    EXPECT_EQ(conditioned(4.5, 1.8, wide), 0u);  // the case's box wins over the configured one
+}
+
 TEST(ConstantVelocity, RejectsMisuse) {
     hype::constant_velocity_occupancy model;
     hype::occupancy_volume out(hype::grid_spec{}, 30);

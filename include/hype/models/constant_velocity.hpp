@@ -15,7 +15,8 @@
 ///
 /// Ego conditioning (`ego_conditioned = true`). An agent treats the ego proposal as a leader when the
 /// ego, at that time, is on the agent's path ahead of it (laterally within half their widths plus
-/// `yield_margin` of the agent's arc): after `reaction_time` it then follows the IDM towards its current
+/// `yield_margin` of the agent's arc; the ego's box is the case's ego agent's, or ego_length x ego_width
+/// where the agent has none): after `reaction_time` it then follows the IDM towards its current
 /// speed behind the ego, with the ego's speed along its path as the leader's speed and its deceleration
 /// limited to `max_yield_decel`, so it slows down for an ego that cuts in front of it (a driver's
 /// reaction, not an emergency stop), and keeps its speed for an ego that does not. This is the simplest
@@ -53,8 +54,8 @@ struct constant_velocity_config {
     double min_speed_for_yaw = 1.0;  ///< m/s: slower agents go straight
     bool ego_conditioned = true;   ///< agents yield to an ego proposal that occupies their path ahead (false: plain constant velocity)
     double yield_margin = 0.5;     ///< m added to the half widths for "on the path"
-    double ego_length = default_ego_length;  ///< m, the ego box of the conditioning
-    double ego_width = default_ego_width;    ///< m
+    double ego_length = default_ego_length;  ///< m, the ego box of the conditioning where the case's ego agent has none
+    double ego_width = default_ego_width;    ///< m (likewise; the case's ego box is used when known)
     double reaction_time = 0.5;    ///< s before a conditioned agent starts to react
     double max_yield_decel = 4.0;  ///< m/s^2: a conditioned agent brakes no harder than this
     idm_config idm{};
@@ -90,6 +91,10 @@ public:
         ctx.grid.validate();
         const planning_case& c = *ctx.scene_case;
         const scene& sc = *c.source;
+        // The ego's box for the conditioning: the case's ego agent's, or the configured default.
+        const agent& ego = c.ego_agent();
+        ego_length_ = ego.length > 0.0 ? ego.length : p_.ego_length;
+        ego_width_ = ego.width > 0.0 ? ego.width : p_.ego_width;
         agents_.clear();
         for (std::size_t i : c.others) {
             const agent& a = sc.agents[i];
@@ -205,7 +210,7 @@ private:
     std::vector<double> conditioned_profile(const tracked& t, const std::vector<ego_state>& ego) const {
         std::vector<double> prof(steps_ + 1, 0.0);
         double s = 0.0, v = t.speed;
-        const double half = 0.5 * (t.width + p_.ego_width) + p_.yield_margin;
+        const double half = 0.5 * (t.width + ego_width_) + p_.yield_margin;
         for (std::size_t k = 0; k < steps_; ++k) {
             double gap = std::numeric_limits<double>::infinity(), lead_v = 0.0;
             if (k < ego.size()) {
@@ -214,7 +219,7 @@ private:
                 double sq, dq, hq;
                 to_path(t, {q.x, q.y}, sq, dq, hq);
                 if (sq > s && std::abs(dq) <= half) {
-                    gap = sq - s - 0.5 * (t.length + p_.ego_length);
+                    gap = sq - s - 0.5 * (t.length + ego_length_);
                     lead_v = std::max(0.0, q.speed * std::cos(wrap_angle(q.heading - hq)));
                 }
             }
@@ -297,6 +302,7 @@ private:
     grid_spec grid_{};
     std::size_t steps_ = 0;
     double dt_ = 0.1;
+    double ego_length_ = default_ego_length, ego_width_ = default_ego_width;  // the box of the last encode()
     occupancy_volume base_;
     std::vector<double> profile_;
     std::vector<std::vector<double>> conditioned_;
