@@ -59,7 +59,17 @@ TEST(PathSteering, SteeringFollowsThePositionNotTheTime) {
     EXPECT_EQ(h.nominal(5, ego_state{4.0, -1.5, 0.0, 5.0, 0.0, 0.0}).steer, 0.0);
     h.clear_path();
     EXPECT_EQ(h.nominal(12, behind).steer, 0.2);
+    // A path with a NaN position is refused, and leaves the path off.
+    std::vector<ego_state> bad = p.states;
+    bad[7].y = std::nan("");
+    EXPECT_THROW(h.set_path(bad), hype::invalid_argument);
+    EXPECT_FALSE(h.has_path());
 }
+
+static_assert(hype::SteeredAction<control>);
+static_assert(!hype::SteeredAction<double>);  // no steering component
+static_assert(hype::ProposalHeuristic<hype::path_steering_heuristic<control>, hype::kinematic_bicycle>);
+static_assert(hype::RolloutGuide<hype::path_steering_heuristic<control>>);
 
 TEST(PathSteering, AStoppingPathIsFollowedAcrossItsStandingPart) {
     // A proposal that stops after 2 m and stands: every later state sits on one point. A state there is

@@ -20,13 +20,16 @@
 /// (set_path not called, or called with an empty range) the heuristic is perturbation_heuristic.
 
 #include <algorithm>
+#include <cmath>
 #include <concepts>
 #include <cstddef>
 #include <ranges>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "hype/core/concepts.hpp"
+#include "hype/core/error.hpp"
 #include "hype/search/perturbation_heuristic.hpp"
 
 namespace hype {
@@ -52,14 +55,21 @@ public:
     /// The guiding proposal's actions, one per simulation step (see perturbation_heuristic).
     void set_nominal(std::span<const Action> nominal) { base_.set_nominal(nominal); }
     /// The guiding proposal's states (states[0] = now), whose positions the steering follows; an empty
-    /// range turns the path off (time-indexed steering). Reuses the buffer's capacity.
+    /// range turns the path off (time-indexed steering). Reuses the buffer's capacity. Throws
+    /// hype::invalid_argument for a NaN or infinite position (and leaves the path off).
     template <std::ranges::contiguous_range R>
         requires PlanarState<std::ranges::range_value_t<R>>
     void set_path(const R& states) {
         const auto n = static_cast<std::size_t>(std::ranges::size(states));
         const auto* s = std::ranges::data(states);
         path_.resize(n);
-        for (std::size_t i = 0; i < n; ++i) path_[i] = {static_cast<double>(s[i].x), static_cast<double>(s[i].y)};
+        for (std::size_t i = 0; i < n; ++i) {
+            path_[i] = {static_cast<double>(s[i].x), static_cast<double>(s[i].y)};
+            if (!std::isfinite(path_[i].x) || !std::isfinite(path_[i].y)) {
+                path_.clear();
+                throw invalid_argument("path_steering_heuristic: path state " + std::to_string(i) + " is NaN or infinite");
+            }
+        }
     }
     /// Drops the path: time-indexed steering, as perturbation_heuristic.
     void clear_path() noexcept { path_.clear(); }
