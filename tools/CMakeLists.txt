@@ -7,11 +7,18 @@ add_executable(hype_evaluate evaluate.cpp)
 target_link_libraries(hype_evaluate PRIVATE hype::hype hype::io)
 target_compile_definitions(hype_evaluate PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
 hype_target_defaults(hype_evaluate)
+add_executable(hype_predict predict.cpp)
+target_link_libraries(hype_predict PRIVATE hype::hype hype::io)
+target_compile_definitions(hype_predict PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+hype_target_defaults(hype_predict)
 if(HYPE_BUILD_TESTS)
   # Smoke test: a few cases of the bundled scenes, every method, with the ablations and a CSV.
   add_test(NAME tool.evaluate_smoke
     COMMAND hype_evaluate --max-cases 4 --ablations --quiet --csv ${CMAKE_CURRENT_BINARY_DIR}/smoke.csv)
   set_tests_properties(tool.evaluate_smoke PROPERTIES PASS_REGULAR_EXPRESSION "hype-unconditioned")
+  # hype_predict: its rows, and the truth scored against itself perfectly.
+  add_test(NAME tool.predict
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_predict> -P ${CMAKE_CURRENT_SOURCE_DIR}/check_predict.cmake)
   # The per-site tables, the summary and per-case files, and a bad file skipped with a message.
   add_test(NAME tool.evaluate_outputs
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_evaluate> -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad
