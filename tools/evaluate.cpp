@@ -53,6 +53,8 @@
 #include <hype/viz/raster_canvas.hpp>
 #include <hype/viz/svg.hpp>
 
+#include "inputs.hpp"
+
 namespace {
 
 struct options {
@@ -187,25 +189,6 @@ void apply_set(hype::planner_config& cfg, const std::string& kv) {
                   .c_str());
 }
 
-std::vector<std::filesystem::path> files_of(const std::vector<std::filesystem::path>& inputs) {
-    std::vector<std::filesystem::path> out;
-    for (const auto& in : inputs) {
-        std::error_code ec;
-        if (std::filesystem::is_directory(in, ec)) {
-            try {
-                for (const auto& f : hype::io::list_commonroad_files(in)) out.push_back(f);
-            } catch (const std::exception& e) {
-                std::fprintf(stderr, "hype_evaluate: %s\n", e.what());
-            }
-        } else if (std::filesystem::exists(in, ec)) {
-            out.push_back(in);
-        } else {
-            std::fprintf(stderr, "hype_evaluate: %s does not exist\n", in.string().c_str());
-            std::exit(2);
-        }
-    }
-    return out;
-}
 
 // The site of a file: its name up to the first '-' (USA_US101-3_3_T-1.xml -> USA_US101).
 std::string site_of(const std::filesystem::path& file) {
@@ -336,7 +319,7 @@ hype::aabb picture_view(const hype::planning_case& pc, const hype::plan_result& 
 
 int main(int argc, char** argv) {
     const options opt = parse(argc, argv);
-    const auto files = files_of(opt.inputs);
+    const auto files = hype_tools::files_of(opt.inputs, "hype_evaluate");
 
     // The methods.
     hype::planner_config cfg = opt.paper ? hype::planner_config::paper() : hype::planner_config{};

@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <initializer_list>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,8 @@
 #include <hype/io/commonroad.hpp>
 #include <hype/models/oracle_occupancy.hpp>
 #include <hype/planner/methods.hpp>
+
+#include "inputs.hpp"
 
 namespace {
 
@@ -91,21 +94,7 @@ int main(int argc, char** argv) {
         else inputs.emplace_back(a);
     }
     if (inputs.empty()) inputs.emplace_back(HYPE_DATA_DIR "/commonroad");
-    std::vector<std::filesystem::path> files;
-    for (const auto& in : inputs) {
-        std::error_code ec;
-        if (std::filesystem::is_directory(in, ec)) {
-            try {
-                for (const auto& f : hype::io::list_commonroad_files(in)) files.push_back(f);
-            } catch (const std::exception& e) {
-                std::fprintf(stderr, "hype_predict: %s\n", e.what());
-            }
-        } else if (std::filesystem::exists(in, ec)) {
-            files.push_back(in);
-        } else {
-            usage((in.string() + " does not exist").c_str());
-        }
-    }
+    const std::vector<std::filesystem::path> files = hype_tools::files_of(inputs, "hype_predict");
 
     const hype::input_layout layout{};
     const std::size_t steps = 30;
@@ -142,27 +131,8 @@ int main(int argc, char** argv) {
                 try {
                     const hype::planning_case pc = hype::make_case(sc, e, step);
                     const hype::route rt = hype::logged_route(pc);
-                    std::vector<hype::vec2> future;
-                    for (std::size_t t = 0; t < steps; ++t) future.push_back(pc.ego_frame.to_local(pc.future[t].position()));
-                    auto score = [&](const std::vector<hype::proposal>& ps, std::size_t k) {
-                        std::vector<std::vector<hype::ego_state>> trajs;
-                        std::vector<double> scores;
-                        for (const auto& p : ps) {
-                            trajs.push_back(p.traj.states);
-                            scores.push_back(p.score);
-                        }
-                        return hype::score_proposals(std::span<const std::vector<hype::ego_state>>(trajs), scores, future, k);
-                    };
-                    const auto lp = lane.propose(pc, rt, 3);
-                    props[0].add(score(lp, 1));
-                    props[1].add(score(lp, 3));
-                    props[2].add(score(idm.propose(pc, rt, 1), 1));
-                    hype::proposal cvp;
-                    cvp.score = 1.0;
-                    cvp.traj = cv_method.plan(pc, rt).plan;
-                    props[3].add(score({cvp}, 1));
-                    // Occupancy: the truth, and each model conditioned on the logged ego future.
-                    ctx.scene_case = &pc;
+                    // The logged ego future in the ego frame: the truth of the proposals, and the proposal
+                    // the occupancy models are conditioned on.
                     hype::proposal logged;
                     logged.score = 1.0;
                     logged.traj.dt = 0.1;
@@ -171,6 +141,28 @@ int main(int argc, char** argv) {
                         const hype::pose2 q = pc.ego_frame.to_local(pc.future[t].pose());
                         logged.traj.states.push_back({q.x, q.y, q.heading, std::max(0.0, pc.future[t].speed), 0.0, 0.0});
                     }
+                    std::vector<hype::vec2> future;
+                    for (std::size_t t = 1; t <= steps; ++t) future.emplace_back(logged.traj.states[t].x, logged.traj.states[t].y);
+                    // Each proposal set scored at each K it is listed with in `props`.
+                    auto score = [&](const std::vector<hype::proposal>& ps, std::initializer_list<std::size_t> rows) {
+                        std::vector<std::vector<hype::ego_state>> trajs;
+                        std::vector<double> scores;
+                        for (const auto& p : ps) {
+                            trajs.push_back(p.traj.states);
+                            scores.push_back(p.score);
+                        }
+                        for (std::size_t r : rows)
+                            props[r].add(hype::score_proposals(std::span<const std::vector<hype::ego_state>>(trajs), scores,
+                                                               future, props[r].k));
+                    };
+                    score(lane.propose(pc, rt, 3), {0, 1});
+                    score(idm.propose(pc, rt, 1), {2});
+                    hype::proposal cvp;
+                    cvp.score = 1.0;
+                    cvp.traj = cv_method.plan(pc, rt).plan;
+                    score({cvp}, {3});
+                    // Occupancy: the truth, and each model conditioned on the logged ego future.
+                    ctx.scene_case = &pc;
                     truth.clear();
                     truth_model.predict(ctx, logged, nullptr, truth);
                     auto add = [&](hype::occupancy_metrics& m, const hype::occupancy_volume& v) {
