@@ -463,9 +463,9 @@ private:
     }
 
     // The vehicle the stop fallbacks drive: the planner's, with the stop jerk limit and accel_min down to
-    // the strongest stop deceleration.
+    // the strongest stop deceleration. (The constructor's body validates the configuration: a bad stop
+    // value leaves this vehicle valid and is reported there, by name.)
     static kinematic_bicycle stop_bicycle(const planner_config& c) {
-        c.validate();
         kinematic_bicycle_config v = c.vehicle;
         if (c.stop_jerk > 0.0) v.max_jerk = c.stop_jerk;
         for (double d : c.stop_decels) v.accel_min = std::min(v.accel_min, d);
