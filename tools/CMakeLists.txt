@@ -11,6 +11,10 @@ add_executable(hype_predict predict.cpp)
 target_link_libraries(hype_predict PRIVATE hype::hype hype::io)
 target_compile_definitions(hype_predict PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
 hype_target_defaults(hype_predict)
+add_executable(hype_export export.cpp)
+target_link_libraries(hype_export PRIVATE hype::hype hype::io)
+target_compile_definitions(hype_export PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+hype_target_defaults(hype_export)
 if(HYPE_BUILD_TESTS)
   # Smoke test: a few cases of the bundled scenes, every method, with the ablations and a CSV.
   add_test(NAME tool.evaluate_smoke
@@ -19,6 +23,11 @@ if(HYPE_BUILD_TESTS)
   # hype_predict: its rows, and the truth scored against itself perfectly.
   add_test(NAME tool.predict
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_predict> -P ${CMAKE_CURRENT_SOURCE_DIR}/check_predict.cmake)
+  # hype_export: the bundled scenes in two shards and through the split, a bad file skipped.
+  add_test(NAME tool.export
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_export> -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad
+            -DSPLIT=${CMAKE_CURRENT_SOURCE_DIR}/train/split.json -DOUT=${CMAKE_CURRENT_BINARY_DIR}/export
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_export.cmake)
   # The per-site tables, the summary and per-case files, and a bad file skipped with a message.
   add_test(NAME tool.evaluate_outputs
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_evaluate> -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad

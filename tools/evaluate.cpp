@@ -190,26 +190,11 @@ void apply_set(hype::planner_config& cfg, const std::string& kv) {
 }
 
 
-// The site of a file: its name up to the first '-' (USA_US101-3_3_T-1.xml -> USA_US101).
-std::string site_of(const std::filesystem::path& file) {
-    const std::string stem = file.stem().string();
-    const auto dash = stem.find('-');
-    return dash == std::string::npos || dash == 0 ? stem : stem.substr(0, dash);
-}
-
 struct totals {
     hype::metric_summary metrics;
     hype::stage_timings time;  // sums
     std::size_t failures = 0;
 };
-
-void progress_bar(std::size_t done, std::size_t total, const std::string& what) {
-    const int width = 30;
-    const int filled = total ? static_cast<int>(width * done / total) : width;
-    std::fprintf(stderr, "\r[%.*s%*s] %zu/%zu  %-40.40s", filled, "##############################", width - filled, "", done,
-                 total, what.c_str());
-    std::fflush(stderr);
-}
 
 // printf into a std::string of any length.
 [[gnu::format(printf, 1, 2)]] std::string format(const char* fmt, ...) {
@@ -373,7 +358,7 @@ int main(int argc, char** argv) {
             std::fprintf(stderr, "hype_evaluate: skipping %s: %s\n", file.string().c_str(), e.what());
             continue;
         }
-        sites.push_back(site_of(file));
+        sites.push_back(hype_tools::site_of(file));
         const hype::scene& sc = scenes.back();
         const std::size_t f = scenes.size() - 1;
         for (std::size_t e = 0; e < sc.agents.size(); ++e)
@@ -409,7 +394,7 @@ int main(int argc, char** argv) {
         const case_ref& cr = cases[ci];
         const hype::scene& sc = scenes[cr.file];
         const std::string& site = sites[cr.file];
-        if (bar && (ci % 4 == 0 || ci + 1 == cases.size())) progress_bar(ci, cases.size(), sc.id);
+        if (bar && (ci % 4 == 0 || ci + 1 == cases.size())) hype_tools::progress_bar(ci, cases.size(), sc.id);
         const hype::planning_case pc = hype::make_case(sc, cr.ego, cr.step);
         const hype::route rt = hype::logged_route(pc);
         auto record = [&](const std::string& name, const hype::open_loop_metrics& m, const hype::stage_timings& tm, double cost) {
@@ -493,7 +478,7 @@ int main(int argc, char** argv) {
         }
     }
     if (bar) {
-        progress_bar(cases.size(), cases.size(), "done");
+        hype_tools::progress_bar(cases.size(), cases.size(), "done");
         std::fprintf(stderr, "\n");
     }
 

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include <hype/io/commonroad.hpp>
@@ -31,6 +32,22 @@ inline std::vector<std::filesystem::path> files_of(const std::vector<std::filesy
         }
     }
     return out;
+}
+
+/// The site of a file: its name up to the first '-' (USA_US101-3_3_T-1.xml -> USA_US101).
+inline std::string site_of(const std::filesystem::path& file) {
+    const std::string stem = file.stem().string();
+    const auto dash = stem.find('-');
+    return dash == std::string::npos || dash == 0 ? stem : stem.substr(0, dash);
+}
+
+/// A progress bar on stderr: `done` of `total`, and what is being worked on.
+inline void progress_bar(std::size_t done, std::size_t total, const std::string& what) {
+    const int width = 30;
+    const int filled = total ? static_cast<int>(width * done / total) : width;
+    std::fprintf(stderr, "\r[%.*s%*s] %zu/%zu  %-40.40s", filled, "##############################", width - filled, "", done,
+                 total, what.c_str());
+    std::fflush(stderr);
 }
 
 }  // namespace hype_tools

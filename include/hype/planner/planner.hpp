@@ -287,6 +287,13 @@ public:
     /// The raster inputs X = [P | S] of the last cycle (empty unless `rasterize`; only S when just the
     /// off-road term needs it).
     [[nodiscard]] const raster_tensor& inputs() const noexcept { return x_; }
+    /// The raster E of candidate k's proposal in the last cycle (empty unless `rasterize`).
+    [[nodiscard]] const raster_tensor& proposal_raster(std::size_t k) const {
+        if (k >= slots_.size())
+            throw invalid_argument("planner::proposal_raster: candidate " + std::to_string(k) + " of " +
+                                   std::to_string(slots_.size()));
+        return slots_[k]->e;
+    }
 
     /// Plans one cycle for case `c` along route `r` (world frame; may be empty). Throws
     /// hype::invalid_argument for a NaN or infinite ego state, an ego off the map, or a proposal model

@@ -18,6 +18,7 @@
 #include <bit>
 #include <cctype>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -26,6 +27,7 @@
 #include <limits>
 #include <map>
 #include <set>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -318,6 +320,15 @@ public:
         return t;
     }
 
+    /// The stored little-endian bytes of tensor `key` (of its entry's dtype and shape). Throws
+    /// hype::parse_error if it is missing.
+    [[nodiscard]] std::span<const std::uint8_t> bytes(const std::string& key) const {
+        const entry& e = find(key);
+        return {bytes_.data() + data_offset_ + e.begin, e.end - e.begin};
+    }
+    /// The entry (dtype, shape, offsets) of tensor `key`. Throws hype::parse_error if it is missing.
+    [[nodiscard]] const entry& info(const std::string& key) const { return find(key); }
+
     /// Loads tensor `key` into `dst`, which must have the shape the architecture expects; records the
     /// name as used. Errors name the tensor and the expectation.
     void load_into(const std::string& key, tensor& dst, const shape& expected) const {
@@ -394,39 +405,71 @@ private:
     mutable std::set<std::string> used_;
 };
 
-/// Writes float32 tensors (name -> tensor) as a safetensors file, in name order, the header padded to a
-/// multiple of 8 bytes; `metadata` goes into "__metadata__". Throws hype::invalid_argument if the file
-/// cannot be written.
-inline void write_safetensors(const std::filesystem::path& path, const std::map<std::string, const tensor*>& tensors,
+/// One tensor of any safetensors dtype for write_safetensors: its dtype name ("F32", "U8", "I32", "I64",
+/// ...), its shape (any rank; empty: a scalar) and its data as little-endian bytes, which must be
+/// exactly the shape's element count times the dtype's width.
+struct raw_tensor {
+    std::string dtype;
+    std::vector<std::size_t> shape;
+    std::span<const std::uint8_t> bytes;
+};
+
+/// Writes tensors (name -> raw_tensor) as a safetensors file, in name order, the header padded to a
+/// multiple of 8 bytes; `metadata` goes into "__metadata__". Throws hype::invalid_argument for an
+/// unknown dtype, bytes that do not match the shape, or a file that cannot be written.
+inline void write_safetensors(const std::filesystem::path& path, const std::map<std::string, raw_tensor>& tensors,
                               const std::map<std::string, std::string>& metadata = {}) {
     auto quoted = [](const std::string& v) {
         std::string o(1, '"');
         for (char c : v) {
-            if (c == '"' || c == '\\') o += '\\';
-            o += c;
+            if (c == '"' || c == '\\') {
+                o += '\\';
+                o += c;
+            } else if (c == '\n') {
+                o += "\\n";
+            } else if (static_cast<unsigned char>(c) < 0x20) {
+                throw invalid_argument("write_safetensors: a control character in a name or metadata value");
+            } else {
+                o += c;
+            }
         }
         o += '"';
         return o;
+    };
+    auto width = [](const std::string& d) -> std::size_t {
+        if (d == "F64" || d == "I64" || d == "U64") return 8;
+        if (d == "F32" || d == "I32" || d == "U32") return 4;
+        if (d == "F16" || d == "BF16" || d == "I16" || d == "U16") return 2;
+        if (d == "I8" || d == "U8" || d == "BOOL") return 1;
+        return 0;
     };
     // Built with appends only (GCC 12 warns, wrongly, about some chains of string operator+).
     std::string header = "{";
     std::size_t offset = 0;
     bool first = true;
     for (const auto& [name, t] : tensors) {
-        if (!t) throw invalid_argument("write_safetensors: tensor '" + name + "' is null");
+        const std::size_t w = width(t.dtype);
+        if (w == 0) throw invalid_argument("write_safetensors: tensor '" + name + "' has unknown dtype '" + t.dtype + "'");
+        std::size_t numel = 1;
+        for (std::size_t d : t.shape) numel *= d;
+        if (numel * w != t.bytes.size())
+            throw invalid_argument("write_safetensors: tensor '" + name + "' has " + std::to_string(t.bytes.size()) +
+                                   " bytes, its shape needs " + std::to_string(numel * w));
         if (!first) header += ',';
         header += quoted(name);
-        header += ":{\"dtype\":\"F32\",\"shape\":[";
-        for (std::size_t i = 0; i < t->rank(); ++i) {
+        header += ":{\"dtype\":\"";
+        header += t.dtype;
+        header += "\",\"shape\":[";
+        for (std::size_t i = 0; i < t.shape.size(); ++i) {
             if (i) header += ',';
-            header += std::to_string(t->dim(i));
+            header += std::to_string(t.shape[i]);
         }
         header += "],\"data_offsets\":[";
         header += std::to_string(offset);
         header += ',';
-        header += std::to_string(offset + 4 * t->size());
+        header += std::to_string(offset + t.bytes.size());
         header += "]}";
-        offset += 4 * t->size();
+        offset += t.bytes.size();
         first = false;
     }
     if (!metadata.empty()) {
@@ -450,11 +493,34 @@ inline void write_safetensors(const std::filesystem::path& path, const std::map<
     for (int i = 0; i < 8; ++i) out.put(static_cast<char>((n >> (8 * i)) & 0xffu));
     out.write(header.data(), static_cast<std::streamsize>(header.size()));
     for (const auto& [name, t] : tensors)
-        for (float v : t->values()) {
-            const std::uint32_t u = std::bit_cast<std::uint32_t>(v);
-            for (int i = 0; i < 4; ++i) out.put(static_cast<char>((u >> (8 * i)) & 0xffu));
-        }
+        out.write(reinterpret_cast<const char*>(t.bytes.data()), static_cast<std::streamsize>(t.bytes.size()));
     if (!out) throw invalid_argument("write_safetensors: cannot write " + path.string());
+}
+
+/// The little-endian bytes of float32 values (for raw_tensor).
+[[nodiscard]] inline std::vector<std::uint8_t> float_bytes(std::span<const float> values) {
+    std::vector<std::uint8_t> b(values.size() * 4);
+    for (std::size_t k = 0; k < values.size(); ++k) {
+        const std::uint32_t u = std::bit_cast<std::uint32_t>(values[k]);
+        for (std::size_t i = 0; i < 4; ++i) b[4 * k + i] = static_cast<std::uint8_t>((u >> (8 * i)) & 0xffu);
+    }
+    return b;
+}
+
+/// Writes float32 tensors (name -> tensor) as a safetensors file (see the raw_tensor overload).
+inline void write_safetensors(const std::filesystem::path& path, const std::map<std::string, const tensor*>& tensors,
+                              const std::map<std::string, std::string>& metadata = {}) {
+    std::vector<std::vector<std::uint8_t>> bytes;
+    bytes.reserve(tensors.size());
+    std::map<std::string, raw_tensor> raw;
+    for (const auto& [name, t] : tensors) {
+        if (!t) throw invalid_argument("write_safetensors: tensor '" + name + "' is null");
+        bytes.push_back(float_bytes(t->values()));
+        raw_tensor r{"F32", {}, bytes.back()};
+        for (std::size_t i = 0; i < t->rank(); ++i) r.shape.push_back(t->dim(i));
+        raw.emplace(name, std::move(r));
+    }
+    write_safetensors(path, raw, metadata);
 }
 
 }  // namespace hype::nn
