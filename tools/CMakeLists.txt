@@ -22,7 +22,8 @@ if(HYPE_BUILD_TESTS)
   set_tests_properties(tool.evaluate_smoke PROPERTIES PASS_REGULAR_EXPRESSION "hype-unconditioned")
   # hype_predict: its rows, and the truth scored against itself perfectly.
   add_test(NAME tool.predict
-    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_predict> -P ${CMAKE_CURRENT_SOURCE_DIR}/check_predict.cmake)
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_predict> -DNN=${PROJECT_SOURCE_DIR}/tests/data/nn
+            -DSPLIT=${CMAKE_CURRENT_SOURCE_DIR}/train/split.json -P ${CMAKE_CURRENT_SOURCE_DIR}/check_predict.cmake)
   # hype_export: the bundled scenes in two shards and through the split, a bad file skipped.
   add_test(NAME tool.export
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_export> -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad
@@ -32,4 +33,20 @@ if(HYPE_BUILD_TESTS)
   add_test(NAME tool.evaluate_outputs
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_evaluate> -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad
             -DOUT=${CMAKE_CURRENT_BINARY_DIR}/evaluate_outputs -P ${CMAKE_CURRENT_SOURCE_DIR}/check_evaluate.cmake)
+  # The Python side of the training data (tools/train: the Dataset, the metrics against the C++ ones,
+  # the split), when the interpreter has torch, numpy and pytest (Debian's /usr/bin/python3 with
+  # python3-torch, python3-numpy, python3-pytest); otherwise not registered: the C++ tests never need it.
+  set(HYPE_PYTHON /usr/bin/python3 CACHE FILEPATH "Python interpreter with torch, numpy and pytest for the tools/train tests")
+  execute_process(COMMAND ${HYPE_PYTHON} -c "import torch, numpy, pytest" RESULT_VARIABLE hype_py_rc OUTPUT_QUIET ERROR_QUIET)
+  if(hype_py_rc EQUAL 0)
+    get_filename_component(hype_shared ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
+    add_test(NAME python.train
+      COMMAND ${CMAKE_COMMAND} -E env HYPE_EXPORT=$<TARGET_FILE:hype_export> HYPE_PREDICT=$<TARGET_FILE:hype_predict>
+              HYPE_SHARED=${hype_shared} OMP_NUM_THREADS=1 PYTHONDONTWRITEBYTECODE=1
+              ${HYPE_PYTHON} -m pytest -q -p no:cacheprovider -rs ${CMAKE_CURRENT_SOURCE_DIR}/train)
+    # pytest's exit code 5: no test collected.
+    set_tests_properties(python.train PROPERTIES SKIP_RETURN_CODE 5)
+  else()
+    message(STATUS "hype: python.train not registered (${HYPE_PYTHON} lacks torch, numpy or pytest)")
+  endif()
 endif()

@@ -40,6 +40,14 @@ if(NOT n_parts EQUAL want_parts)
   message(FATAL_ERROR "${n_parts} files for ${all_samples} samples at 40 per file, expected ${want_parts}")
 endif()
 
+# Exporting again into the folder replaces the earlier files of the shard (fewer, larger files now).
+run_export(redo 1 ${OUT}/in --out ${OUT}/all --samples-per-file 1000)
+file(GLOB parts ${OUT}/all/*.safetensors)
+list(LENGTH parts n_parts)
+if(NOT n_parts EQUAL 1 OR NOT redo_err MATCHES "removed ${want_parts} file")
+  message(FATAL_ERROR "a second export left ${n_parts} files in the folder:\n${redo_err}")
+endif()
+
 # Two shards partition the samples; exporting twice gives the same bytes.
 run_export(s0 0 ${scenes} --out ${OUT}/shards --shard 0/2)
 run_export(s1 0 ${scenes} --out ${OUT}/shards --shard 1/2)

@@ -8,8 +8,9 @@
 //   OUT/<part>-<I>-of-<N>-<k>.safetensors   (<part>: the --part name, or "samples")
 //
 //   hype_export [DIR_OR_FILE ...] --out DIR [--stride N] [--shard I/N] [--downsample 1|2|4 | --full-resolution]
-//               [--split FILE --part NAME] [--samples-per-file N] [--max-cases N] [--quiet]
+//               [--split FILE --part NAME] [--samples-per-file N] [--dense] [--max-cases N] [--quiet]
 //
+// --dense writes X, E and Y as float32 instead of bit-packed (a check of readers; 8 to 32 times larger).
 // With --split, only the files the split's list NAME names (by file stem or scenario id) are read; the
 // split file is JSON: {"validation": [names], "train": [names], ...} (tools/train/split.json). A file
 // that cannot be read, and a case the builders refuse, are reported on stderr and skipped; the rest is
@@ -19,8 +20,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <map>
 #include <set>
 #include <string>
@@ -38,7 +37,7 @@ namespace {
 
 constexpr const char* usage_line =
     "usage: hype_export [DIR_OR_FILE ...] --out DIR [--stride N] [--shard I/N] [--downsample 1|2|4 | --full-resolution]\n"
-    "                   [--split FILE --part NAME] [--samples-per-file N] [--max-cases N] [--quiet]";
+    "                   [--split FILE --part NAME] [--samples-per-file N] [--dense] [--max-cases N] [--quiet]";
 
 [[noreturn]] void usage(const std::string& msg) {
     std::fprintf(stderr, "hype_export: %s\n%s\n", msg.c_str(), usage_line);
@@ -52,48 +51,11 @@ long parse_count(const std::string& s, long lo, long hi, const char* what) {
     return v;
 }
 
-// The names of list `part` of a split file. Exits with code 2 if the file is unreadable, not JSON, or
-// has no such list.
-std::set<std::string> split_part(const std::filesystem::path& file, const std::string& part) {
-    std::ifstream in(file, std::ios::binary);
-    if (!in) usage("cannot read the split file " + file.string());
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if (text.size() > (1u << 20)) usage("the split file " + file.string() + " is over 1 MiB");
-    std::set<std::string> names;
-    bool found = false;
-    try {
-        hype::nn::detail::json_reader j(text, file.string());
-        j.expect('{');
-        if (!j.peek('}')) {
-            do {
-                const std::string key = j.string();
-                j.expect(':');
-                if (key != part) {
-                    j.skip_value();
-                    continue;
-                }
-                found = true;
-                j.expect('[');
-                if (!j.peek(']')) {
-                    do names.insert(j.string());
-                    while (j.comma());
-                }
-                j.expect(']');
-            } while (j.comma());
-        }
-        j.expect('}');
-        if (!j.at_end()) j.fail("trailing characters");
-    } catch (const hype::parse_error& e) {
-        usage(std::string("the split file is not valid: ") + e.what());
-    }
-    if (!found) usage("the split file " + file.string() + " has no list '" + part + "'");
-    return names;
-}
-
 struct output {
     std::filesystem::path dir;
     std::string prefix;
     std::size_t shard = 0, shards = 1, files_written = 0, bytes_written = 0;
+    bool dense = false;
     std::vector<std::string> names, sites;
     std::map<std::string, std::string> extra;
 
@@ -102,7 +64,7 @@ struct output {
         char name[160];
         std::snprintf(name, sizeof name, "%s-%05zu-of-%05zu-%05zu.safetensors", prefix.c_str(), shard, shards, files_written);
         const std::filesystem::path path = dir / name;
-        s.write(path, names, sites, extra);
+        s.write(path, names, sites, extra, dense);
         ++files_written;
         std::error_code ec;
         bytes_written += static_cast<std::size_t>(std::filesystem::file_size(path, ec));
@@ -118,7 +80,7 @@ int main(int argc, char** argv) {
     std::string part;
     int stride = 10;
     std::size_t shard = 0, shards = 1, per_file = 256, max_cases = 0, downsample = 4;
-    bool quiet = false;
+    bool quiet = false, dense = false;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         auto value = [&]() -> std::string {
@@ -136,6 +98,7 @@ int main(int argc, char** argv) {
             if (shard >= shards) usage("--shard I/N needs 0 <= I < N");
         } else if (a == "--downsample") downsample = static_cast<std::size_t>(parse_count(value(), 1, 4, "downsample"));
         else if (a == "--full-resolution") downsample = 1;
+        else if (a == "--dense") dense = true;
         else if (a == "--split") split_file = value();
         else if (a == "--part") part = value();
         else if (a == "--samples-per-file") per_file = static_cast<std::size_t>(parse_count(value(), 1, 100000, "samples per file"));
@@ -150,10 +113,12 @@ int main(int argc, char** argv) {
     if (out_dir.empty()) usage("--out DIR is required");
     if (downsample == 3) usage("--downsample must be 1, 2 or 4");
     if (split_file.empty() != part.empty()) usage("--split and --part go together");
+    if (part.size() > 64 || part.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-") != std::string::npos)
+        usage("--part must be a name of at most 64 letters, digits, '_' or '-'");
     if (inputs.empty()) inputs.emplace_back(HYPE_DATA_DIR "/commonroad");
     std::vector<std::filesystem::path> files = hype_tools::files_of(inputs, "hype_export");
     std::set<std::string> wanted;
-    if (!split_file.empty()) wanted = split_part(split_file, part);
+    if (!split_file.empty()) wanted = hype_tools::split_part(split_file, part, "hype_export");
 
     hype::training_sample_config cfg;
     cfg.downsample = downsample;
@@ -169,8 +134,31 @@ int main(int argc, char** argv) {
     output out;
     out.dir = out_dir;
     out.prefix = part.empty() ? "samples" : part;
+    // Files of an earlier export of this shard would be read with the new ones: remove them; report
+    // shards of the same prefix with another shard count.
+    {
+        char mine[96], count_tag[32];
+        std::snprintf(mine, sizeof mine, "%s-%05zu-of-%05zu-", out.prefix.c_str(), shard, shards);
+        std::snprintf(count_tag, sizeof count_tag, "-of-%05zu-", shards);
+        std::size_t removed = 0, other = 0;
+        for (const auto& de : std::filesystem::directory_iterator(out_dir, ec)) {
+            const std::string n = de.path().filename().string();
+            if (n.size() < 12 || n.compare(n.size() - 12, 12, ".safetensors") != 0 || n.rfind(out.prefix + "-", 0) != 0) continue;
+            if (n.rfind(mine, 0) == 0) {
+                std::filesystem::remove(de.path(), ec);
+                ++removed;
+            } else if (n.find(count_tag) == std::string::npos) {
+                ++other;
+            }
+        }
+        if (removed) std::fprintf(stderr, "hype_export: removed %zu file(s) of an earlier export of this shard\n", removed);
+        if (other)
+            std::fprintf(stderr, "hype_export: %s holds %zu '%s' file(s) of another shard count; readers of the folder will read them too\n",
+                         out_dir.string().c_str(), other, out.prefix.c_str());
+    }
     out.shard = shard;
     out.shards = shards;
+    out.dense = dense;
     out.extra = {{"stride", std::to_string(stride)}, {"shard", std::to_string(shard) + "/" + std::to_string(shards)},
                  {"split_part", part}, {"tool", "hype_export"}};
     // The scenes, read once each (a bad file is reported and skipped); with a split, only its files.
@@ -179,16 +167,13 @@ int main(int argc, char** argv) {
     std::set<std::string> matched;
     const auto t0 = std::chrono::steady_clock::now();
     for (const auto& f : files) {
-        const std::string stem = f.stem().string();
         try {
             hype::scene sc = hype::io::read_commonroad(f);
-            // With a split: the file's stem, its name or its scenario id must be on the list.
-            const std::string* hit = nullptr;
-            for (const std::string* n : {&stem, static_cast<const std::string*>(&sc.id)})
-                if (wanted.count(*n)) hit = n;
-            if (wanted.count(f.filename().string())) hit = &stem;
-            if (!wanted.empty() && !hit) continue;
-            if (hit) matched.insert(wanted.count(*hit) ? *hit : f.filename().string());
+            if (!wanted.empty()) {  // with a split: the file's stem, name or scenario id must be on the list
+                const std::string n = hype_tools::split_name(wanted, f, sc.id);
+                if (n.empty()) continue;
+                matched.insert(n);
+            }
             out.names.push_back(f.filename().string());
             out.sites.push_back(hype_tools::site_of(f));
             scenes.push_back(std::move(sc));
@@ -197,15 +182,7 @@ int main(int argc, char** argv) {
             ++unreadable;
         }
     }
-    {
-        std::size_t missing = 0;
-        const std::string* first = nullptr;
-        for (const auto& w : wanted)
-            if (!matched.count(w) && missing++ == 0) first = &w;
-        if (missing)
-            std::fprintf(stderr, "hype_export: %zu of the %zu files of split part '%s' are not among the inputs (%s, ...)\n", missing,
-                         wanted.size(), part.c_str(), first->c_str());
-    }
+    if (!wanted.empty()) hype_tools::report_unmatched(wanted, matched, part, "hype_export");
     // The samples of this shard.
     struct job {
         std::size_t scene, ego;

@@ -4,10 +4,14 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <set>
 #include <string>
 #include <vector>
 
 #include <hype/io/commonroad.hpp>
+#include <hype/models/nn/safetensors.hpp>
 
 namespace hype_tools {
 
@@ -48,6 +52,69 @@ inline void progress_bar(std::size_t done, std::size_t total, const std::string&
     std::fprintf(stderr, "\r[%.*s%*s] %zu/%zu  %-40.40s", filled, "##############################", width - filled, "", done,
                  total, what.c_str());
     std::fflush(stderr);
+}
+
+/// The names of list `part` of a split file (JSON: {"validation": [names], "train": [names], ...}, as
+/// tools/train/split.json). Reports on stderr and exits with code 2 if the file is unreadable, over
+/// 1 MiB, not JSON, or has no such list.
+inline std::set<std::string> split_part(const std::filesystem::path& file, const std::string& part, const char* tool) {
+    auto fail = [&](const std::string& msg) {
+        std::fprintf(stderr, "%s: %s\n", tool, msg.c_str());
+        std::exit(2);
+    };
+    std::ifstream in(file, std::ios::binary);
+    if (!in) fail("cannot read the split file " + file.string());
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (text.size() > (1u << 20)) fail("the split file " + file.string() + " is over 1 MiB");
+    std::set<std::string> names;
+    bool found = false;
+    try {
+        hype::nn::detail::json_reader j(text, file.string());
+        j.expect('{');
+        if (!j.peek('}')) {
+            do {
+                const std::string key = j.string();
+                j.expect(':');
+                if (key != part) {
+                    j.skip_value();
+                    continue;
+                }
+                found = true;
+                j.expect('[');
+                if (!j.peek(']')) {
+                    do names.insert(j.string());
+                    while (j.comma());
+                }
+                j.expect(']');
+            } while (j.comma());
+        }
+        j.expect('}');
+        if (!j.at_end()) j.fail("trailing characters");
+    } catch (const hype::parse_error& e) {
+        fail(std::string("the split file is not valid: ") + e.what());
+    }
+    if (!found) fail("the split file " + file.string() + " has no list '" + part + "'");
+    return names;
+}
+
+/// The name under which a split's list holds a file: its stem, its file name or its scenario id
+/// (`scene_id`), whichever `names` has; empty if none.
+inline std::string split_name(const std::set<std::string>& names, const std::filesystem::path& file, const std::string& scene_id) {
+    for (const std::string& n : {file.stem().string(), file.filename().string(), scene_id})
+        if (names.count(n)) return n;
+    return {};
+}
+
+/// Reports on stderr the names of a split part that matched no input file (`matched`: split_name's).
+inline void report_unmatched(const std::set<std::string>& names, const std::set<std::string>& matched, const std::string& part,
+                             const char* tool) {
+    std::size_t missing = 0;
+    const std::string* first = nullptr;
+    for (const auto& w : names)
+        if (!matched.count(w) && missing++ == 0) first = &w;
+    if (missing)
+        std::fprintf(stderr, "%s: %zu of the %zu files of split part '%s' are not among the inputs (%s, ...)\n", tool, missing,
+                     names.size(), part.c_str(), first->c_str());
 }
 
 }  // namespace hype_tools

@@ -10,18 +10,40 @@
 //    same unconditioned, "frozen" (every agent's current box held still), and the truth itself (a check:
 //    PR-AUC and soft-IoU 1, ECE and Brier 0).
 //
-//   hype_predict [DIR_OR_FILE ...] [--stride N] [--max-cases N] [--quiet]   (default: the bundled scenes)
+//   hype_predict [DIR_OR_FILE ...] [--stride N] [--max-cases N] [--downsample F] [--split FILE --part NAME]
+//                [--proposal-weights FILE] [--unet-weights FILE] [--quiet]        (default: the bundled scenes)
+//
+// --split/--part keep the files of one list of a split file (tools/train/split.json; by file stem, name
+// or scenario id). --proposal-weights adds the proposal network (hype::proposal_net_model) at K = 1, 3,
+// 6 as far as it has modes; --unet-weights the U-Net (hype::unet_occupancy) conditioned on the logged
+// ego future: the trained networks scored on the anchors' cases.
+//
+// --downsample F scores the occupancy on cells F times larger (truth and prediction max-pooled by F, as
+// hype_export pools the U-Net's targets; 4: the `realtime` U-Net's 1 m output).
+//
+// Scoring arrays (any model's output, e.g. from Python) with the same metrics, printed as JSON:
+//
+//   hype_predict --score FILE.safetensors
+//
+// FILE holds "proposals" F32 [B, K, T, 2] (positions at future steps 1..T, ego frame), "scores" [B, K]
+// and "truth" [B, T, 2]; and/or "occupancy" F32 [B, T, H, W] (probabilities) with "target" [B, T, H, W]
+// (occupied where >= 0.5). Proposals are scored at K = 1, 3, 6 where K allows (hype::score_proposals,
+// means over B), occupancy per step and as the mean over steps (hype::occupancy_metrics).
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <initializer_list>
+#include <optional>
+#include <set>
+#include <span>
 #include <string>
 #include <vector>
 
 #include <hype/eval/prediction.hpp>
 #include <hype/hype.hpp>
 #include <hype/io/commonroad.hpp>
+#include <hype/models/nn/safetensors.hpp>
 #include <hype/models/oracle_occupancy.hpp>
 #include <hype/planner/methods.hpp>
 
@@ -30,7 +52,7 @@
 namespace {
 
 [[noreturn]] void usage(const char* msg) {
-    std::fprintf(stderr, "hype_predict: %s\nusage: hype_predict [DIR_OR_FILE ...] [--stride N] [--max-cases N] [--quiet]\n", msg);
+    std::fprintf(stderr, "hype_predict: %s\nusage: hype_predict [DIR_OR_FILE ...] [--stride N] [--max-cases N] [--downsample F] [--split FILE --part NAME]\n                    [--proposal-weights FILE] [--unet-weights FILE] [--quiet]\n       hype_predict --score FILE.safetensors\n", msg);
     std::exit(2);
 }
 
@@ -74,12 +96,103 @@ struct proposal_row {
     }
 };
 
+// --score: the metrics of arrays in a safetensors file, as JSON on stdout.
+int score_file(const std::filesystem::path& path) {
+    hype::nn::safetensors_file f;
+    try {
+        f = hype::nn::safetensors_file::read(path);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "hype_predict: %s\n", e.what());
+        return 1;
+    }
+    auto dims = [&](const char* key, std::size_t rank) {
+        const auto& d = f.info(key).dims;
+        if (d.rank != rank) throw hype::invalid_argument(path.string() + ": tensor '" + key + "' must have " + std::to_string(rank) + " dimensions");
+        return d;
+    };
+    try {
+        std::printf("{");
+        bool first = true;
+        if (f.contains("proposals")) {
+            const auto dp = dims("proposals", 4), ds = dims("scores", 2), dt = dims("truth", 3);
+            const std::size_t B = dp.d[0], K = dp.d[1], T = dp.d[2];
+            if (dp.d[3] != 2 || ds.d[0] != B || ds.d[1] != K || dt.d[0] != B || dt.d[1] != T || dt.d[2] != 2 || B == 0 || K == 0 || T == 0)
+                throw hype::invalid_argument(path.string() + ": proposals [B, K, T, 2], scores [B, K] and truth [B, T, 2] disagree");
+            const hype::nn::tensor P = f.get("proposals"), S = f.get("scores"), Y = f.get("truth");
+            struct pt {
+                double x, y;
+            };
+            std::vector<std::vector<pt>> trajs(K, std::vector<pt>(T + 1, pt{0.0, 0.0}));
+            std::vector<double> scores(K);
+            std::vector<hype::vec2> truth(T);
+            std::printf("\"proposals\":{");
+            bool fk = true;
+            for (std::size_t k : {std::size_t{1}, std::size_t{3}, std::size_t{6}}) {
+                if (k > K) continue;
+                double ade = 0.0, fde = 0.0, miss = 0.0, t1a = 0.0, t1f = 0.0;
+                for (std::size_t b = 0; b < B; ++b) {
+                    for (std::size_t m = 0; m < K; ++m) {
+                        scores[m] = S.values()[b * K + m];
+                        for (std::size_t t = 0; t < T; ++t)
+                            trajs[m][t + 1] = {P.values()[((b * K + m) * T + t) * 2], P.values()[((b * K + m) * T + t) * 2 + 1]};
+                    }
+                    for (std::size_t t = 0; t < T; ++t) truth[t] = {Y.values()[(b * T + t) * 2], Y.values()[(b * T + t) * 2 + 1]};
+                    const auto r = hype::score_proposals(std::span<const std::vector<pt>>(trajs), scores, truth, k);
+                    ade += r.min_ade;
+                    fde += r.min_fde;
+                    miss += r.miss ? 1.0 : 0.0;
+                    t1a += r.top1_ade;
+                    t1f += r.top1_fde;
+                }
+                const double n = static_cast<double>(B);
+                std::printf("%s\"%zu\":{\"min_ade\":%.17g,\"min_fde\":%.17g,\"miss_rate\":%.17g,\"top1_ade\":%.17g,\"top1_fde\":%.17g}",
+                            fk ? "" : ",", k, ade / n, fde / n, miss / n, t1a / n, t1f / n);
+                fk = false;
+            }
+            std::printf("}");
+            first = false;
+        }
+        if (f.contains("occupancy")) {
+            const auto dp = dims("occupancy", 4), dy = dims("target", 4);
+            if (!(dp == dy) || dp.numel() == 0) throw hype::invalid_argument(path.string() + ": occupancy and target must have one non-empty shape");
+            const std::size_t B = dp.d[0], T = dp.d[1], cells = dp.d[2] * dp.d[3];
+            if (T > 10000) throw hype::invalid_argument(path.string() + ": more than 10000 steps");
+            const hype::nn::tensor P = f.get("occupancy"), Y = f.get("target");
+            hype::occupancy_metrics m(T);
+            for (std::size_t b = 0; b < B; ++b)
+                for (std::size_t t = 0; t < T; ++t)
+                    m.add(t + 1, P.values().subspan((b * T + t) * cells, cells), Y.values().subspan((b * T + t) * cells, cells));
+            auto one = [](const hype::occupancy_step_metrics& s) {
+                std::printf("{\"pr_auc\":%.17g,\"soft_iou\":%.17g,\"ece\":%.17g,\"brier\":%.17g,\"cells\":%zu,\"occupied\":%zu}", s.pr_auc,
+                            s.soft_iou, s.ece, s.brier, s.cells, s.occupied);
+            };
+            std::printf("%s\"occupancy\":{\"steps\":[", first ? "" : ",");
+            for (std::size_t t = 1; t <= T; ++t) {
+                if (t > 1) std::printf(",");
+                one(m.step(t));
+            }
+            std::printf("],\"mean\":");
+            one(m.mean());
+            std::printf("}");
+        }
+        std::printf("}\n");
+    } catch (const std::exception& e) {
+        std::fflush(stdout);
+        std::fprintf(stderr, "\nhype_predict: %s\n", e.what());
+        return 1;
+    }
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+    if (argc == 3 && std::string(argv[1]) == "--score") return score_file(argv[2]);
     std::vector<std::filesystem::path> inputs;
+    std::filesystem::path split_file, proposal_weights, unet_weights;
+    std::string part;
     int stride = 10;
-    std::size_t max_cases = 0;
+    std::size_t max_cases = 0, downsample = 1;
     bool quiet = false;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
@@ -90,11 +203,22 @@ int main(int argc, char** argv) {
         if (a == "--stride") stride = static_cast<int>(parse_count(value(), 1, 1000, "stride"));
         else if (a == "--max-cases") max_cases = static_cast<std::size_t>(parse_count(value(), 1, 100000000, "case count"));
         else if (a == "--quiet") quiet = true;
+        else if (a == "--downsample") {
+            downsample = static_cast<std::size_t>(parse_count(value(), 1, 4, "downsample"));
+            if (downsample == 3) usage("--downsample must be 1, 2 or 4");
+        }
+        else if (a == "--split") split_file = value();
+        else if (a == "--part") part = value();
+        else if (a == "--proposal-weights") proposal_weights = value();
+        else if (a == "--unet-weights") unet_weights = value();
         else if (!a.empty() && a[0] == '-') usage(("unknown option " + a).c_str());
         else inputs.emplace_back(a);
     }
+    if (split_file.empty() != part.empty()) usage("--split and --part go together");
     if (inputs.empty()) inputs.emplace_back(HYPE_DATA_DIR "/commonroad");
     const std::vector<std::filesystem::path> files = hype_tools::files_of(inputs, "hype_predict");
+    std::set<std::string> wanted, matched;
+    if (!split_file.empty()) wanted = hype_tools::split_part(split_file, part, "hype_predict");
 
     const hype::input_layout layout{};
     const std::size_t steps = 30;
@@ -103,9 +227,39 @@ int main(int argc, char** argv) {
     ctx.steps = steps;
     ctx.dt = 0.1;
     std::vector<proposal_row> props{{"lane-following", 1}, {"lane-following", 3}, {"idm-lane-following", 1}, {"constant-velocity", 1}};
-    const char* occ_names[] = {"constant-velocity (conditioned on the logged ego)", "constant-velocity (unconditioned)", "frozen",
-                               "truth (check)"};
-    std::vector<hype::occupancy_metrics> occ(4, hype::occupancy_metrics(steps));
+    std::vector<std::string> occ_names = {"constant-velocity (conditioned on the logged ego)", "constant-velocity (unconditioned)",
+                                          "frozen", "truth (check)"};
+    // The reference networks from weight files: the proposal network at K = 1, 3, 6 (as many as it
+    // has modes), the U-Net conditioned on the logged ego future.
+    std::optional<hype::proposal_net_model> net;
+    std::optional<hype::unet_occupancy> unet;
+    std::size_t net_row = 0, net_modes = 0;
+    try {
+        if (!proposal_weights.empty()) {
+            net.emplace(hype::nn::proposal_net::from_file(proposal_weights));
+            net_modes = net->network().config().modes;
+            if (net->network().config().future_steps < steps)
+                usage(("the proposal network predicts " + std::to_string(net->network().config().future_steps) + " steps, 30 are scored").c_str());
+            net_row = props.size();
+            for (std::size_t k : {std::size_t{1}, std::size_t{3}, std::size_t{6}})
+                if (k <= net_modes) props.push_back({"proposal-net", k});
+        }
+        if (!unet_weights.empty()) {
+            unet.emplace(unet_weights);
+            const auto& uc = unet->config();
+            if (uc.in_channels != static_cast<std::size_t>(layout.input_channels()) || uc.out_channels < steps ||
+                (uc.conditioned && uc.ego_channels != static_cast<std::size_t>(layout.proposal_channels())))
+                usage("the U-Net's channels do not fit the planner's layout (26 inputs, 30 ego and 30 output channels)");
+            occ_names.push_back(uc.conditioned ? "U-Net (conditioned on the logged ego)" : "U-Net (unconditioned)");
+        }
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "hype_predict: %s\n", e.what());
+        return 2;
+    }
+    std::vector<hype::occupancy_metrics> occ(occ_names.size(), hype::occupancy_metrics(steps));
+    hype::raster_tensor x = unet ? hype::make_input_tensor(layout) : hype::raster_tensor{};
+    hype::raster_tensor e_raster = unet ? hype::make_proposal_tensor(layout) : hype::raster_tensor{};
+    std::vector<hype::pose2> logged_poses(steps);
     hype::lane_following_proposals lane;
     hype::lane_following_proposals idm(hype::idm_lane_following_config());
     hype::constant_velocity_method cv_method(steps, 0.1);
@@ -115,6 +269,8 @@ int main(int argc, char** argv) {
     hype::oracle_occupancy truth_model;
     frozen_occupancy frozen;
     hype::occupancy_volume truth(ctx.grid, steps), pred(ctx.grid, steps);
+    const std::size_t H = static_cast<std::size_t>(ctx.grid.rows), W = static_cast<std::size_t>(ctx.grid.cols);
+    std::vector<float> truth_pooled(steps * H * W), pred_pooled(steps * H * W);
     std::size_t cases = 0, unreadable = 0, skipped = 0;
     for (const auto& f : files) {
         hype::scene sc;
@@ -124,6 +280,11 @@ int main(int argc, char** argv) {
             std::fprintf(stderr, "hype_predict: %s: %s (skipped)\n", f.string().c_str(), e.what());
             ++unreadable;
             continue;
+        }
+        if (!wanted.empty()) {  // with a split: the file's stem, name or scenario id must be on the list
+            const std::string n = hype_tools::split_name(wanted, f, sc.id);
+            if (n.empty()) continue;
+            matched.insert(n);
         }
         for (std::size_t e = 0; e < sc.agents.size() && (!max_cases || cases < max_cases); ++e)
             for (int step : hype::planning_steps(sc, e, 10, static_cast<int>(steps), stride)) {
@@ -161,12 +322,26 @@ int main(int argc, char** argv) {
                     cvp.score = 1.0;
                     cvp.traj = cv_method.plan(pc, rt).plan;
                     score({cvp}, {3});
+                    if (net) {
+                        const auto ps = net->propose(pc, rt, net_modes);
+                        for (std::size_t r = net_row; r < props.size(); ++r) score(ps, {r});
+                    }
                     // Occupancy: the truth, and each model conditioned on the logged ego future.
                     ctx.scene_case = &pc;
                     truth.clear();
                     truth_model.predict(ctx, logged, nullptr, truth);
+                    // At the grid's resolution, or both max-pooled by --downsample (the U-Net's output cells).
+                    if (downsample > 1) hype::nn::max_pool2d(truth.data().data(), steps, H, W, downsample, truth_pooled.data());
                     auto add = [&](hype::occupancy_metrics& m, const hype::occupancy_volume& v) {
-                        for (std::size_t t = 1; t <= steps; ++t) m.add(t, v.step(t), truth.step(t));
+                        if (downsample == 1) {
+                            for (std::size_t t = 1; t <= steps; ++t) m.add(t, v.step(t), truth.step(t));
+                            return;
+                        }
+                        hype::nn::max_pool2d(v.data().data(), steps, H, W, downsample, pred_pooled.data());
+                        const std::size_t n = (H / downsample) * (W / downsample);
+                        for (std::size_t t = 1; t <= steps; ++t)
+                            m.add(t, std::span<const float>(pred_pooled).subspan((t - 1) * n, n),
+                                  std::span<const float>(truth_pooled).subspan((t - 1) * n, n));
                     };
                     pred.clear();
                     cond.predict(ctx, logged, nullptr, pred);
@@ -178,6 +353,16 @@ int main(int argc, char** argv) {
                     frozen.predict(ctx, logged, nullptr, pred);
                     add(occ[2], pred);
                     add(occ[3], truth);
+                    if (unet) {
+                        hype::build_input(pc, layout, x);
+                        for (std::size_t t = 0; t < steps; ++t) logged_poses[t] = logged.traj.states[t + 1].pose();
+                        hype::build_ego_proposal(logged_poses, pc.ego_agent().length, pc.ego_agent().width, layout, e_raster);
+                        ctx.inputs = &x;
+                        pred.clear();
+                        unet->predict(ctx, logged, &e_raster, pred);
+                        ctx.inputs = nullptr;
+                        add(occ[4], pred);
+                    }
                     ++cases;
                 } catch (const hype::invalid_argument& err) {  // a case the models refuse: reported, skipped
                     ++skipped;
@@ -188,8 +373,10 @@ int main(int argc, char** argv) {
             }
     }
     if (!quiet) std::fprintf(stderr, "\r");
-    std::printf("Prediction metrics: %zu files (%zu unreadable), %zu cases (%zu skipped), stride %d steps, 3 s horizon\n\n",
-                files.size(), unreadable, cases, skipped, stride);
+    if (!wanted.empty()) hype_tools::report_unmatched(wanted, matched, part, "hype_predict");
+    std::printf("Prediction metrics: %zu files (%zu unreadable), %zu cases (%zu skipped), stride %d steps, 3 s horizon, "
+                "occupancy on %.2f m cells\n\n",
+                files.size(), unreadable, cases, skipped, stride, ctx.grid.resolution * static_cast<double>(downsample));
     if (cases == 0) {
         std::printf("no case\n");
         return 1;
@@ -203,7 +390,7 @@ int main(int argc, char** argv) {
     std::printf("\n%-50s %-28s %-28s %-28s %-28s\n", "occupancy (PR-AUC / soft-IoU / ECE / Brier)", "1 s", "2 s", "3 s",
                 "mean over steps");
     for (std::size_t m = 0; m < occ.size(); ++m) {
-        std::printf("%-50s", occ_names[m]);
+        std::printf("%-50s", occ_names[m].c_str());
         for (std::size_t t : {std::size_t{10}, std::size_t{20}, std::size_t{30}, std::size_t{0}}) {
             const hype::occupancy_step_metrics s = t ? occ[m].step(t) : occ[m].mean();
             std::printf(" %.3f / %.3f / %.4f / %.4f", s.pr_auc, s.soft_iou, s.ece, s.brier);

@@ -35,6 +35,9 @@
 /// | ego_id, step     | I64   | [S]              | the ego's CommonRoad id, the planning step                |
 /// | file_index       | I32   | [S]              | index into the metadata's "files" list                    |
 ///
+/// With dense rasters ("rasters" metadata "dense"), x F32 [S, C, h, w], e and y F32 [S, F, h, w] replace
+/// x_bits, x_direction, e_bits and y_bits.
+///
 /// h = rows / downsample, w = cols / downsample, B = h * w / 8 bytes per channel (h * w must be a
 /// multiple of 8). Bits: row-major cells, the first cell in the most significant bit of the first byte
 /// (numpy.packbits' default "big" order). N = max_agents, M = max_lane_segments, T = the proposal
@@ -192,6 +195,7 @@ public:
     training_sample_builder() : training_sample_builder(training_sample_config{}) {}
     explicit training_sample_builder(const training_sample_config& cfg) : cfg_(cfg), vec_(cfg.vector) {
         cfg_.validate();
+        bit_channels_ = cfg_.x_bit_channels();
         x_ = make_input_tensor(cfg_.layout);
         e_ = make_proposal_tensor(cfg_.layout);
         y_.reset(cfg_.layout.grid, steps());
@@ -199,7 +203,7 @@ public:
         const std::size_t cells = cfg_.pooled_cells();
         pooled_.resize(static_cast<std::size_t>(std::max(cfg_.layout.input_channels(), cfg_.layout.future_steps)) * cells);
         const std::size_t T1 = cfg_.proposal.history_steps + 1, N = cfg_.vector.max_agents, M = cfg_.vector.max_lane_segments;
-        s_.x_bits.resize(cfg_.x_bit_channels().size() * cfg_.packed_bytes());
+        s_.x_bits.resize(bit_channels_.size() * cfg_.packed_bytes());
         s_.x_direction.resize(2 * cells);
         s_.e_bits.resize(steps() * cfg_.packed_bytes());
         s_.y_bits.resize(steps() * cfg_.packed_bytes());
@@ -245,7 +249,7 @@ public:
         const std::size_t H = static_cast<std::size_t>(cfg_.layout.grid.rows), W = static_cast<std::size_t>(cfg_.layout.grid.cols);
         pool(x_.data().data(), static_cast<std::size_t>(x_.channels()), H, W);
         std::size_t j = 0;
-        for (int k : cfg_.x_bit_channels())
+        for (int k : bit_channels_)
             pack_bits(std::span<const float>(pooled_.data() + static_cast<std::size_t>(k) * cells, cells),
                       s_.x_bits.data() + (j++) * bytes, "X");
         std::copy_n(pooled_.data() + static_cast<std::size_t>(cfg_.layout.direction_cos_channel()) * cells, cells, s_.x_direction.data());
@@ -305,6 +309,7 @@ private:
     }
 
     training_sample_config cfg_;
+    std::vector<int> bit_channels_;
     proposal_net_input_builder vec_;
     raster_workspace ws_;
     raster_tensor x_, e_;
@@ -354,10 +359,11 @@ public:
     }
 
     /// Writes the shard: the configuration's metadata, then `files` and `sites` (one per line) and any
-    /// `extra` entries. Throws hype::invalid_argument if it is empty or cannot be written, or a file
-    /// index is outside `files`.
+    /// `extra` entries. `dense`: X, E and Y as float32 tensors "x" [S, C, h, w], "e" and "y" [S, F, h, w]
+    /// instead of the packed ones (8 to 32 times the size; for checks and simple readers). Throws
+    /// hype::invalid_argument if it is empty or cannot be written, or a file index is outside `files`.
     void write(const std::filesystem::path& path, const std::vector<std::string>& files, const std::vector<std::string>& sites,
-               const std::map<std::string, std::string>& extra = {}) const {
+               const std::map<std::string, std::string>& extra = {}, bool dense = false) const {
         if (empty()) throw invalid_argument("training_shard::write: no sample");
         for (std::int32_t f : files_)
             if (f < 0 || static_cast<std::size_t>(f) >= files.size())
@@ -367,7 +373,7 @@ public:
         const std::size_t L = cfg_.proposal.route_embedding ? cfg_.proposal.route_waypoints : 0;
         const std::size_t h = static_cast<std::size_t>(cfg_.pooled_rows()), w = static_cast<std::size_t>(cfg_.pooled_cols());
         std::vector<std::vector<std::uint8_t>> keep;
-        keep.reserve(f32_.size() + 3);
+        keep.reserve(f32_.size() + 6);
         std::map<std::string, nn::raw_tensor> t;
         auto u8 = [&](const char* name, std::vector<std::size_t> shape) {
             t.emplace(name, nn::raw_tensor{"U8", std::move(shape), u8_.at(name)});
@@ -385,12 +391,37 @@ public:
             keep.push_back(std::move(b));
             t.emplace(name, nn::raw_tensor{dtype, {v.size()}, keep.back()});
         };
-        u8("x_bits", {S, cfg_.x_bit_channels().size(), B});
-        u8("e_bits", {S, F, B});
-        u8("y_bits", {S, F, B});
+        if (dense) {
+            // X, E, Y as float32 [S, C, h, w], unpacked (and X's channels back in order).
+            const std::size_t cells = h * w, C = static_cast<std::size_t>(cfg_.layout.input_channels());
+            const std::vector<int> bit_ch = cfg_.x_bit_channels();
+            const auto& xb = u8_.at("x_bits");
+            const auto& xd = f32_.at("x_direction");
+            std::vector<float> x(S * C * cells), e(S * F * cells), y(S * F * cells);
+            for (std::size_t i = 0; i < S; ++i) {
+                for (std::size_t j = 0; j < bit_ch.size(); ++j)
+                    unpack_bits(std::span<const std::uint8_t>(xb.data() + (i * bit_ch.size() + j) * B, B), cells,
+                                x.data() + (i * C + static_cast<std::size_t>(bit_ch[j])) * cells);
+                std::copy_n(xd.data() + i * 2 * cells, cells, x.data() + (i * C + static_cast<std::size_t>(cfg_.layout.direction_cos_channel())) * cells);
+                std::copy_n(xd.data() + (i * 2 + 1) * cells, cells,
+                            x.data() + (i * C + static_cast<std::size_t>(cfg_.layout.direction_sin_channel())) * cells);
+            }
+            unpack_bits(u8_.at("e_bits"), S * F * cells, e.data());
+            unpack_bits(u8_.at("y_bits"), S * F * cells, y.data());
+            keep.push_back(nn::float_bytes(x));
+            t.emplace("x", nn::raw_tensor{"F32", {S, C, h, w}, keep.back()});
+            keep.push_back(nn::float_bytes(e));
+            t.emplace("e", nn::raw_tensor{"F32", {S, F, h, w}, keep.back()});
+            keep.push_back(nn::float_bytes(y));
+            t.emplace("y", nn::raw_tensor{"F32", {S, F, h, w}, keep.back()});
+        } else {
+            u8("x_bits", {S, cfg_.x_bit_channels().size(), B});
+            u8("e_bits", {S, F, B});
+            u8("y_bits", {S, F, B});
+            f32("x_direction", {S, 2, h, w});
+        }
         u8("agent_valid", {S, N, T1});
         u8("lane_valid", {S, M});
-        f32("x_direction", {S, 2, h, w});
         f32("agent_positions", {S, N, T1, 2});
         f32("agent_headings", {S, N, T1});
         f32("lanes", {S, M, 4});
@@ -414,6 +445,7 @@ public:
         meta["files"] = lines(files);
         meta["sites"] = lines(sites);
         meta["samples"] = std::to_string(S);
+        meta["rasters"] = dense ? "dense" : "packed";
         for (const auto& [k, v] : extra) meta[k] = v;
         nn::write_safetensors(path, t, meta);
     }
