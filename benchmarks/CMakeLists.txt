@@ -14,7 +14,8 @@ set(HYPE_TEST_DATA_DIR ${PROJECT_SOURCE_DIR}/tests/data)
 get_filename_component(HYPE_SHARED_DIR_DEFAULT ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
 set(HYPE_SHARED_DIR ${HYPE_SHARED_DIR_DEFAULT} CACHE PATH "Optional shared data directory (../shared)")
 target_compile_definitions(hype_bench PRIVATE
-  HYPE_TEST_DATA_DIR="${HYPE_TEST_DATA_DIR}" HYPE_SHARED_DIR="${HYPE_SHARED_DIR}")
+  HYPE_TEST_DATA_DIR="${HYPE_TEST_DATA_DIR}" HYPE_SHARED_DIR="${HYPE_SHARED_DIR}"
+  HYPE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 
 if(HYPE_NATIVE AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(hype_bench PRIVATE -march=native)

@@ -13,6 +13,8 @@
 //                                            from files), the CPU real-time configurations of
 //                                            docs/networks.md: proposal net E = 64, U-Net 16-32-64 at 1 m
 //   BM_PlanningCycle/networks_realtime_2threads   the same, each network on two threads (wall clock)
+//   BM_PlanningCycle/networks_shipped        the trained weights shipped in models/ngsim-realtime (one core;
+//                                            the proposal input limited to what it was trained with)
 //   BM_PlanningCycle/networks_paper          the paper's configurations: E = 128, U-Net 16-32-64-128 at 0.25 m
 #include <benchmark/benchmark.h>
 
@@ -109,6 +111,14 @@ void k3_fast_conditioned_off_road(benchmark::State& s) {
     run_cycles(s, planner);
 }
 
+// The shipped trained weights (models/ngsim-realtime, docs/training.md), one core.
+void networks_shipped(benchmark::State& s) {
+    const std::filesystem::path dir = HYPE_MODELS_DIR "/ngsim-realtime";
+    hype::network_planner planner =
+        hype::make_network_planner(dir / "proposal-realtime.safetensors", dir / "unet-realtime.safetensors");
+    run_cycles(s, planner);
+}
+
 void networks_realtime(benchmark::State& s) { BM_NetworkCycle(s, true, 1); }
 void networks_realtime_2threads(benchmark::State& s) { BM_NetworkCycle(s, true, 2); }
 void networks_paper(benchmark::State& s) { BM_NetworkCycle(s, false, 1); }
@@ -122,6 +132,7 @@ BENCHMARK(k1_fast_conditioned)->Name("BM_PlanningCycle/k1_fast_conditioned")->Un
 BENCHMARK(k3_fast_conditioned_2threads)->Name("BM_PlanningCycle/k3_fast_conditioned_2threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 
 BENCHMARK(networks_realtime)->Name("BM_PlanningCycle/networks_realtime")->Unit(benchmark::kMillisecond);
+BENCHMARK(networks_shipped)->Name("BM_PlanningCycle/networks_shipped")->Unit(benchmark::kMillisecond);
 BENCHMARK(networks_realtime_2threads)->Name("BM_PlanningCycle/networks_realtime_2threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(networks_paper)->Name("BM_PlanningCycle/networks_paper")->Unit(benchmark::kMillisecond);
 

@@ -24,8 +24,11 @@ if(TARGET hype::io)
   add_executable(hype_demo demo.cpp)
   set_target_properties(hype_demo PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})  # ./build/hype_demo
   target_link_libraries(hype_demo PRIVATE hype::hype hype::io)
-  target_compile_definitions(hype_demo PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+  target_compile_definitions(hype_demo PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
+                            HYPE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
   hype_target_defaults(hype_demo)
   add_test(NAME example.demo COMMAND hype_demo WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   set_tests_properties(example.demo PROPERTIES PASS_REGULAR_EXPRESSION "wrote demo.svg")
+  add_test(NAME example.demo_learned COMMAND hype_demo --learned WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(example.demo_learned PROPERTIES PASS_REGULAR_EXPRESSION "the trained networks of .*wrote demo.svg")
 endif()

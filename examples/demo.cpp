@@ -7,8 +7,10 @@
 // proposal), the stage timings, and writes demo.svg: lanes, agents, the predicted occupancy of the plan's
 // proposal, the proposals, the plan and the logged future.
 //
-// Usage: hype_demo [scenario.xml] [step] [ego-agent-id]
+// Usage: hype_demo [--learned [DIR]] [scenario.xml] [step] [ego-agent-id]
 //        (default: the bundled USA_Lanker-1_1_T-1.xml, step 10, the agent choose_ego picks)
+// --learned plans with the trained reference networks of DIR (default: the shipped models/ngsim-realtime,
+// docs/training.md) instead of the rule-based plug-ins.
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -18,36 +20,14 @@
 #include <hype/hype.hpp>
 #include <hype/io/commonroad.hpp>
 #include <hype/planner/methods.hpp>
+#include <hype/planner/network_planner.hpp>
 #include <hype/planner/planner.hpp>
 
-int main(int argc, char** argv) try {
-    const std::filesystem::path file =
-        argc > 1 ? std::filesystem::path(argv[1]) : std::filesystem::path(HYPE_DATA_DIR) / "commonroad/USA_Lanker-1_1_T-1.xml";
-    const hype::scene sc = hype::io::read_commonroad(file);
-    std::size_t ego = hype::choose_ego(sc);
-    if (argc > 3) {
-        const long long id = std::stoll(argv[3]);
-        bool found = false;
-        for (std::size_t i = 0; i < sc.agents.size(); ++i)
-            if (sc.agents[i].id == id) {
-                ego = i;
-                found = true;
-            }
-        if (!found) throw hype::invalid_argument("no agent with id " + std::to_string(id));
-    }
-    const auto steps = hype::planning_steps(sc, ego);
-    if (steps.empty()) throw hype::invalid_argument("the ego has no 1 s of history and 3 s of future in this scene");
-    const int step = argc > 2 ? std::stoi(argv[2]) : steps.front();
-    const hype::planning_case pc = hype::make_case(sc, ego, step);
-    const hype::route rt = hype::logged_route(pc);
-
-    std::printf("hype demo: %s (%zu lanes, %zu agents), ego agent %lld at step %d: %.1f m/s, %zu other agents, route %.0f m\n",
-                sc.id.c_str(), sc.map.size(), sc.agents.size(), static_cast<long long>(pc.ego_agent().id), step,
-                pc.current().speed, pc.others.size(), rt.length());
-
-    // The planner: K = 3 proposals, 200 MCTS iterations each, ego-conditioned occupancy.
-    hype::planner_config cfg;
-    hype::hype_planner planner(cfg);
+// One timed planning cycle with `planner`, its report and demo.svg.
+template <class Planner>
+int report(Planner& planner, const hype::planner_config& cfg, const hype::scene& sc, const hype::planning_case& pc,
+           const hype::route& rt, int step, const char* models) {
+    std::printf("plug-ins: %s\n", models);
     (void)planner.plan(pc, rt);  // a first cycle sizes the buffers; the second is the one timed below
     const hype::plan_result res = planner.plan(pc, rt);
 
@@ -110,7 +90,56 @@ int main(int argc, char** argv) try {
     canvas.save("demo.svg");
     std::printf("\nwrote demo.svg\n");
     return 0;
+}
+
+int main(int argc, char** argv) try {
+    std::vector<std::string> args;
+    std::filesystem::path learned;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        if (a == "--learned") {
+            learned = HYPE_MODELS_DIR "/ngsim-realtime";
+            if (i + 1 < argc && std::filesystem::is_directory(argv[i + 1])) learned = argv[++i];
+        } else {
+            args.push_back(a);
+        }
+    }
+    const std::filesystem::path file =
+        !args.empty() ? std::filesystem::path(args[0]) : std::filesystem::path(HYPE_DATA_DIR) / "commonroad/USA_Lanker-1_1_T-1.xml";
+    const hype::scene sc = hype::io::read_commonroad(file);
+    std::size_t ego = hype::choose_ego(sc);
+    if (args.size() > 2) {
+        const long long id = std::stoll(args[2]);
+        bool found = false;
+        for (std::size_t i = 0; i < sc.agents.size(); ++i)
+            if (sc.agents[i].id == id) {
+                ego = i;
+                found = true;
+            }
+        if (!found) throw hype::invalid_argument("no agent with id " + std::to_string(id));
+    }
+    const auto steps = hype::planning_steps(sc, ego);
+    if (steps.empty()) throw hype::invalid_argument("the ego has no 1 s of history and 3 s of future in this scene");
+    const int step = args.size() > 1 ? std::stoi(args[1]) : steps.front();
+    const hype::planning_case pc = hype::make_case(sc, ego, step);
+    const hype::route rt = hype::logged_route(pc);
+
+    std::printf("hype demo: %s (%zu lanes, %zu agents), ego agent %lld at step %d: %.1f m/s, %zu other agents, route %.0f m\n",
+                sc.id.c_str(), sc.map.size(), sc.agents.size(), static_cast<long long>(pc.ego_agent().id), step,
+                pc.current().speed, pc.others.size(), rt.length());
+
+    // The planner: K = 3 proposals, 200 MCTS iterations each, ego-conditioned occupancy; the rule-based
+    // plug-ins, or the trained networks.
+    hype::planner_config cfg;
+    if (learned.empty()) {
+        hype::hype_planner planner(cfg);
+        return report(planner, cfg, sc, pc, rt, step, "lane-following proposals, constant-velocity occupancy");
+    }
+    hype::network_planner planner = hype::make_network_planner(learned / hype::method_set::proposal_file,
+                                                               learned / hype::method_set::unet_file, cfg);
+    return report(planner, cfg, sc, pc, rt, step, ("the trained networks of " + learned.string()).c_str());
 } catch (const std::exception& e) {
     std::fprintf(stderr, "hype_demo: %s\n", e.what());
     return 1;
 }
+

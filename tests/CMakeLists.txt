@@ -28,7 +28,8 @@ foreach(module IN LISTS hype_test_modules)
     target_link_libraries(${target} PRIVATE hype::io)
   endif()
   target_compile_definitions(${target} PRIVATE
-    HYPE_TEST_DATA_DIR="${HYPE_TEST_DATA_DIR}" HYPE_SHARED_DIR="${HYPE_SHARED_DIR}")
+    HYPE_TEST_DATA_DIR="${HYPE_TEST_DATA_DIR}" HYPE_SHARED_DIR="${HYPE_SHARED_DIR}"
+    HYPE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
   hype_target_defaults(${target})
   gtest_discover_tests(${target} TEST_PREFIX "${module}." DISCOVERY_TIMEOUT 60)
 endforeach()

@@ -5,7 +5,8 @@ if(NOT TARGET hype::io)
 endif()
 add_executable(hype_evaluate evaluate.cpp)
 target_link_libraries(hype_evaluate PRIVATE hype::hype hype::io)
-target_compile_definitions(hype_evaluate PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+target_compile_definitions(hype_evaluate PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
+                          HYPE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 hype_target_defaults(hype_evaluate)
 add_executable(hype_predict predict.cpp)
 target_link_libraries(hype_predict PRIVATE hype::hype hype::io)
@@ -20,6 +21,9 @@ if(HYPE_BUILD_TESTS)
   add_test(NAME tool.evaluate_smoke
     COMMAND hype_evaluate --max-cases 4 --ablations --quiet --csv ${CMAKE_CURRENT_BINARY_DIR}/smoke.csv)
   set_tests_properties(tool.evaluate_smoke PROPERTIES PASS_REGULAR_EXPRESSION "hype-unconditioned")
+  # The trained networks of models/ngsim-realtime as methods, with the paper's ablations.
+  add_test(NAME tool.evaluate_learned COMMAND hype_evaluate --max-cases 2 --learned --no-baselines --quiet)
+  set_tests_properties(tool.evaluate_learned PROPERTIES PASS_REGULAR_EXPRESSION "hype-learned-M0.*hype-learned-M1")
   # hype_predict: its rows, and the truth scored against itself perfectly.
   add_test(NAME tool.predict
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_predict> -DNN=${PROJECT_SOURCE_DIR}/tests/data/nn

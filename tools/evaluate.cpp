@@ -19,6 +19,8 @@
 //     --ablations        also the HYPE variants (the paper preset, each planner option on and off,
 //                        proposal counts, unconditioned occupancy)
 //     --oracle-ablations the same variants with the oracle occupancy
+//     --learned [DIR]    also HYPE with the trained networks of DIR (default models/ngsim-realtime) and
+//                        its ablations (hype-learned, proposal-only-learned, hype-learned-M0, -M1, ...)
 //     --no-baselines     HYPE only (and its oracle)
 //     --paper            HYPE with the paper's settings (planner_config::paper()) instead of the default
 //     --gallery DIR      pictures (SVG and PNG) of the cases where the gallery method has a charged
@@ -64,6 +66,7 @@ struct options {
     std::size_t max_cases = 0;
     std::string csv, jsonl, summary_csv, summary_jsonl;
     bool ablations = false, oracle_ablations = false, baselines = true, quiet = false, paper = false;
+    std::filesystem::path learned;  ///< folder of trained weights (--learned), empty: none
     std::string gallery, gallery_method = "hype";
     std::size_t gallery_max = 50;
     bool gallery_all = false;
@@ -75,7 +78,7 @@ struct options {
 [[noreturn]] void usage(const char* msg) {
     std::fprintf(stderr,
                  "hype_evaluate: %s\nusage: hype_evaluate [DIR_OR_FILE ...] [--stride N] [--shard I/N] [--max-cases N] "
-                 "[--csv FILE] [--jsonl FILE] [--summary-csv FILE] [--summary-jsonl FILE] [--ablations] [--oracle-ablations] [--no-baselines] "
+                 "[--csv FILE] [--jsonl FILE] [--summary-csv FILE] [--summary-jsonl FILE] [--ablations] [--oracle-ablations] [--learned [DIR]] [--no-baselines] "
                  "[--paper] [--gallery DIR] [--gallery-method M] [--gallery-max N] [--gallery-all] [--set KEY=VALUE] [--seed S] [--threads N] [--quiet]\n",
                  msg);
     std::exit(2);
@@ -113,6 +116,15 @@ options parse(int argc, char** argv) {
             else if (a == "--ablations") o.ablations = true;
             else if (a == "--oracle-ablations") o.oracle_ablations = true;
             else if (a == "--no-baselines") o.baselines = false;
+            else if (a == "--learned") {
+                o.learned = HYPE_MODELS_DIR "/ngsim-realtime";
+                if (i + 1 < argc && argv[i + 1][0] != '-' && std::filesystem::is_directory(argv[i + 1])) {
+                    // a folder of weights, unless it is a folder of scenes
+                    const std::filesystem::path d = argv[i + 1];
+                    if (std::filesystem::exists(d / hype::method_set::proposal_file) || std::filesystem::exists(d / hype::method_set::unet_file))
+                        o.learned = argv[++i];
+                }
+            }
             else if (a == "--paper") o.paper = true;
             else if (a == "--gallery") o.gallery = need(i);
             else if (a == "--gallery-method") o.gallery_method = need(i);
@@ -327,6 +339,16 @@ int main(int argc, char** argv) {
         for (auto& m : hype::method_set::ablations(cfg).methods) methods.push_back(std::move(m));
     if (opt.oracle_ablations)
         for (auto& m : hype::method_set::ablations(cfg, true).methods) methods.push_back(std::move(m));
+    if (!opt.learned.empty()) {
+        try {
+            hype::method_set ls = hype::method_set::learned(cfg, opt.learned);
+            if (ls.methods.empty()) usage(("--learned: no trained weights in " + opt.learned.string()).c_str());
+            for (auto& m : ls.methods) methods.push_back(std::move(m));
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "hype_evaluate: --learned %s: %s\n", opt.learned.string().c_str(), e.what());
+            return 2;
+        }
+    }
     hype::planning_method* pictured = nullptr;
     hype::planning_method* proposal_only = nullptr;
     for (auto& m : methods) {

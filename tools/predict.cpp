@@ -236,7 +236,10 @@ int main(int argc, char** argv) {
     std::size_t net_row = 0, net_modes = 0;
     try {
         if (!proposal_weights.empty()) {
-            net.emplace(hype::nn::proposal_net::from_file(proposal_weights));
+            const auto pf = hype::nn::safetensors_file::read(proposal_weights);
+            hype::nn::proposal_net pn(hype::nn::proposal_net_config::from_metadata(pf.metadata(), pf.name()));
+            pn.load(pf);
+            net.emplace(std::move(pn), hype::with_trained_limits({}, pf.metadata(), pf.name()));
             net_modes = net->network().config().modes;
             if (net->network().config().future_steps < steps)
                 usage(("the proposal network predicts " + std::to_string(net->network().config().future_steps) + " steps, 30 are scored").c_str());

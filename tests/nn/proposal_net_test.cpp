@@ -326,6 +326,45 @@ TEST(NnProposalNet, RandomInitializationIsDeterministicAndFinite) {
     for (float v : oa.positions) EXPECT_TRUE(std::isfinite(v));
 }
 
+TEST(NnProposalNet, AdapterSmoothsJitterAndKeepsLowDegreePaths) {
+    hype::nn::proposal_net net;
+    net.init_random(2);
+    hype::proposal_net_model model(std::move(net));
+    ASSERT_EQ(model.config().smoothing_degree, 4u);
+    // A quartic path through the origin is reproduced.
+    std::vector<hype::pose2> p(31), q;
+    for (int t = 1; t <= 30; ++t) {
+        const double s = 0.1 * t;
+        p[static_cast<std::size_t>(t)] = {8.0 * s + 0.5 * s * s, 0.2 * s * s * s - 0.03 * s * s * s * s, 0.0};
+    }
+    q = p;
+    model.smooth(q);
+    for (std::size_t t = 0; t < p.size(); ++t) {
+        EXPECT_NEAR(q[t].x, p[t].x, 1e-9);
+        EXPECT_NEAR(q[t].y, p[t].y, 1e-9);
+    }
+    // Step-to-step jitter of 5 cm on a straight line is mostly gone, and the origin stays.
+    for (std::size_t t = 1; t < p.size(); ++t) p[t] = {0.8 * static_cast<double>(t), t % 2 ? 0.05 : -0.05, 0.0};
+    q = p;
+    model.smooth(q);
+    EXPECT_EQ(q[0].x, 0.0);
+    EXPECT_EQ(q[0].y, 0.0);
+    for (std::size_t t = 1; t < q.size(); ++t) EXPECT_LT(std::abs(q[t].y), 0.03) << t;
+    // Degree 0: unchanged.
+    hype::nn::proposal_net net0;
+    net0.init_random(2);
+    hype::proposal_net_model_config c;
+    c.smoothing_degree = 0;
+    hype::proposal_net_model raw(std::move(net0), c);
+    q = p;
+    raw.smooth(q);
+    for (std::size_t t = 0; t < p.size(); ++t) EXPECT_EQ(q[t].y, p[t].y);
+    c.smoothing_degree = 9;
+    hype::nn::proposal_net net9;
+    net9.init_random(2);
+    EXPECT_THROW(hype::proposal_net_model(std::move(net9), c), hype::invalid_argument);
+}
+
 #ifdef HYPE_PROPOSAL_TEST_IO
 TEST(NnProposalNet, AdapterOnARealSceneReturnsKProposalsFromTheOrigin) {
     const hype::scene sc = hype::io::read_commonroad(std::filesystem::path(HYPE_TEST_DATA_DIR) / "commonroad/USA_Lanker-1_1_T-1.xml");

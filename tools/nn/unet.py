@@ -89,6 +89,10 @@ class EgoUNet(nn.Module):
 
     def decode_coarse(self, feats: list[torch.Tensor], e: torch.Tensor | None) -> torch.Tensor:
         """The per-proposal part at the network's resolution: probabilities [B, out, H / f, W / f]."""
+        return torch.sigmoid(self.decode_logits(feats, e))
+
+    def decode_logits(self, feats: list[torch.Tensor], e: torch.Tensor | None) -> torch.Tensor:
+        """decode_coarse before its sigmoid: the logits a BCE-with-logits loss trains."""
         if self.conditioned:
             if e is None:
                 raise ValueError("EgoUNet: a conditioned network needs the ego proposal E")
@@ -101,7 +105,7 @@ class EgoUNet(nn.Module):
             if self.conditioned:
                 parts.append(e if l == 0 else F.max_pool2d(e, 2 ** l))
             g = self.dec[l](torch.cat(parts, dim=1))
-        return torch.sigmoid(self.head(g))
+        return self.head(g)
 
     def decode(self, feats: list[torch.Tensor], e: torch.Tensor | None) -> torch.Tensor:
         """The per-proposal part: probabilities [B, out, H, W] at the grid's resolution."""

@@ -6,8 +6,6 @@ import json
 import os
 import xml.etree.ElementTree as ET
 
-import pytest
-
 SPLIT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "split.json")
 VALIDATION = {"USA_Lanker-1_2_T-1", "USA_Lanker-2_19_T-1", "USA_Peach-4_1_T-1", "USA_US101-9_1_T-1", "USA_US101-26_1_T-1"}
 

@@ -19,6 +19,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <Eigen/Cholesky>
 
 #if defined(__clang__)
 #pragma clang diagnostic pop

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <map>
+#include <string>
 #include <vector>
 
 #include "hype/core/error.hpp"
@@ -29,8 +31,14 @@ struct proposal_net_model_config {
     double route_spacing = 2.5;          ///< m between consecutive route waypoints
     double dt = 0.1;                     ///< s between the network's future steps
     unsigned threads = 1;                ///< threads of the network's forward pass
+    /// Degree of the least-squares polynomial in time, through the ego's current position, that each
+    /// predicted trajectory is smoothed with before its headings and speeds are derived (0: none). A
+    /// trained network's positions jitter by centimeters from step to step, which at low speed turns
+    /// into heading swings that the bicycle's recovered controls then follow.
+    std::size_t smoothing_degree = 4;
 
     void validate() const {
+        detail::require(smoothing_degree <= 8, "proposal_net_model_config.smoothing_degree must be in [0, 8]");
         detail::require(max_agents >= 1, "proposal_net_model_config.max_agents must be at least 1 (the ego)");
         detail::require_positive(lane_segment_length, "proposal_net_model_config.lane_segment_length");
         detail::require_positive(route_spacing, "proposal_net_model_config.route_spacing");
@@ -38,6 +46,26 @@ struct proposal_net_model_config {
         detail::require(threads >= 1 && threads <= 256, "proposal_net_model_config.threads must be in [1, 256]");
     }
 };
+
+/// `base` with the input limits a weight file was trained with: its metadata's "max_agents" and
+/// "max_lane_segments" (written by tools/train/train_proposal.py), where present. Throws
+/// hype::parse_error naming `file` for a value that is not a count in [1, 10000].
+[[nodiscard]] inline proposal_net_model_config with_trained_limits(proposal_net_model_config base,
+                                                                   const std::map<std::string, std::string>& meta,
+                                                                   const std::string& file = "metadata") {
+    auto count = [&](const char* key, std::size_t& out) {
+        const auto it = meta.find(key);
+        if (it == meta.end()) return;
+        const std::string& v = it->second;
+        if (v.empty() || v.size() > 5 || v.find_first_not_of("0123456789") != std::string::npos || std::stoul(v) < 1 ||
+            std::stoul(v) > 10000)
+            throw parse_error(file + ": metadata '" + key + "' is '" + v + "', not a count in [1, 10000]");
+        out = std::stoul(v);
+    };
+    count("max_agents", base.max_agents);
+    count("max_lane_segments", base.max_lane_segments);
+    return base;
+}
 
 /// Builds the network's input in the ego frame of a case: agent 0 is the ego with its logged history
 /// (the last T + 1 states of c.history; missing older steps unobserved); then the other agents present

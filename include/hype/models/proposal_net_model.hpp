@@ -14,6 +14,7 @@
 #include <utility>
 #include <vector>
 
+#include "hype/core/eigen.hpp"
 #include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
 #include "hype/core/thread_pool.hpp"
@@ -77,6 +78,7 @@ public:
             positions[0] = {0.0, 0.0, 0.0};
             for (std::size_t t = 0; t < F; ++t)
                 positions[t + 1] = {out_.positions[(m * F + t) * 2], out_.positions[(m * F + t) * 2 + 1], 0.0};
+            smooth(positions);
             props[i].traj.dt = p_.dt;
             props[i].traj.states = states_from_positions(positions, start, p_.dt);
             props[i].score = std::exp(out_.logits[m] - top) / zsum;
@@ -85,7 +87,38 @@ public:
         return props;
     }
 
+    /// Smooths positions[1..F] (positions[0] is the origin) with the least-squares polynomial of degree
+    /// smoothing_degree in time through the origin; unchanged for degree 0 or fewer than degree + 1 steps.
+    void smooth(std::vector<pose2>& positions) {
+        const std::size_t F = positions.size() - 1, d = p_.smoothing_degree;
+        if (d == 0 || F <= d) return;
+        if (smoother_.size() != F * F) {  // S = A (A^T A)^-1 A^T, A[t][j] = (t / F)^(j + 1)
+            Eigen::MatrixXd A(static_cast<Eigen::Index>(F), static_cast<Eigen::Index>(d));
+            for (std::size_t t = 0; t < F; ++t)
+                for (std::size_t j = 0; j < d; ++j)
+                    A(static_cast<Eigen::Index>(t), static_cast<Eigen::Index>(j)) =
+                        std::pow(static_cast<double>(t + 1) / static_cast<double>(F), static_cast<double>(j + 1));
+            const Eigen::MatrixXd S = A * (A.transpose() * A).ldlt().solve(A.transpose());
+            smoother_.resize(F * F);
+            for (std::size_t r = 0; r < F; ++r)
+                for (std::size_t c = 0; c < F; ++c) smoother_[r * F + c] = S(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c));
+            raw_.resize(F);
+        }
+        for (std::size_t t = 0; t < F; ++t) raw_[t] = positions[t + 1];
+        for (std::size_t r = 0; r < F; ++r) {
+            double x = 0.0, y = 0.0;
+            for (std::size_t c = 0; c < F; ++c) {
+                x += smoother_[r * F + c] * raw_[c].x;
+                y += smoother_[r * F + c] * raw_[c].y;
+            }
+            positions[r + 1].x = x;
+            positions[r + 1].y = y;
+        }
+    }
+
 private:
+    std::vector<double> smoother_;
+    std::vector<pose2> raw_;
     nn::proposal_net net_;
     proposal_net_model_config p_;
     std::unique_ptr<thread_pool> pool_;

@@ -9,10 +9,13 @@
 ///                        against unconditioned occupancy;
 ///  - constant velocity:  straight on at the current speed and heading;
 ///  - IDM lane following: the current lane's centerline with an IDM speed profile towards the speed limit
-///                        behind the leader.
+///                        behind the leader;
+///  - and, from a folder of trained weights, HYPE with the reference networks and its ablations
+///    (method_set::learned).
 /// Every method returns its plan in the ego frame (states 0..T) with the time it took.
 
 #include <chrono>
+#include <filesystem>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -23,6 +26,9 @@
 #include "hype/models/constant_velocity.hpp"
 #include "hype/models/lane_following.hpp"
 #include "hype/models/oracle_occupancy.hpp"
+#include "hype/models/proposal_net_model.hpp"
+#include "hype/models/unet_occupancy.hpp"
+#include "hype/planner/network_planner.hpp"
 #include "hype/planner/planner.hpp"
 
 namespace hype {
@@ -227,6 +233,47 @@ struct method_set {
             add("K" + std::to_string(k), c);
         }
         if (!oracle) add("unconditioned", cfg, false);
+        return s;
+    }
+
+    /// File names of the trained networks in a weight folder (models/ngsim-realtime).
+    static constexpr const char* proposal_file = "proposal-realtime.safetensors";
+    static constexpr const char* proposal_noroute_file = "proposal-realtime-noroute.safetensors";
+    static constexpr const char* unet_file = "unet-realtime.safetensors";
+    static constexpr const char* unet_unconditioned_file = "unet-realtime-unconditioned.safetensors";
+
+    /// HYPE with the trained networks of folder `dir`, as the paper's ablation table has it, each method
+    /// present when its files are: "hype-learned" (M2: the route-conditioned proposal network and the
+    /// ego-conditioned U-Net), "proposal-only-learned" (its best proposal, unrefined), "hype-learned-M0"
+    /// (proposals without the route embedding), "hype-learned-M1" (the U-Net without ego conditioning),
+    /// and the two halves alone: "hype-learned-proposals" (with constant-velocity occupancy) and
+    /// "hype-learned-occupancy" (with lane-following proposals). Throws hype::parse_error for a file
+    /// that is there but unreadable, and hype::invalid_argument when `cfg` does not fit the networks.
+    static method_set learned(const planner_config& cfg, const std::filesystem::path& dir) {
+        method_set s;
+        auto has = [&](const char* f) { return std::filesystem::exists(dir / f); };
+        proposal_net_model_config pc;
+        pc.dt = cfg.search.dt;
+        auto hype_with = [&](const std::string& name, const char* proposals, const char* unet) {
+            s.methods.push_back(std::make_unique<planner_method<network_planner>>(
+                name, make_network_planner(dir / proposals, dir / unet, cfg, pc)));
+        };
+        if (has(proposal_file) && has(unet_file)) hype_with("hype-learned", proposal_file, unet_file);
+        if (has(proposal_file))
+            s.methods.push_back(std::make_unique<proposal_only_method<proposal_net_model>>(
+                make_proposal_net_model(dir / proposal_file, pc), cfg.proposals, "proposal-only-learned"));
+        if (has(proposal_noroute_file) && has(unet_file)) hype_with("hype-learned-M0", proposal_noroute_file, unet_file);
+        if (has(proposal_file) && has(unet_unconditioned_file)) hype_with("hype-learned-M1", proposal_file, unet_unconditioned_file);
+        if (has(proposal_file)) {
+            using P = planner<proposal_net_model, constant_velocity_occupancy, fast_grid_cost>;
+            s.methods.push_back(std::make_unique<planner_method<P>>(
+                "hype-learned-proposals", P(cfg, make_proposal_net_model(dir / proposal_file, pc), constant_velocity_occupancy{})));
+        }
+        if (has(unet_file)) {
+            using P = planner<lane_following_proposals, unet_occupancy, fast_grid_cost>;
+            s.methods.push_back(std::make_unique<planner_method<P>>(
+                "hype-learned-occupancy", P(cfg, lane_following_proposals{}, unet_occupancy(dir / unet_file))));
+        }
         return s;
     }
 };

@@ -67,21 +67,31 @@ inline void check_network_config(const planner_config& cfg, const nn::proposal_n
 // It builds a unet_occupancy: the kernel dispatch's ABI namespace (hype/models/nn/simd_x86.hpp).
 inline namespace HYPE_NN_KERNELS_ABI {
 
+/// The proposal network of a weight file as a ProposalModel, with the input limits it was trained with
+/// (hype::with_trained_limits over `base`). Throws hype::parse_error for an unreadable or mismatched file.
+[[nodiscard]] inline proposal_net_model make_proposal_net_model(const std::filesystem::path& weights,
+                                                                proposal_net_model_config base = {}) {
+    const nn::safetensors_file f = nn::safetensors_file::read(weights);
+    nn::proposal_net net(nn::proposal_net_config::from_metadata(f.metadata(), f.name()));
+    net.load(f);
+    return proposal_net_model(std::move(net), with_trained_limits(base, f.metadata(), f.name()));
+}
+
 /// A planner whose proposal network and U-Net are read from safetensors files (configurations from
-/// their metadata). Throws hype::parse_error for unreadable or mismatched weight files and
+/// their metadata; the proposal input's agent and lane limits too, where the file records what it was
+/// trained with: hype::with_trained_limits). Throws hype::parse_error for unreadable or mismatched weight files and
 /// hype::invalid_argument when `cfg` does not fit the networks (see check_network_config).
 [[nodiscard]] inline network_planner make_network_planner(const std::filesystem::path& proposal_weights,
                                                           const std::filesystem::path& unet_weights, planner_config cfg = {},
                                                           proposal_net_model_config proposal_cfg = {},
                                                           network_threads threads = {}) {
-    nn::proposal_net net = nn::proposal_net::from_file(proposal_weights);
-    const nn::safetensors_file uf = nn::safetensors_file::read(unet_weights);
-    const nn::unet_config ucfg = nn::unet_config::from_metadata(uf);
-    check_network_config(cfg, net.config(), ucfg);
     proposal_cfg.threads = threads.proposal;
     proposal_cfg.dt = cfg.search.dt;
-    return network_planner(std::move(cfg), proposal_net_model(std::move(net), proposal_cfg),
-                           unet_occupancy(ucfg, uf, threads.occupancy));
+    proposal_net_model pm = make_proposal_net_model(proposal_weights, proposal_cfg);
+    const nn::safetensors_file uf = nn::safetensors_file::read(unet_weights);
+    const nn::unet_config ucfg = nn::unet_config::from_metadata(uf);
+    check_network_config(cfg, pm.network().config(), ucfg);
+    return network_planner(std::move(cfg), std::move(pm), unet_occupancy(ucfg, uf, threads.occupancy));
 }
 
 }  // namespace HYPE_NN_KERNELS_ABI
