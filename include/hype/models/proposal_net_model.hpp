@@ -35,8 +35,9 @@ namespace hype {
 /// hype::proposal_net_input_builder (the ego, the nearest agents and lane segments, the route waypoints,
 /// all in the ego frame of c), runs the network, and returns the
 /// k most likely of the K trajectories (best first) as proposals in the ego frame with F + 1 states:
-/// states[0] is the ego at the origin, the rest come from the predicted positions through
-/// hype::states_from_positions with the ego's current speed; scores are the softmax of the logits over
+/// states[0] is the ego at the origin, the rest come from the predicted positions, smoothed (see
+/// smooth() and proposal_net_model_config::smoothing_degree), through hype::states_from_positions with
+/// the ego's current speed; scores are the softmax of the logits over
 /// the k returned. Throws hype::invalid_argument for k = 0 or k > K, an empty case, or NaN states.
 class proposal_net_model {
 public:
@@ -90,6 +91,7 @@ public:
     /// Smooths positions[1..F] (positions[0] is the origin) with the least-squares polynomial of degree
     /// smoothing_degree in time through the origin; unchanged for degree 0 or fewer than degree + 1 steps.
     void smooth(std::vector<pose2>& positions) {
+        if (positions.empty()) return;
         const std::size_t F = positions.size() - 1, d = p_.smoothing_degree;
         if (d == 0 || F <= d) return;
         if (smoother_.size() != F * F) {  // S = A (A^T A)^-1 A^T, A[t][j] = (t / F)^(j + 1)
