@@ -46,6 +46,7 @@
 #include <hype/models/nn/safetensors.hpp>
 #include <hype/models/oracle_occupancy.hpp>
 #include <hype/planner/methods.hpp>
+#include <hype/planner/network_planner.hpp>
 
 #include "inputs.hpp"
 
@@ -236,10 +237,7 @@ int main(int argc, char** argv) {
     std::size_t net_row = 0, net_modes = 0;
     try {
         if (!proposal_weights.empty()) {
-            const auto pf = hype::nn::safetensors_file::read(proposal_weights);
-            hype::nn::proposal_net pn(hype::nn::proposal_net_config::from_metadata(pf.metadata(), pf.name()));
-            pn.load(pf);
-            net.emplace(std::move(pn), hype::with_trained_limits({}, pf.metadata(), pf.name()));
+            net.emplace(hype::make_proposal_net_model(proposal_weights));
             net_modes = net->network().config().modes;
             if (net->network().config().future_steps < steps)
                 usage(("the proposal network predicts " + std::to_string(net->network().config().future_steps) + " steps, 30 are scored").c_str());
