@@ -176,10 +176,12 @@ void apply_set(hype::planner_config& cfg, const std::string& kv) {
         return out;
     };
     if (key == "footprint_margin") cfg.footprint_margin = number(value);
+    else if (key == "contact_clearance") cfg.contact_clearance = number(value);
     else if (key == "tie_margin") cfg.tie_margin = number(value);
     else if (key == "brake_offsets") cfg.brake_offsets = list();
     else if (key == "stop_decels") cfg.stop_decels = list();
     else if (key == "stop_jerk") cfg.stop_jerk = number(value);
+    else if (key == "hold_fallback") cfg.hold_fallback = number(value) != 0.0;
     else if (key == "path_steering") cfg.path_steering = number(value) != 0.0;
     else if (key == "refine_margin") cfg.refine_margin = number(value);
     else if (key == "tie_nominal") cfg.tie_nominal = number(value) != 0.0;
@@ -191,13 +193,14 @@ void apply_set(hype::planner_config& cfg, const std::string& kv) {
     }
     else if (key == "cost.deviation_cap") cfg.cost.deviation_cap = number(value);
     else if (key == "cost.off_road_weight") cfg.cost.off_road_weight = number(value);
+    else if (key == "cost.contact_weight") cfg.cost.contact_weight = number(value);
     else if (key == "vehicle.max_jerk") cfg.vehicle.max_jerk = number(value);
     else if (key == "vehicle.accel_min") cfg.vehicle.accel_min = number(value);
     else if (key == "vehicle.max_steer_rate") cfg.vehicle.max_steer_rate = number(value);
     else
         usage(("--set: unknown key " + key +
-               " (footprint_margin, tie_margin, brake_offsets, stop_decels, stop_jerk, path_steering, refine_margin, tie_nominal, search.mean_weight, search.iterations, "
-               "cost.deviation_cap, cost.off_road_weight, vehicle.max_jerk, vehicle.accel_min, vehicle.max_steer_rate)")
+               " (footprint_margin, contact_clearance, tie_margin, brake_offsets, stop_decels, stop_jerk, hold_fallback, path_steering, refine_margin, tie_nominal, search.mean_weight, search.iterations, "
+               "cost.deviation_cap, cost.off_road_weight, cost.contact_weight, vehicle.max_jerk, vehicle.accel_min, vehicle.max_steer_rate)")
                   .c_str());
 }
 

@@ -410,6 +410,103 @@ TEST(FootprintTable, PatternsMatchTheExactCellSetAtTheirOwnPoses) {
     }
 }
 
+// Binds `occ` and a reference standing at the origin to each cost policy.
+template <class... Cost>
+void bind(const hype::occupancy_volume& occ, Cost&... costs) {
+    static const std::vector<hype::ego_state> ref(2);
+    (costs.set_occupancy(occ.view()), ...);
+    (costs.set_reference(ref), ...);
+}
+
+// The contact term: the largest occupancy over the cells of the ego's own box (the footprint less
+// contact_inset), so a box whose margin covers another road user but whose body does not costs nothing,
+// and one whose body touches it costs the weight times the occupancy there.
+TEST(GridCost, ContactTermTellsTouchingFromBeingClose) {
+    grid_spec g;
+    hype::occupancy_volume occ(g, 1);
+    // Another road user: the cells with centers in y in [1.5, 3.5], x in [-1, 1], occupancy 0.4.
+    auto slab = occ.mutable_step(1);
+    for (int r = 0; r < g.rows; ++r)
+        for (int c = 0; c < g.cols; ++c)
+            if (g.row_center(r) >= 1.5 && g.row_center(r) <= 3.5 && std::abs(g.col_center(c)) <= 1.0)
+                slab[g.index(r, c)] = 0.4f;
+    hype::grid_cost_config p;
+    p.alpha = 100.0;
+    p.beta = 0.0;
+    p.contact_weight = 10.0;
+    p.contact_inset = 0.3;
+    p.footprint = {4.6, 2.6, 0.0};  // a 4.0 m x 2.0 m vehicle with a 0.3 m margin
+    hype::exact_grid_cost exact(p);
+    hype::fast_grid_cost fast(p);
+    bind(occ, exact, fast);
+    // Far away: neither term.
+    EXPECT_EQ(exact.footprint_terms({0.0, -3.0, 0.0}, 1).contact, 0.0);
+    EXPECT_EQ(fast.footprint_terms({0.0, -3.0, 0.0}, 1).contact, 0.0);
+    // Close (the body's edge at y = 1.4, below the occupied row centered at 1.625; the margin's at 1.7,
+    // above it): the mean occupancy sees the margin's overlap, the contact term does not.
+    const hype::cost_terms close = exact.footprint_terms({0.0, 0.4, 0.0}, 1);
+    EXPECT_GT(close.occupancy, 0.0);
+    EXPECT_EQ(close.contact, 0.0);
+    EXPECT_EQ(fast.footprint_terms({0.0, 0.4, 0.0}, 1).contact, 0.0);
+    // Touching (the body's edge at 1.7 covers the row at 1.625): the weight times the occupancy.
+    const hype::cost_terms touch = exact.footprint_terms({0.0, 0.7, 0.0}, 1);
+    EXPECT_NEAR(touch.contact, 4.0, 1e-6);
+    EXPECT_NEAR(fast.footprint_terms({0.0, 0.7, 0.0}, 1).contact, 4.0, 1e-6);
+    EXPECT_NEAR(touch.total(), touch.occupancy + touch.contact, 1e-12);  // it enters the total
+    // Turned by 90 degrees, the body's front edge (2 m ahead of its center) covers the occupied row at
+    // y = 1.7 and stops short of it at 1.55.
+    EXPECT_NEAR(exact.footprint_terms({0.0, -0.3, std::numbers::pi / 2.0}, 1).contact, 4.0, 1e-6);
+    EXPECT_EQ(exact.footprint_terms({0.0, -0.45, std::numbers::pi / 2.0}, 1).contact, 0.0);
+    // Off the grid, cells read outside_occupancy.
+    p.outside_occupancy = 0.5f;
+    hype::exact_grid_cost outside(p);
+    hype::fast_grid_cost fast_outside(p);
+    bind(occ, outside, fast_outside);
+    EXPECT_NEAR(outside.footprint_terms({-50.0, 0.0, 0.0}, 1).contact, 5.0, 1e-6);
+    EXPECT_NEAR(fast_outside.footprint_terms({-50.0, 0.0, 0.0}, 1).contact, 5.0, 1e-6);
+    // Weight 0: no term. An inset that leaves no box is refused.
+    p.contact_weight = 0.0;
+    hype::exact_grid_cost off(p);
+    bind(occ, off);
+    EXPECT_EQ(off.footprint_terms({0.0, 0.7, 0.0}, 1).contact, 0.0);
+    p.contact_inset = 1.26;
+    EXPECT_THROW(hype::exact_grid_cost{p}, hype::invalid_argument);
+}
+
+// The fast policy takes the contact box's cells from its footprint table (the pose quantized as for the
+// occupancy term) and skips them where the footprint covers only empty tiles. At every pose its term must
+// equal the exact policy's at the quantized pose, for insets from none to most of the box.
+TEST(GridCost, FastContactTermIsTheExactOneAtTheQuantizedPose) {
+    grid_spec g;
+    hype::occupancy_volume occ(g, 1);
+    auto slab = occ.mutable_step(1);
+    slab[g.index(g.row_of(0.1), g.col_of(0.1))] = 1.0f;  // two occupied cells
+    slab[g.index(g.row_of(5.0), g.col_of(-7.0))] = 0.25f;
+    for (double inset : {0.0, 0.1, 0.3, 0.8}) {
+        hype::grid_cost_config p;
+        p.beta = 0.0;
+        p.contact_weight = 10.0;
+        p.contact_inset = inset;
+        p.footprint = {4.6 + 2.0 * inset, 2.0 + 2.0 * inset, 0.0};
+        hype::exact_grid_cost exact(p);
+        hype::fast_grid_cost fast(p);
+        bind(occ, exact, fast);
+        ASSERT_EQ(fast.table()->inner_inset(), inset);
+        hype::rng r(7);
+        int touching = 0;
+        for (int i = 0; i < 20000; ++i) {
+            const pose2 q{r.uniform(-10.0, 6.0), r.uniform(-4.0, 9.0), r.uniform(-std::numbers::pi, std::numbers::pi)};
+            const auto lk = fast.table()->find(g, q);
+            const int bin = static_cast<int>(std::floor(q.heading * 256.0 / (2.0 * std::numbers::pi) + 0.5)) & 255;
+            const pose2 quantized{lk.qx, lk.qy, bin * (2.0 * std::numbers::pi / 256.0)};
+            const double e = exact.footprint_terms(quantized, 1).contact;
+            ASSERT_EQ(fast.footprint_terms(q, 1).contact, e) << "inset " << inset << " at " << q.x << ", " << q.y << ", " << q.heading;
+            touching += e > 0.0;
+        }
+        EXPECT_GT(touching, 100);  // the poses do reach the occupied cells
+    }
+}
+
 }  // namespace
 
 namespace {

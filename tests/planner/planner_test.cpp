@@ -213,7 +213,11 @@ TEST(PlannerOptions, PaperPresetTurnsEveryExtensionOff) {
     EXPECT_TRUE(d.tie_nominal);
     EXPECT_GT(d.search.mean_weight, 0.0);
     EXPECT_TRUE(std::isfinite(d.cost.deviation_cap));
+    EXPECT_GT(d.cost.contact_weight, 0.0);
+    EXPECT_TRUE(d.hold_fallback);
     EXPECT_EQ(p.footprint_margin, 0.0);
+    EXPECT_EQ(p.cost.contact_weight, 0.0);
+    EXPECT_FALSE(p.hold_fallback);
     EXPECT_TRUE(p.brake_offsets.empty());
     EXPECT_TRUE(p.stop_decels.empty());
     EXPECT_FALSE(p.path_steering);
@@ -236,6 +240,9 @@ TEST(PlannerOptions, PaperPresetTurnsEveryExtensionOff) {
                      std::function<void(hype::planner_config&)>([](auto& c) { c.refine_margin = -0.5; }),
                      std::function<void(hype::planner_config&)>([](auto& c) { c.refine_margin = std::nan(""); }),
                      std::function<void(hype::planner_config&)>([](auto& c) { c.cost.off_road_weight = -1.0; }),
+                     std::function<void(hype::planner_config&)>([](auto& c) { c.cost.contact_weight = -1.0; }),
+                     std::function<void(hype::planner_config&)>([](auto& c) { c.contact_clearance = -0.1; }),
+                     std::function<void(hype::planner_config&)>([](auto& c) { c.contact_clearance = std::nan(""); }),
                      std::function<void(hype::planner_config&)>([](auto& c) { c.search.mean_weight = -1.0; })}) {
         hype::planner_config c;
         bad(c);
@@ -322,6 +329,16 @@ TEST(PlannerOptions, TheStopFallbackBrakesAtItsOwnJerkLimit) {
     }
 }
 
+// One proposal (score 1, ego frame): the controls `u` from the ego at 10 m/s, through a bicycle `v`.
+std::vector<hype::proposal> one_proposal(const std::vector<hype::control>& u, const hype::kinematic_bicycle_config& v) {
+    hype::proposal p;
+    p.score = 1.0;
+    p.traj.dt = 0.1;
+    p.traj.states = hype::simulate(hype::kinematic_bicycle(v), hype::ego_state{0.0, 0.0, 0.0, 10.0, 0.0, 0.0},
+                                   std::span<const hype::control>(u), 0.1);
+    return {p};
+}
+
 // One fixed proposal at 10 m/s: 10 m straight on, then a left turn (steering 0.3 rad for 1 s), then
 // straight on again (ego frame).
 struct turn_proposal {
@@ -330,12 +347,7 @@ struct turn_proposal {
         for (int t = 0; t < 30; ++t) u.push_back({0.0, t >= 10 && t < 20 ? 0.3 : 0.0});
         hype::kinematic_bicycle_config v;
         v.max_steer_rate = 10.0;
-        hype::proposal p;
-        p.score = 1.0;
-        p.traj.dt = 0.1;
-        p.traj.states = hype::simulate(hype::kinematic_bicycle(v), hype::ego_state{0.0, 0.0, 0.0, 10.0, 0.0, 0.0},
-                                       std::span<const hype::control>(u), 0.1);
-        return {p};
+        return one_proposal(u, v);
     }
 };
 
@@ -367,6 +379,47 @@ TEST(PlannerOptions, PathSteeringKeepsAStopOnTheProposalsPath) {
     };
     EXPECT_NEAR(final_heading(true), 0.0, 0.01);
     EXPECT_GT(final_heading(false), 0.05);
+}
+
+// A proposal that brakes to a stop at 4 m/s^2 while steering slightly left (0.02 rad), and a follower 8 m
+// behind the ego at its 10 m/s: braking is hit from behind, driving on is not.
+struct braking_turn_proposal {
+    std::vector<hype::proposal> propose(const hype::planning_case&, const hype::route&, std::size_t) const {
+        hype::kinematic_bicycle_config v;
+        v.max_jerk = 100.0;
+        return one_proposal(std::vector<hype::control>(30, hype::control{-4.0, 0.02}), v);
+    }
+};
+struct follower_behind {
+    void predict(const hype::occupancy_context& ctx, const hype::proposal&, const hype::raster_tensor*,
+                 hype::occupancy_volume& out) const {
+        for (std::size_t t = 1; t <= ctx.steps; ++t) out.add_disk(t, -8.0 + 1.0 * static_cast<double>(t), 0.0, 1.5, 1.0f);
+    }
+};
+
+TEST(PlannerOptions, HoldFallbackDrivesOnAtTheCurrentSpeedAndHeading) {
+    hype::scene sc = road(1);
+    sc.agents.push_back(mover(1, 0.0, 0.0, 10.0));
+    const auto c = hype::make_case(sc, 0, 10);
+    hype::planner_config cfg = stop_only_config();
+    cfg.stop_decels.clear();
+    auto plan = [&](bool hold) {
+        cfg.hold_fallback = hold;
+        hype::planner<braking_turn_proposal, follower_behind> p(cfg);
+        return p.plan(c, route_of(c));
+    };
+    const auto held = plan(true), braked = plan(false);
+    // Without it the plan is the braking proposal, hit from behind; with it, the held speed and heading.
+    EXPECT_LT(braked.plan.states.back().speed, 1.0);
+    EXPECT_GT(braked.cost, 50.0);
+    EXPECT_FALSE(held.candidates[0].stopped);  // it moves on: not a stop in the tie rule
+    for (const auto& s : held.plan.states) {
+        EXPECT_NEAR(s.speed, 10.0, 1e-9);
+        EXPECT_NEAR(s.heading, 0.0, 1e-9);
+        EXPECT_NEAR(s.y, 0.0, 1e-9);
+    }
+    EXPECT_LT(held.cost + cfg.tie_margin, braked.cost);
+    EXPECT_LE(held.cost, 5.0 + 1e-9);  // the capped deviation from the braking proposal, no occupancy
 }
 
 TEST(PlannerOptions, RefineMarginKeepsTheProposalUnlessTheSearchGainsMore) {

@@ -48,7 +48,8 @@ struct vehicle_footprint {
 /// `heading_bins` bins; for each combination the table stores the row spans of the covered cells
 /// relative to the cell containing the center (the anchor), and the moments of those cells about the
 /// quantized center (count, first and second moments), which give quadratic terms in closed form.
-/// `heading_bins` and `subcells` must be powers of two. Defaults: 256 heading bins (1.4 degrees) and 4 x 4 sub-cell offsets (a quarter cell), i.e. the
+/// A table may also hold, per pattern, the spans of an inner box (the footprint shrunk by `inner_inset`
+/// on each side, for the contact term of the grid cost). `heading_bins` and `subcells` must be powers of two. Defaults: 256 heading bins (1.4 degrees) and 4 x 4 sub-cell offsets (a quarter cell), i.e. the
 /// pattern's center is within res / 8 of the true one in x and y and its heading within 0.7 degrees.
 class footprint_table {
 public:
@@ -59,6 +60,8 @@ public:
     struct pattern {
         std::uint32_t first = 0;  ///< index of the first span
         std::uint32_t count = 0;  ///< number of spans
+        std::uint32_t inner_first = 0;  ///< index of the first span of the inner box (see inner_inset)
+        std::uint32_t inner_count = 0;  ///< number of spans of the inner box (0 without one)
         double n = 0.0;           ///< number of cells
         double sx = 0.0, sy = 0.0;  ///< sum of (cell center - quantized center), m
         double s2 = 0.0;            ///< sum of |cell center - quantized center|^2, m^2
@@ -73,7 +76,10 @@ public:
     };
 
     footprint_table() = default;
-    footprint_table(double length, double width, double resolution, int heading_bins = 256, int subcells = 4) {
+    /// `inner_inset` >= 0 also stores, for each pattern, the spans of the box shrunk by that much on each
+    /// side (same quantized center and heading, so its cells are a subset of the pattern's); < 0: none.
+    footprint_table(double length, double width, double resolution, int heading_bins = 256, int subcells = 4,
+                    double inner_inset = -1.0) {
         detail::require_positive(length, "footprint_table: length");
         detail::require_positive(width, "footprint_table: width");
         detail::require_positive(resolution, "footprint_table: resolution");
@@ -83,6 +89,10 @@ public:
                         "footprint_table: heading_bins must be a power of two in [4, 4096]");
         detail::require(subcells >= 1 && subcells <= 16 && (subcells & (subcells - 1)) == 0,
                         "footprint_table: subcells must be a power of two in [1, 16]");
+        detail::require(std::isfinite(inner_inset) && (inner_inset < 0.0 || (length - 2.0 * inner_inset > 0.0 &&
+                                                                             width - 2.0 * inner_inset > 0.0)),
+                        "footprint_table: inner_inset must leave a box");
+        inner_inset_ = inner_inset < 0.0 ? -1.0 : inner_inset;
         res_ = resolution;
         inv_res_ = 1.0 / resolution;
         max_cells_ = max_footprint_distance / resolution;
@@ -126,6 +136,14 @@ public:
                                          }
                                      });
                     p.count = static_cast<std::uint32_t>(spans_.size()) - p.first;
+                    p.inner_first = static_cast<std::uint32_t>(spans_.size());
+                    if (inner_inset_ >= 0.0)
+                        for_each_box_row(unit, {qx, qy, h * (2.0 * std::numbers::pi / bins_)}, length - 2.0 * inner_inset_,
+                                         width - 2.0 * inner_inset_, [&](int r, int c0, int c1) {
+                                             spans_.push_back({static_cast<std::int16_t>(r), static_cast<std::int16_t>(c0),
+                                                               static_cast<std::int16_t>(c1)});
+                                         });
+                    p.inner_count = static_cast<std::uint32_t>(spans_.size()) - p.inner_first;
                 }
     }
 
@@ -135,6 +153,8 @@ public:
     [[nodiscard]] double width() const noexcept { return width_; }
     [[nodiscard]] int heading_bins() const noexcept { return bins_; }
     [[nodiscard]] int subcells() const noexcept { return sub_; }
+    /// The inset of the inner box whose spans the patterns hold (-1: none).
+    [[nodiscard]] double inner_inset() const noexcept { return inner_inset_; }
     [[nodiscard]] const span* spans() const noexcept { return spans_.data(); }
 
     /// Resolves the box center `c` on grid `g` (whose resolution must equal the table's). Throws
@@ -169,6 +189,7 @@ private:
     }
 
     double res_ = 0.0, inv_res_ = 0.0, max_cells_ = 0.0, bins_per_radian_ = 0.0, length_ = 0.0, width_ = 0.0;
+    double inner_inset_ = -1.0;
     int bins_ = 0, sub_ = 0, log2_sub_ = 0;
     std::vector<pattern> patterns_;
     std::vector<span> spans_;

@@ -19,11 +19,16 @@
 ///    which is therefore the minimum of the deviation term, reached when following the proposal.
 ///  - Off-grid rule: a cell outside the grid has occupancy `outside_occupancy` (default 0: the grid
 ///    has no prediction there); D is analytic and defined everywhere. No policy reads outside the grid.
-///  - Options beyond the paper (both off by default here; hype's planner preset sets the first): the
-///    weighted deviation term of a step is bounded by `deviation_cap`, and an optional drivable-area
-///    term adds `off_road_weight` times the share of the box's four corners on non-drivable cells of a
-///    mask bound with set_drivable_area. The aggregation over time (max, plus an optional mean) is the
-///    search's (hype::mcts_config::mean_weight); a cost volume gives the cost of one step.
+///  - Options beyond the paper (all off by default here; hype's planner preset sets the first and the
+///    third): the weighted deviation term of a step is bounded by `deviation_cap`; an optional
+///    drivable-area term adds `off_road_weight` times the share of the box's four corners on
+///    non-drivable cells of a mask bound with set_drivable_area; an optional contact term adds
+///    `contact_weight` times the largest occupancy over the cells whose centers lie in the box shrunk by
+///    `contact_inset` on each side (the vehicle's own box when the footprint carries a safety margin):
+///    under a margin, a plan that touches another road user and one that passes it closely cost almost
+///    the same mean occupancy, and this term tells them apart. The aggregation over time
+///    (max, plus an optional mean) is the search's (hype::mcts_config::mean_weight); a cost volume gives
+///    the cost of one step.
 ///
 /// Policies (both satisfy CostVolume<P, ego_state>; any type with .x, .y, .heading works as a state):
 ///  - exact_grid_cost: the reference. Computes the exact cell set of the box row by row, sums O cell
@@ -42,6 +47,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <numbers>
 #include <ranges>
 #include <span>
 #include <string>
@@ -70,6 +76,13 @@ struct grid_cost_config {
     /// Weight of the drivable-area term: off_road_weight times the share of the box's four corners that
     /// lie on cells outside the drivable area (see set_drivable_area). 0: the paper's cost, no such term.
     double off_road_weight = 0.0;
+    /// Weight of the contact term: contact_weight times the largest occupancy over the cells whose centers
+    /// lie in the footprint shrunk by contact_inset on each side (the fast policy: its quantized pose's
+    /// cells, as for the occupancy term). 0: no such term (the paper's cost).
+    double contact_weight = 0.0;
+    /// m removed from each side of the footprint for the contact term (e.g. the planner's footprint
+    /// margin, so that the term samples the vehicle's own box). Must leave a box at least 0.1 m long and wide.
+    double contact_inset = 0.0;
 
     void validate() const {
         detail::require_non_negative(alpha, "grid_cost_config.alpha");
@@ -80,16 +93,21 @@ struct grid_cost_config {
         detail::require(!std::isnan(deviation_cap) && deviation_cap >= 0.0,
                         "grid_cost_config.deviation_cap must be >= 0 (infinity: no cap)");
         detail::require_non_negative(off_road_weight, "grid_cost_config.off_road_weight");
+        detail::require_non_negative(contact_weight, "grid_cost_config.contact_weight");
+        detail::require_non_negative(contact_inset, "grid_cost_config.contact_inset");
+        detail::require(footprint.length - 2.0 * contact_inset >= 0.1 && footprint.width - 2.0 * contact_inset >= 0.1,
+                        "grid_cost_config.contact_inset must leave a box at least 0.1 m long and wide");
     }
 };
 
 /// The terms of a footprint cost, each already weighted (occupancy: alpha * ..., deviation: beta * ...,
-/// off-road: off_road_weight * ...; the last is 0 unless a drivable-area mask is bound).
+/// off-road: off_road_weight * ..., 0 unless a drivable-area mask is bound; contact: contact_weight * ...).
 struct cost_terms {
     double occupancy = 0.0;
     double deviation = 0.0;
     double off_road = 0.0;
-    [[nodiscard]] double total() const noexcept { return occupancy + deviation + off_road; }
+    double contact = 0.0;
+    [[nodiscard]] double total() const noexcept { return occupancy + deviation + off_road + contact; }
 };
 
 namespace detail {
@@ -150,6 +168,26 @@ protected:
                         "grid cost: the footprint must be at least 1.5 cells long and wide");
         occ_ = occ;
     }
+
+    // The largest occupancy of step t over row `r`, columns [c0, c1) (cells off the grid read
+    // outside_occupancy); `m` is the running maximum.
+    [[nodiscard]] float row_max(const float* slab, int r, int c0, int c1, float m) const noexcept {
+        const grid_spec& g = occ_.grid();
+        if (r < 0 || r >= g.rows) return c1 > c0 ? std::max(m, p_.outside_occupancy) : m;
+        const int lo = std::max(c0, 0), hi = std::min(c1, g.cols);
+        if (lo > c0 || hi < c1) m = std::max(m, p_.outside_occupancy);
+        const float* row = slab + g.index(r, 0);
+        float a[4] = {m, m, m, m};
+        int c = lo;
+        for (; c + 4 <= hi; c += 4)
+            for (int l = 0; l < 4; ++l) a[l] = std::max(a[l], row[c + l]);
+        for (; c < hi; ++c) a[0] = std::max(a[0], row[c]);
+        return std::max(std::max(a[0], a[1]), std::max(a[2], a[3]));
+    }
+
+    /// The contact box's inset from the footprint, m, when the contact term is on (else -1): the inner box
+    /// a fast policy's footprint table must hold.
+    [[nodiscard]] double contact_table_inset() const noexcept { return p_.contact_weight > 0.0 ? p_.contact_inset : -1.0; }
 
     [[nodiscard]] double capped(double deviation_term) const noexcept { return std::min(deviation_term, p_.deviation_cap); }
 
@@ -250,7 +288,14 @@ public:
             }
         });
         const double w = 1.0 / std::max(cells, 1);
-        return {p_.alpha * w * occ_sum, capped(p_.beta * w * dev_sum), off_road_term(c)};
+        double contact = 0.0;
+        if (p_.contact_weight > 0.0) {  // the largest occupancy over the cells of the contact box
+            float m = 0.0f;
+            for_each_box_row(g, c, p_.footprint.length - 2.0 * p_.contact_inset, p_.footprint.width - 2.0 * p_.contact_inset,
+                             [&](int r, int c0, int c1) { m = row_max(slab, r, c0, c1, m); });
+            contact = p_.contact_weight * static_cast<double>(m);
+        }
+        return {p_.alpha * w * occ_sum, capped(p_.beta * w * dev_sum), off_road_term(c), contact};
     }
 
     [[nodiscard]] double footprint_cost(const pose2& pose, std::size_t t) const { return footprint_terms(pose, t).total(); }
@@ -299,7 +344,8 @@ public:
     /// share one. Returns whether it was taken.
     bool use_table(std::shared_ptr<const footprint_table> table) {
         if (!table || table->length() != p_.footprint.length || table->width() != p_.footprint.width ||
-            table->heading_bins() != heading_bins_ || table->subcells() != subcells_)
+            table->heading_bins() != heading_bins_ || table->subcells() != subcells_ ||
+            table->inner_inset() != contact_table_inset())
             return false;
         table_ = std::move(table);
         return true;
@@ -310,7 +356,8 @@ public:
     /// Replaces the parameters, keeping the buffers; a new footprint drops the table (rebuilt by the next
     /// set_occupancy unless use_table provides one).
     void set_config(const grid_cost_config& p) {
-        const bool same_box = p.footprint.length == p_.footprint.length && p.footprint.width == p_.footprint.width;
+        const bool same_box = p.footprint.length == p_.footprint.length && p.footprint.width == p_.footprint.width &&
+                              (p.contact_weight > 0.0 ? p.contact_inset : -1.0) == contact_table_inset();
         grid_cost_base::set_config(p);
         if (!same_box) table_.reset();
     }
@@ -321,9 +368,10 @@ public:
     void set_occupancy(const occupancy_view& occ) {
         set_occupancy_base(occ);
         if (!table_ || table_->resolution() != occ.grid().resolution || table_->length() != p_.footprint.length ||
-            table_->width() != p_.footprint.width)
+            table_->width() != p_.footprint.width || table_->inner_inset() != contact_table_inset())
             table_ = std::make_shared<const footprint_table>(p_.footprint.length, p_.footprint.width,
-                                                             occ.grid().resolution, heading_bins_, subcells_);
+                                                             occ.grid().resolution, heading_bins_, subcells_,
+                                                             contact_table_inset());
         blocks_per_row_ = (occ.grid().cols + block - 1) / block;
         const std::size_t nblocks =
             occ.steps() * static_cast<std::size_t>(occ.grid().rows) * static_cast<std::size_t>(blocks_per_row_);
@@ -353,8 +401,9 @@ public:
         const double dev_sum = pat.s2 + 2.0 * (dx * pat.sx + dy * pat.sy) + pat.n * (dx * dx + dy * dy);
         const double w = 1.0 / std::max(pat.n, 1.0);
         // Fast path: a footprint that lies inside the grid over tiles without any occupancy has no occupancy term.
+        // (The contact box's cells are a subset of the footprint's: its term is 0 there too.)
         if (inside_and_empty(t, lk.row + pat.dr_min, lk.row + pat.dr_max, lk.col + pat.dc_min, lk.col + pat.dc_max))
-            return {0.0, capped(p_.beta * w * dev_sum), off_road_term(center)};
+            return {0.0, capped(p_.beta * w * dev_sum), off_road_term(center), 0.0};
         // Locals, so that the compiler need not reload members after the cache writes below.
         const int rows = g.rows, cols = g.cols;
         const std::size_t bpr = static_cast<std::size_t>(blocks_per_row_);
@@ -398,7 +447,18 @@ public:
             }
         }
         const double occ_total = static_cast<double>(occ_sum) + off_grid * outside;
-        return {p_.alpha * w * occ_total, capped(p_.beta * w * dev_sum), off_road_term(center)};
+        double contact = 0.0;
+        // The contact term: the largest occupancy over the contact box's cells, a subset of the footprint's
+        // (so 0 when the footprint holds no occupancy at all).
+        if (p_.contact_weight > 0.0 && pat.inner_count > 0 && occ_total > 0.0) {
+            const float* slab = occ_.data() + (t - 1) * g.cells();
+            float m = 0.0f;
+            const footprint_table::span* ip = table_->spans() + pat.inner_first;
+            for (const footprint_table::span* const ip_end = ip + pat.inner_count; ip != ip_end; ++ip)
+                m = row_max(slab, arow + ip->dr, acol + ip->c0, acol + ip->c1, m);
+            contact = p_.contact_weight * static_cast<double>(m);
+        }
+        return {p_.alpha * w * occ_total, capped(p_.beta * w * dev_sum), off_road_term(center), contact};
     }
 
     [[nodiscard]] double footprint_cost(const pose2& pose, std::size_t t) const { return footprint_terms(pose, t).total(); }

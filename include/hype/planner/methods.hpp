@@ -219,6 +219,12 @@ struct method_set {
         c.stop_decels.clear();
         add("no-stop-fallback", c);
         c = cfg;
+        c.hold_fallback = false;
+        add("no-hold-fallback", c);
+        c = cfg;
+        c.cost.contact_weight = 0.0;
+        add("no-contact-term", c);
+        c = cfg;
         c.path_steering = false;
         add("no-path-steering", c);
         c = cfg;

@@ -52,9 +52,9 @@ namespace hype {
 /// Configuration of the planner. The defaults are hype's preset: the paper's method and values plus the
 /// named extensions that fix its failures on real traffic (docs/evaluation.md, "Why the refinement made
 /// proposals worse" and "The oracle failures one by one"): a footprint margin, braking candidates, a
-/// mean-over-time term, a cap on the deviation term, a wider tie margin, an emergency stop fallback,
-/// steering along the proposal's path, a refinement margin and ties that also compare the proposals'
-/// own costs. planner_config::paper() turns every extension off. The drivable-area term
+/// mean-over-time term, a cap on the deviation term, a contact term, a wider tie margin, an emergency
+/// stop fallback, a hold fallback, steering along the proposal's path, a refinement margin and ties that
+/// also compare the proposals' own costs. planner_config::paper() turns every extension off. The drivable-area term
 /// (cost.off_road_weight) is off in both.
 struct planner_config {
     [[nodiscard]] static mcts_config default_search() {
@@ -65,12 +65,13 @@ struct planner_config {
     [[nodiscard]] static grid_cost_config default_cost() {
         grid_cost_config p;
         p.deviation_cap = 5.0;
+        p.contact_weight = 10.0;
         return p;
     }
 
     std::size_t proposals = 3;             ///< K
     mcts_config search = default_search();  ///< 200 iterations, 30 steps of 0.1 s, 5 steps per level; mean weight 0.3
-    grid_cost_config cost = default_cost();  ///< alpha, beta, footprint (overwritten by the ego's box), outside rule, caps
+    grid_cost_config cost = default_cost();  ///< alpha, beta, footprint (overwritten by the ego's box), outside rule, caps, contact weight (its box: contact_clearance)
     kinematic_bicycle_config vehicle{};   ///< wheelbase and limits; the box center is the reference point
     double accel_step = 0.5;               ///< candidate perturbation of the acceleration, m/s^2
     double steer_step = 0.1;               ///< candidate perturbation of the steering, rad
@@ -86,6 +87,11 @@ struct planner_config {
     /// m added to each side of the ego box in the cost (a safety buffer: the grid sees an overlap only
     /// where it covers cell centers, so a box that grazes another by less than a cell costs nothing).
     double footprint_margin = 0.3;
+    /// m around the ego's own box that the contact term (cost.contact_weight) samples: the term's box is
+    /// the footprint shrunk by max(0, footprint_margin - contact_clearance) on each side, i.e. the ego's
+    /// box plus this clearance, at most the margined footprint. A little clearance catches contacts of a
+    /// few centimetres, which the cell-center rasterization of both boxes can leave out.
+    double contact_clearance = 0.2;
     /// Extra acceleration offsets (m/s^2) of the search's candidates, tried right after the zero offset
     /// (e.g. {-2, -4}: braking beyond the paper's +-0.5 m/s^2, which cannot stop a proposal that drives
     /// into a standing queue). Empty: the paper's candidates.
@@ -101,6 +107,13 @@ struct planner_config {
     /// lowered to the strongest stop deceleration. Only fallbacks that cost less than the refined plan
     /// replace it, so the search's trajectories keep the vehicle's limits.
     double stop_jerk = 20.0;
+    /// A hold fallback: for each proposal, the trajectory that holds the current speed and heading (zero
+    /// acceleration and steering, reached within the vehicle's comfort limits) is scored with the
+    /// proposal's cost and replaces the refined trajectory on the stop fallbacks' rule (it is not a stop
+    /// in the tie rule). Lane-following proposals that brake for a car merging beside the ego, and that
+    /// re-center the ego in its lane towards that car, leave the search no candidate that drives on as
+    /// the driver did; this is one. false: none (the paper).
+    bool hold_fallback = true;
     /// Steer along the proposal's path by position (hype::path_steering_heuristic) rather than by time:
     /// a candidate slower than its proposal then stays on the proposal's path instead of cutting its
     /// curves and lane changes short; the stop fallbacks steer the same way. false: the paper's
@@ -126,9 +139,12 @@ struct planner_config {
         c.brake_offsets.clear();
         c.stop_decels.clear();
         c.stop_jerk = 0.0;
+        c.hold_fallback = false;
         c.search.mean_weight = 0.0;
         c.cost.deviation_cap = std::numeric_limits<double>::infinity();
         c.cost.off_road_weight = 0.0;
+        c.cost.contact_weight = 0.0;
+        c.contact_clearance = 0.0;
         c.tie_margin = 0.05;
         c.path_steering = false;
         c.refine_margin = 0.0;
@@ -139,6 +155,8 @@ struct planner_config {
     void validate() const {
         detail::require_non_negative(footprint_margin, "planner_config.footprint_margin");
         detail::require(footprint_margin <= 5.0, "planner_config.footprint_margin must be at most 5 m");
+        detail::require(contact_clearance >= 0.0 && contact_clearance <= 5.0,
+                        "planner_config.contact_clearance must be in [0, 5] m");
         detail::require(brake_offsets.size() <= 16, "planner_config.brake_offsets has more than 16 entries");
         for (double b : brake_offsets)
             detail::require(std::isfinite(b) && b < 0.0 && b >= -20.0, "planner_config.brake_offsets must be in [-20, 0) m/s^2");
@@ -452,7 +470,8 @@ private:
                                    std::to_string(cfg_.max_map_distance) + " m)");
     }
 
-    // Scores the stop fallbacks of a slot; replaces `best` (and returns true) when one costs less.
+    // Scores the stop fallbacks (and the hold fallback) of a slot; replaces `best` when one costs less, and
+    // returns whether `best` is now a stop.
     bool try_stops(slot& sl, const ego_state& root, search_result<ego_state, control>& best) {
         bool replaced = false;
         for (double decel : cfg_.stop_decels) {
@@ -464,6 +483,17 @@ private:
                 best.controls.assign(sl.stop_controls.begin(), sl.stop_controls.end());
                 best.cost = total;
                 replaced = true;
+            }
+        }
+        if (cfg_.hold_fallback) {
+            const double total = sl.search->simulate(
+                root, [&](std::size_t, const ego_state&) { return control{0.0, 0.0}; },
+                *sl.cost, sl.stop_states, sl.stop_controls);
+            if (total + cfg_.tie_margin < best.cost) {
+                best.states.assign(sl.stop_states.begin(), sl.stop_states.end());
+                best.controls.assign(sl.stop_controls.begin(), sl.stop_controls.end());
+                best.cost = total;
+                replaced = false;  // the held speed moves on: not a stop
             }
         }
         return replaced;
@@ -495,10 +525,12 @@ private:
     void prepare_cost(slot& sl, const proposal& p) {
         grid_cost_config cp = cfg_.cost;
         cp.footprint = sl.footprint;
+        cp.contact_inset = std::max(0.0, cfg_.footprint_margin - cfg_.contact_clearance);  // ego box + clearance
         if (!sl.cost) {
             sl.cost = std::make_unique<Cost>(cp);
         } else if (sl.cost->config().footprint.length != cp.footprint.length ||
-                   sl.cost->config().footprint.width != cp.footprint.width) {
+                   sl.cost->config().footprint.width != cp.footprint.width ||
+                   sl.cost->config().contact_inset != cp.contact_inset) {
             sl.cost->set_config(cp);  // keeps the volume's buffers
         }
         if constexpr (requires(Cost& a) { a.use_table(std::shared_ptr<const footprint_table>{}); a.table(); }) {
