@@ -30,5 +30,9 @@ if(TARGET hype::io)
   add_test(NAME example.demo COMMAND hype_demo WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   set_tests_properties(example.demo PROPERTIES PASS_REGULAR_EXPRESSION "wrote demo.svg")
   add_test(NAME example.demo_learned COMMAND hype_demo --learned WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  # Its command line: --help, an unknown option, a broken file (one line, exit code 1).
+  add_test(NAME example.demo_cli
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_demo> -DNAME=hype_demo -DOUT=${CMAKE_CURRENT_BINARY_DIR}/demo_cli
+            -P ${PROJECT_SOURCE_DIR}/cmake/check_cli.cmake)
   set_tests_properties(example.demo_learned PROPERTIES PASS_REGULAR_EXPRESSION "the trained networks of .*wrote demo.svg")
 endif()

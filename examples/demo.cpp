@@ -7,11 +7,14 @@
 // proposal), the stage timings, and writes demo.svg: lanes, agents, the predicted occupancy of the plan's
 // proposal, the proposals, the plan and the logged future.
 //
-// Usage: hype_demo [--learned [DIR]] [scenario.xml] [step] [ego-agent-id]
+// Usage: hype_demo [--learned [DIR]] [scenario.xml [step [ego-agent-id]]]   (--help: the usage)
 //        (default: the bundled USA_Lanker-1_1_T-1.xml, step 10, the agent choose_ego picks)
 // --learned plans with the trained reference networks of DIR (default: the shipped models/ngsim-realtime,
 // docs/training.md) instead of the rule-based plug-ins.
 #include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <limits>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -92,6 +95,27 @@ int report(Planner& planner, const hype::planner_config& cfg, const hype::scene&
     return 0;
 }
 
+constexpr const char* usage_line = "usage: hype_demo [--learned [DIR]] [SCENARIO.xml [STEP [EGO_ID]]]\n";
+
+// A bad command line: one line naming the problem, then the usage; exit code 2.
+[[noreturn]] void usage(const std::string& msg) {
+    std::fprintf(stderr, "hype_demo: %s\n%s", msg.c_str(), usage_line);
+    std::exit(2);
+}
+
+// A whole decimal integer in [lo, hi], or a usage error naming `what`.
+long long integer_arg(const std::string& s, long long lo, long long hi, const char* what) {
+    std::size_t used = 0;
+    long long v = 0;
+    try {
+        v = std::stoll(s, &used);
+    } catch (const std::exception&) {
+        used = 0;
+    }
+    if (s.empty() || used != s.size() || v < lo || v > hi) usage(std::string("bad ") + what + " '" + s + "'");
+    return v;
+}
+
 int main(int argc, char** argv) try {
     std::vector<std::string> args;
     std::filesystem::path learned;
@@ -100,16 +124,24 @@ int main(int argc, char** argv) try {
         if (a == "--learned") {
             learned = HYPE_MODELS_DIR "/ngsim-realtime";
             if (i + 1 < argc && std::filesystem::is_directory(argv[i + 1])) learned = argv[++i];
+        } else if (a == "--help" || a == "-h") {
+            std::printf("hype_demo: one HYPE planning cycle on a CommonRoad scene (default: a bundled NGSIM scene); "
+                        "writes demo.svg\n%s",
+                        usage_line);
+            return 0;
+        } else if (a.size() > 1 && a[0] == '-' && !(a[1] >= '0' && a[1] <= '9')) {
+            usage("unknown option " + a);
         } else {
             args.push_back(a);
         }
     }
+    if (args.size() > 3) usage("too many arguments");
     const std::filesystem::path file =
         !args.empty() ? std::filesystem::path(args[0]) : std::filesystem::path(HYPE_DATA_DIR) / "commonroad/USA_Lanker-1_1_T-1.xml";
     const hype::scene sc = hype::io::read_commonroad(file);
     std::size_t ego = hype::choose_ego(sc);
     if (args.size() > 2) {
-        const long long id = std::stoll(args[2]);
+        const long long id = integer_arg(args[2], 0, std::numeric_limits<long long>::max(), "ego id");
         bool found = false;
         for (std::size_t i = 0; i < sc.agents.size(); ++i)
             if (sc.agents[i].id == id) {
@@ -120,7 +152,7 @@ int main(int argc, char** argv) try {
     }
     const auto steps = hype::planning_steps(sc, ego);
     if (steps.empty()) throw hype::invalid_argument("the ego has no 1 s of history and 3 s of future in this scene");
-    const int step = args.size() > 1 ? std::stoi(args[1]) : steps.front();
+    const int step = args.size() > 1 ? static_cast<int>(integer_arg(args[1], 0, 1'000'000'000, "step")) : steps.front();
     const hype::planning_case pc = hype::make_case(sc, ego, step);
     const hype::route rt = hype::logged_route(pc);
 

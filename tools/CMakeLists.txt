@@ -37,6 +37,21 @@ if(HYPE_BUILD_TESTS)
   add_test(NAME tool.evaluate_outputs
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_evaluate> -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad
             -DOUT=${CMAKE_CURRENT_BINARY_DIR}/evaluate_outputs -P ${CMAKE_CURRENT_SOURCE_DIR}/check_evaluate.cmake)
+  # Every tool's command line: --help, an unknown option, a broken file beside a good one, --strict.
+  set(hype_good ${PROJECT_SOURCE_DIR}/tests/data/commonroad/USA_Lanker-1_1_T-1.xml)
+  foreach(tool hype_evaluate hype_predict hype_export)
+    set(extra "--quiet")
+    if(tool STREQUAL "hype_evaluate")
+      set(extra "--quiet;--no-baselines;--max-cases;2")
+    elseif(tool STREQUAL "hype_predict")
+      set(extra "--quiet;--max-cases;2")
+    elseif(tool STREQUAL "hype_export")
+      set(extra "--quiet;--max-cases;2;--out;${CMAKE_CURRENT_BINARY_DIR}/cli_${tool}/out")
+    endif()
+    add_test(NAME tool.cli_${tool}
+      COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:${tool}> -DNAME=${tool} -DGOOD=${hype_good}
+              -DOUT=${CMAKE_CURRENT_BINARY_DIR}/cli_${tool} "-DEXTRA=${extra}" -P ${PROJECT_SOURCE_DIR}/cmake/check_cli.cmake)
+  endforeach()
   # The Python side of the training data (tools/train: the Dataset, the metrics against the C++ ones,
   # the split), when the interpreter has torch, numpy and pytest (Debian's /usr/bin/python3 with
   # python3-torch, python3-numpy, python3-pytest); otherwise not registered: the C++ tests never need it.

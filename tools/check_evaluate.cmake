@@ -10,12 +10,17 @@ execute_process(
           --csv ${OUT}/cases.csv --jsonl ${OUT}/cases.jsonl --summary-csv ${OUT}/summary.csv
           --summary-jsonl ${OUT}/summary.jsonl --gallery ${OUT}/gallery --gallery-max 2
   RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "hype_evaluate failed (${rc}):\n${out}\n${err}")
+# The other files are evaluated; the exit code (1) and the last line say that one was skipped.
+if(NOT rc EQUAL 1)
+  message(FATAL_ERROR "hype_evaluate should exit 1 after skipping a file (${rc}):\n${out}\n${err}")
 endif()
-if(NOT err MATCHES "skipping .*USA_Broken-1_1_T-1.xml")
+if(NOT err MATCHES "skipping .*USA_Broken-1_1_T-1.xml: .*USA_Broken-1_1_T-1.xml: not well-formed XML")
   message(FATAL_ERROR "the broken file was not reported:\n${err}")
 endif()
+if(NOT err MATCHES "1 of 5 files could not be read and were skipped")
+  message(FATAL_ERROR "no count of the skipped files:\n${err}")
+endif()
+# (--strict, --help and bad options: tool.cli_hype_evaluate, cmake/check_cli.cmake.)
 if(NOT out MATCHES "\\(1 unreadable\\)")
   message(FATAL_ERROR "the table does not count the unreadable file:\n${out}")
 endif()

@@ -73,14 +73,17 @@ struct options {
     std::vector<std::string> sets;  // --set KEY=VALUE, applied in order to the planner configuration
     std::uint64_t seed = 0;
     unsigned threads = 1;
+    bool strict = false;  ///< stop at the first file that cannot be read
 };
 
+constexpr const char* usage_line =
+    "usage: hype_evaluate [DIR_OR_FILE ...] [--stride N] [--shard I/N] [--max-cases N] "
+    "[--csv FILE] [--jsonl FILE] [--summary-csv FILE] [--summary-jsonl FILE] [--ablations] [--oracle-ablations] [--learned [DIR]] [--no-baselines] "
+    "[--paper] [--gallery DIR] [--gallery-method M] [--gallery-max N] [--gallery-all] [--set KEY=VALUE] [--seed S] [--threads N] [--strict] [--quiet]\n";
+
+// A bad command line: one line naming the problem, then the usage; exit code 2.
 [[noreturn]] void usage(const char* msg) {
-    std::fprintf(stderr,
-                 "hype_evaluate: %s\nusage: hype_evaluate [DIR_OR_FILE ...] [--stride N] [--shard I/N] [--max-cases N] "
-                 "[--csv FILE] [--jsonl FILE] [--summary-csv FILE] [--summary-jsonl FILE] [--ablations] [--oracle-ablations] [--learned [DIR]] [--no-baselines] "
-                 "[--paper] [--gallery DIR] [--gallery-method M] [--gallery-max N] [--gallery-all] [--set KEY=VALUE] [--seed S] [--threads N] [--quiet]\n",
-                 msg);
+    std::fprintf(stderr, "hype_evaluate: %s\n%s", msg, usage_line);
     std::exit(2);
 }
 
@@ -134,7 +137,13 @@ options parse(int argc, char** argv) {
             else if (a == "--seed") o.seed = count(i, ~0ull);
             else if (a == "--threads") o.threads = static_cast<unsigned>(count(i, 256));
             else if (a == "--quiet") o.quiet = true;
-            else if (a == "--help" || a == "-h") usage("help");
+            else if (a == "--strict") o.strict = true;
+            else if (a == "--help" || a == "-h") {
+                std::printf("hype_evaluate: open-loop evaluation of HYPE and the baselines on CommonRoad files (docs/evaluation.md)\n%s"
+                            "A file that cannot be read is reported and skipped, and the exit code is then 1 (--strict: stop at it).\n",
+                            usage_line);
+                std::exit(0);
+            }
             else if (!a.empty() && a[0] == '-') usage(("unknown option " + a).c_str());
             else o.inputs.emplace_back(a);
         }
@@ -380,6 +389,10 @@ int main(int argc, char** argv) {
             scenes.push_back(hype::io::read_commonroad(file));
         } catch (const std::exception& e) {
             ++bad_files;
+            if (opt.strict) {
+                std::fprintf(stderr, "hype_evaluate: %s (--strict: stopping)\n", e.what());
+                return 1;
+            }
             std::fprintf(stderr, "hype_evaluate: skipping %s: %s\n", file.string().c_str(), e.what());
             continue;
         }
@@ -581,5 +594,9 @@ int main(int argc, char** argv) {
     };
     if (!opt.summary_csv.empty()) write_summary(opt.summary_csv, false);
     if (!opt.summary_jsonl.empty()) write_summary(opt.summary_jsonl, true);
+    if (bad_files > 0) {
+        std::fprintf(stderr, "hype_evaluate: %zu of %zu files could not be read and were skipped\n", bad_files, files.size());
+        return 1;
+    }
     return 0;
 }

@@ -37,7 +37,7 @@ namespace {
 
 constexpr const char* usage_line =
     "usage: hype_export [DIR_OR_FILE ...] --out DIR [--stride N] [--shard I/N] [--downsample 1|2|4 | --full-resolution]\n"
-    "                   [--split FILE --part NAME] [--samples-per-file N] [--dense] [--max-cases N] [--quiet]";
+    "                   [--split FILE --part NAME] [--samples-per-file N] [--dense] [--max-cases N] [--strict] [--quiet]";
 
 [[noreturn]] void usage(const std::string& msg) {
     std::fprintf(stderr, "hype_export: %s\n%s\n", msg.c_str(), usage_line);
@@ -80,7 +80,7 @@ int main(int argc, char** argv) {
     std::string part;
     int stride = 10;
     std::size_t shard = 0, shards = 1, per_file = 256, max_cases = 0, downsample = 4;
-    bool quiet = false, dense = false;
+    bool quiet = false, dense = false, strict = false;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         auto value = [&]() -> std::string {
@@ -104,8 +104,11 @@ int main(int argc, char** argv) {
         else if (a == "--samples-per-file") per_file = static_cast<std::size_t>(parse_count(value(), 1, 100000, "samples per file"));
         else if (a == "--max-cases") max_cases = static_cast<std::size_t>(parse_count(value(), 1, 100000000, "case count"));
         else if (a == "--quiet") quiet = true;
+        else if (a == "--strict") strict = true;
         else if (a == "--help" || a == "-h") {
-            std::printf("%s\n", usage_line);
+            std::printf("hype_export: training shards (safetensors) from CommonRoad files (docs/training.md)\n%s\n"
+                        "A file that cannot be read is reported and skipped, and the exit code is then 1 (--strict: stop at it).\n",
+                        usage_line);
             return 0;
         } else if (!a.empty() && a[0] == '-') usage("unknown option " + a);
         else inputs.emplace_back(a);
@@ -178,6 +181,10 @@ int main(int argc, char** argv) {
             out.sites.push_back(hype_tools::site_of(f));
             scenes.push_back(std::move(sc));
         } catch (const std::exception& e) {
+            if (strict) {
+                std::fprintf(stderr, "hype_export: %s (--strict: stopping)\n", e.what());
+                return 1;
+            }
             std::fprintf(stderr, "hype_export: skipping %s: %s\n", f.string().c_str(), e.what());
             ++unreadable;
         }
@@ -233,5 +240,7 @@ int main(int argc, char** argv) {
                 out_dir.string().c_str(), static_cast<double>(out.bytes_written) / 1e6,
                 done ? static_cast<double>(out.bytes_written) / 1e3 / static_cast<double>(done) : 0.0, seconds,
                 seconds > 0.0 ? static_cast<double>(done) / seconds : 0.0);
+    if (unreadable > 0)
+        std::fprintf(stderr, "hype_export: %zu of %zu files could not be read and were skipped\n", unreadable, files.size());
     return (unreadable || refused || done == 0) ? 1 : 0;
 }

@@ -52,8 +52,13 @@
 
 namespace {
 
+constexpr const char* usage_line =
+    "usage: hype_predict [DIR_OR_FILE ...] [--stride N] [--max-cases N] [--downsample F] [--split FILE --part NAME]\n"
+    "                    [--proposal-weights FILE] [--unet-weights FILE] [--strict] [--quiet]\n"
+    "       hype_predict --score FILE.safetensors\n";
+
 [[noreturn]] void usage(const char* msg) {
-    std::fprintf(stderr, "hype_predict: %s\nusage: hype_predict [DIR_OR_FILE ...] [--stride N] [--max-cases N] [--downsample F] [--split FILE --part NAME]\n                    [--proposal-weights FILE] [--unet-weights FILE] [--quiet]\n       hype_predict --score FILE.safetensors\n", msg);
+    std::fprintf(stderr, "hype_predict: %s\n%s", msg, usage_line);
     std::exit(2);
 }
 
@@ -194,7 +199,7 @@ int main(int argc, char** argv) {
     std::string part;
     int stride = 10;
     std::size_t max_cases = 0, downsample = 1;
-    bool quiet = false;
+    bool quiet = false, strict = false;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         auto value = [&]() -> const char* {
@@ -204,6 +209,14 @@ int main(int argc, char** argv) {
         if (a == "--stride") stride = static_cast<int>(parse_count(value(), 1, 1000, "stride"));
         else if (a == "--max-cases") max_cases = static_cast<std::size_t>(parse_count(value(), 1, 100000000, "case count"));
         else if (a == "--quiet") quiet = true;
+        else if (a == "--strict") strict = true;
+        else if (a == "--help" || a == "-h") {
+            std::printf("hype_predict: prediction metrics of the proposal and occupancy models on CommonRoad files "
+                        "(docs/training.md)\n%sA file that cannot be read is reported and skipped, and the exit code is "
+                        "then 1 (--strict: stop at it).\n",
+                        usage_line);
+            return 0;
+        }
         else if (a == "--downsample") {
             downsample = static_cast<std::size_t>(parse_count(value(), 1, 4, "downsample"));
             if (downsample == 3) usage("--downsample must be 1, 2 or 4");
@@ -278,7 +291,11 @@ int main(int argc, char** argv) {
         try {
             sc = hype::io::read_commonroad(f);
         } catch (const std::exception& e) {
-            std::fprintf(stderr, "hype_predict: %s: %s (skipped)\n", f.string().c_str(), e.what());
+            if (strict) {
+                std::fprintf(stderr, "hype_predict: %s (--strict: stopping)\n", e.what());
+                return 1;
+            }
+            std::fprintf(stderr, "hype_predict: skipping %s: %s\n", f.string().c_str(), e.what());
             ++unreadable;
             continue;
         }
@@ -378,6 +395,8 @@ int main(int argc, char** argv) {
     std::printf("Prediction metrics: %zu files (%zu unreadable), %zu cases (%zu skipped), stride %d steps, 3 s horizon, "
                 "occupancy on %.2f m cells\n\n",
                 files.size(), unreadable, cases, skipped, stride, ctx.grid.resolution * static_cast<double>(downsample));
+    if (unreadable > 0)
+        std::fprintf(stderr, "hype_predict: %zu of %zu files could not be read and were skipped\n", unreadable, files.size());
     if (cases == 0) {
         std::printf("no case\n");
         return 1;
@@ -398,5 +417,5 @@ int main(int argc, char** argv) {
         }
         std::printf("\n");
     }
-    return 0;
+    return unreadable > 0 ? 1 : 0;
 }

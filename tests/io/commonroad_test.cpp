@@ -829,6 +829,62 @@ TEST(CommonRoadErrors, DuplicatesAndDanglingReferences) {
     expect_error(edit(doc_2018b, problem, problem + problem), {"planningProblem 100: duplicate planningProblem id"});
 }
 
+// The reader's limits (commonroad_limits): each input below once made the reader allocate without bound,
+// or accepted an infinite value, and is now a parse_error naming the element, before any allocation.
+TEST(CommonRoadLimits, InputsThatAskForTooMuchAreErrors) {
+    // A dynamic obstacle whose one state is at step 1e9, beside a static obstacle: repeating the static
+    // pose up to that step would be ~1e9 states (56 GB).
+    const std::string far_future = R"(<dynamicObstacle id="22">
+    <type>car</type>
+    <shape><rectangle><length>4</length><width>2</width></rectangle></shape>
+    <initialState>
+      <position><point><x>30</x><y>1.75</y></point></position>
+      <orientation><exact>0</exact></orientation>
+      <time><exact>1000000000</exact></time>
+      <velocity><exact>1</exact></velocity>
+    </initialState>
+  </dynamicObstacle>
+  <staticObstacle id="21">)";
+    // (The message is the limit's, not "out of memory": the check comes before any allocation.)
+    expect_error(edit(doc_2020a, "<staticObstacle id=\"21\">", far_future),
+                 {"staticObstacle 21: repeating its pose up to step 1000000000", "more than 2000000 agent states"});
+    // Values large enough that a midpoint, a diameter or an extent overflows to infinity.
+    expect_error(edit(doc_2020a, "<velocity><exact>+4.0</exact></velocity>",
+                      "<velocity><intervalStart>1e308</intervalStart><intervalEnd>1.7e308</intervalEnd></velocity>"),
+                 {"dynamicObstacle 20: initialState: velocity: <intervalStart> is out of range (magnitude above 1e12): '1e308'"});
+    expect_error(edit(doc_2020a, "<circle><radius>1.25</radius></circle>", "<circle><radius>1e308</radius></circle>"),
+                 {"staticObstacle 21: shape: circle: <radius> is out of range"});
+    expect_error(edit(doc_2020a, "<circle><radius>1.25</radius></circle>", "<circle><radius>600</radius></circle>"),
+                 {"staticObstacle 21: shape: circle: length and width must be at most 1000 m"});
+    expect_error(edit(doc_2020a, "<position><point><x>60</x><y>1</y></point></position>",
+                      "<position><point><x>2e8</x><y>1</y></point></position>"),
+                 {"staticObstacle 21: initialState: position: point: is more than 1e8 m from the origin"});
+    // A lane centerline at 1e308 (centre infinite, length NaN before).
+    expect_error(edit(doc_2020a, "<point><x>100</x><y>3.5</y></point>", "<point><x>1.7e308</x><y>3.5</y></point>"),
+                 {"lanelet 2: leftBound: point 2: <x> is out of range"});
+    expect_error(edit(doc_2020a, "<point><x>100</x><y>3.5</y></point>", "<point><x>1e9</x><y>3.5</y></point>"),
+                 {"lanelet 2: leftBound: point 2: is more than 1e8 m from the origin"});
+}
+
+// A lane 2e8 m long (the largest extent the limits allow) once asked the lane map's index for 2e7 x 1
+// cells of 10 m and more; the index now grows its cells until it fits, and queries still answer.
+TEST(CommonRoadLimits, AHugeMapGetsACoarserIndex) {
+    std::string xml = edit(doc_2020a, "<point><x>100</x><y>3.5</y></point>", "<point><x>99999999</x><y>3.5</y></point>");
+    xml = edit(xml, "<point><x>100</x><y>0</y></point>", "<point><x>99999999</x><y>0</y></point>");
+    xml = edit(xml, "<point><x>0</x><y>3.5</y></point>", "<point><x>-99999999</x><y>3.5</y></point>");
+    xml = edit(xml, "<point><x>0</x><y>0</y></point>", "<point><x>-99999999</x><y>0</y></point>");
+    const hype::scene sc = hype::io::parse_commonroad(xml, "huge.xml");
+    const double cell = sc.map.index_cell_size();
+    EXPECT_GT(cell, 10.0);
+    EXPECT_LE(2e8 / cell, hype::lane_map::max_index_entries);
+    const auto near = sc.map.nearest_centerline(hype::vec2{60.0, 1.0}, 10.0);
+    ASSERT_TRUE(near.has_value());
+    EXPECT_NEAR(near->projection.distance, 0.75, 1e-6);  // the centerline of lane 2 is at y = 1.75
+    // The bundled maps keep the 10 m cells.
+    for (const auto& f : hype::io::list_commonroad_files(data_dir))
+        EXPECT_EQ(hype::io::read_commonroad(f).map.index_cell_size(), 10.0) << f;
+}
+
 TEST(CommonRoadErrors, TracksWithGapsOrDisorder) {
     expect_error(edit(doc_2018b, "<time><exact>2</exact></time>", "<time><exact>3</exact></time>"),
                  {"obstacle 10: trajectory: state 2: time 3 leaves a gap after step 1"});

@@ -106,6 +106,39 @@ TEST(Safetensors, MalformedFilesAreClearErrors) {
     EXPECT_THROW((void)safetensors_file::read("/nonexistent/w.safetensors"), hype::parse_error);
 }
 
+// The reader's limits (safetensors_limits): inputs that once crashed it or made it return a tensor whose
+// shape claims more elements than it holds are parse_errors naming the file.
+TEST(Safetensors, LimitsAreErrorsNotCrashes) {
+    auto has = [](const std::string& msg, const std::string& part) {
+        return msg.find(part) != std::string::npos && msg.find("w.safetensors") != std::string::npos;
+    };
+    // An unknown field nested 100k deep (a stack overflow before).
+    const std::string deep = std::string(R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0,4],"x":)") +
+                             std::string(100000, '[') + std::string(100000, ']') + "}}";
+    EXPECT_TRUE(has(error_of(file_of(deep, floats({1}))), "nested deeper than 64 levels"));
+    // 64 levels are fine.
+    const std::string ok = std::string(R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0,4],"x":)") +
+                           std::string(63, '[') + std::string(63, ']') + "}}";
+    EXPECT_EQ(error_of(file_of(ok, floats({1}))), "");
+    // Shapes whose element count overflows 64 bits: 7 x 7905747460161236407 x 4 bytes wraps to 4 bytes,
+    // 2^32 x 2^32 to 0 bytes; 2^62 + 1 elements would make get() throw std::length_error.
+    EXPECT_TRUE(has(error_of(file_of(R"({"a":{"dtype":"F32","shape":[7,7905747460161236407],"data_offsets":[0,4]}})", floats({1}))),
+                    "more than 2^40 elements"));
+    EXPECT_TRUE(has(error_of(file_of(R"({"a":{"dtype":"F32","shape":[4294967296,4294967296],"data_offsets":[0,0]}})", {})),
+                    "more than 2^40 elements"));
+    EXPECT_TRUE(has(error_of(file_of(R"({"a":{"dtype":"F32","shape":[4611686018427387905],"data_offsets":[0,4]}})", floats({1}))),
+                    "more than 2^40 elements"));
+    // A zero dimension is an empty tensor, not an overflow.
+    EXPECT_EQ(error_of(file_of(R"({"a":{"dtype":"F32","shape":[0,4294967296],"data_offsets":[0,0]}})", {})), "");
+    // A header length above 100 MB is refused before anything is read as JSON.
+    auto huge = file_of(valid_header, floats({1, 2, 3, 4}));
+    const std::uint64_t n = 200'000'000;
+    for (int i = 0; i < 8; ++i) huge[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(n >> (8 * i));
+    EXPECT_TRUE(has(error_of(huge), "more than the limit of 100000000 bytes"));
+    // A directory is not a file.
+    EXPECT_THROW((void)safetensors_file::read(std::filesystem::temp_directory_path()), hype::parse_error);
+}
+
 TEST(Safetensors, LoadIntoNamesTheTensorAndTheExpectation) {
     const auto f = safetensors_file::parse(file_of(valid_header, floats({1, 2, 3, 4})), "w.safetensors");
     hype::nn::tensor t;

@@ -83,6 +83,40 @@ TEST(Planner, SameSeedSameResultAndParallelEqualsSequential) {
     EXPECT_EQ(a.plan(c, rt).plan.states, ra.plan.states);
 }
 
+// A cycle budget far too small still gives a valid plan: every search stops before its first iteration
+// and returns its simulated proposal; sequential and parallel alike. A generous budget changes nothing.
+TEST(Planner, ACycleBudgetFarTooSmallStillGivesAValidPlan) {
+    hype::scene sc = road();
+    sc.agents.push_back(mover(1, 0.0, 0.0, 10.0));
+    sc.agents.push_back(mover(2, 40.0, 0.0, 3.0));
+    const auto c = hype::make_case(sc, 0, 10);
+    const auto rt = route_of(c);
+    hype::planner_config cfg;
+    const auto unlimited = hype::hype_planner(cfg).plan(c, rt);
+    for (unsigned threads : {1u, 3u}) {
+        cfg.threads = threads;
+        cfg.cycle_budget_s = 1e-9;
+        hype::hype_planner tight(cfg);
+        const auto r = tight.plan(c, rt);
+        ASSERT_EQ(r.plan.states.size(), cfg.search.horizon + 1);
+        for (const auto& s : r.plan.states) EXPECT_TRUE(s.is_finite());
+        EXPECT_TRUE(std::isfinite(r.cost));
+        for (const auto& cand : r.candidates) {
+            EXPECT_TRUE(cand.refined.stats.time_limited);
+            EXPECT_EQ(cand.refined.stats.iterations, 0u);
+        }
+        cfg.cycle_budget_s = 1000.0;
+        hype::hype_planner generous(cfg);
+        const auto g = generous.plan(c, rt);
+        EXPECT_EQ(g.plan.states, unlimited.plan.states) << threads << " threads";
+        for (const auto& cand : g.candidates) EXPECT_FALSE(cand.refined.stats.time_limited);
+    }
+    for (double bad : {-1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+        cfg.cycle_budget_s = bad;
+        EXPECT_THROW(cfg.validate(), hype::invalid_argument);
+    }
+}
+
 TEST(Planner, AvoidsACollisionThatTheTopProposalMakes) {
     // A car merges from a side street on the right: it turns left on a circle of radius 9 m at 5 m/s
     // (yaw rate 0.56 rad/s), from (25, 8) heading down the side street into the ego's lane ahead, then

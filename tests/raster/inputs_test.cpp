@@ -226,7 +226,7 @@ TEST(PoseHistory, BadInput) {
 //   B: southbound, x in [94.6, 98.2] (ego y in [1.8, 5.4]): rows 44..50, direction (-1, 0). A and B are
 //      each other's left neighbour (opposite direction), so the bound x = 98.2 is no road edge.
 //   C: westbound, world y in [204.9, 208.4] (ego x in [-5.1, -1.6]): columns 30..36, direction (0, 1).
-//   D: far away (1e9): must be culled by its box.
+//   D: far away (5e7 m, within the lane map's 1e8 m limit): must be culled by its box.
 hype::lane straight_lane(std::int64_t id, double x_left, double x_right, double y0, double y1) {
     hype::lane l;
     l.id = id;
@@ -252,7 +252,7 @@ hype::lane_map make_map(bool paint_center_line) {
         c.left.push_back({x, 204.9});   // left of westbound is south
         c.right.push_back({x, 208.4});
     }
-    hype::lane d = straight_lane(4, 1e9, 1e9 + 3.5, 1e9, 1e9 + 50.0);
+    hype::lane d = straight_lane(4, 5e7, 5e7 + 3.5, 5e7, 5e7 + 50.0);
     m.add(a);
     m.add(b);
     m.add(c);

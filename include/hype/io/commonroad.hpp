@@ -23,7 +23,8 @@
 /// - **Values**: a state value (`<orientation>`, `<velocity>`, ...) is its `<exact>` child or, where the
 ///   file gives an interval (`<intervalStart>`/`<intervalEnd>`), the interval's midpoint. Numbers are
 ///   decimal floating point with optional surrounding whitespace and an optional leading '+'; anything
-///   else in the element (trailing garbage, "nan", "inf", out-of-range values) is an error.
+///   else in the element (trailing garbage, "nan", "inf", out-of-range values) is an error, and so is a
+///   magnitude above commonroad_limits::max_abs_value (1e12), so that sums and midpoints stay finite.
 /// - **Time**: a state's `<time>` is an integer step >= 0 (time = step * dt). Tracks must be consecutive
 ///   steps: the trajectory's states must follow the initial state at step + 1, + 2, ... without gaps;
 ///   a gap or a non-increasing time is an error.
@@ -33,6 +34,11 @@
 ///   a `<circle>` gives its diameter for both; a `<polygon>` gives the extents of its axis-aligned
 ///   bounding box (x extent as length, y extent as width) in the coordinates it is written in. Only the
 ///   first shape inside `<shape>` is used. Sizes must be positive.
+/// - **Limits** (commonroad_limits; past one, a parse_error naming the element): files of at most 512 MB;
+///   coordinates (points, positions) within +-1e8 m; obstacle sizes at most 1000 m; time steps at most
+///   1e9; at most 2,000,000 agent states in the scene, counting the static obstacles' repeated poses (so a
+///   static obstacle beside a track that starts at step 1e9 is an error, not a 56 GB allocation). Memory
+///   the reader cannot get is a parse_error too: no other exception leaves it.
 /// - **Static obstacles** become agents with speed 0 and acceleration 0 (has_accel = true), whose one
 ///   pose is repeated at every step from their initial step to the last step of the dynamic agents
 ///   (at least their initial step), so that they are present wherever traffic is. Nothing is added
@@ -64,8 +70,10 @@
 #include <fstream>
 #include <initializer_list>
 #include <iterator>
+#include <new>
 #include <optional>
 #include <span>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -83,6 +91,15 @@
 #include "hype/scene/scene.hpp"
 
 namespace hype::io {
+
+/// Bounds on what a CommonRoad file may ask of the reader (see the file comment).
+struct commonroad_limits {
+    static constexpr std::uintmax_t max_file_bytes = 512u << 20;
+    static constexpr double max_abs_value = 1e12;
+    static constexpr double max_abs_coordinate = 1e8;  ///< m (also hype::lane_map's limit)
+    static constexpr double max_obstacle_size = 1000.0;  ///< m
+    static constexpr std::size_t max_states = 2'000'000;
+};
 
 namespace detail {
 
@@ -150,6 +167,8 @@ struct where {
         fail(w, std::string(what) + " is not a number: " + quote(s));
     if (ec == std::errc::result_out_of_range) fail(w, std::string(what) + " is out of range: " + quote(s));
     if (!std::isfinite(v)) fail(w, std::string(what) + " is not finite: " + quote(s));
+    if (std::abs(v) > commonroad_limits::max_abs_value)
+        fail(w, std::string(what) + " is out of range (magnitude above 1e12): " + quote(s));
     return v;
 }
 
@@ -223,7 +242,10 @@ struct where {
 
 /// A `<point>` with `<x>` and `<y>`.
 [[nodiscard]] inline vec2 point_of(const pugi::xml_node& p, const where& w) {
-    return {child_number(p, "x", w), child_number(p, "y", w)};
+    const vec2 v{child_number(p, "x", w), child_number(p, "y", w)};
+    if (std::abs(v.x()) > commonroad_limits::max_abs_coordinate || std::abs(v.y()) > commonroad_limits::max_abs_coordinate)
+        fail(w, "is more than 1e8 m from the origin");
+    return v;
 }
 
 /// A state's `<position>`: a point, or the center of a rectangle or circle.
@@ -324,6 +346,8 @@ inline void shape_of(const pugi::xml_node& obstacle, const where& w, double& len
             continue;
         }
         if (!(length > 0.0) || !(width > 0.0)) fail(wk, "length and width must be positive");
+        if (length > commonroad_limits::max_obstacle_size || width > commonroad_limits::max_obstacle_size)
+            fail(wk, "length and width must be at most 1000 m");
         return;
     }
     fail(ws, "has no <rectangle>, <circle> or <polygon>");
@@ -374,7 +398,7 @@ struct pending_lane {
 /// \throws hype::parse_error on any problem (empty or not well-formed document, wrong root element,
 ///         unsupported version, missing element or attribute, bad number, duplicate id, dangling
 ///         reference, invalid lane geometry, gap in a track), with the name and the element in the message.
-[[nodiscard]] inline scene parse_commonroad(std::string_view xml, std::string_view name_for_errors) {
+[[nodiscard]] inline scene parse_commonroad(std::string_view xml, std::string_view name_for_errors) try {
     using detail::fail;
     const detail::where file{nullptr, name_for_errors, std::nullopt};
     if (detail::trim(xml).empty()) fail(file, "empty document");
@@ -507,6 +531,11 @@ struct pending_lane {
     };
     std::vector<static_obstacle> statics;
     int last_dynamic_step = -1;
+    std::size_t states = 0;  // agent states so far, bounded by commonroad_limits::max_states
+    auto count_state = [&](const detail::where& w) {
+        if (++states > commonroad_limits::max_states)
+            fail(w, "the scene has more than " + std::to_string(commonroad_limits::max_states) + " agent states");
+    };
     std::unordered_set<std::int64_t> agent_ids;
     for (const pugi::xml_node o : root.children()) {
         const std::string_view element = o.name();
@@ -532,10 +561,12 @@ struct pending_lane {
             s0.accel = 0.0;
             s0.has_accel = true;
             statics.push_back({sc.agents.size(), s0});
+            count_state(wo);
             a.track.push_back(s0);
             sc.agents.push_back(std::move(a));
             continue;
         }
+        count_state(wo);
         a.track.push_back(s0);
         if (const pugi::xml_node traj = o.child("trajectory")) {
             const detail::where wt = wo.sub("trajectory");
@@ -549,18 +580,28 @@ struct pending_lane {
                 if (st.step != prev + 1)
                     fail(ws, "time " + std::to_string(st.step) + " leaves a gap after step " + std::to_string(prev) +
                                  " (tracks need consecutive steps)");
+                count_state(ws);
                 a.track.push_back(st);
             }
         }
         last_dynamic_step = std::max(last_dynamic_step, a.last_step());
         sc.agents.push_back(std::move(a));
     }
-    // Static obstacles last as long as the dynamic traffic.
+    // Static obstacles last as long as the dynamic traffic (counted before anything is allocated).
+    for (const static_obstacle& so : statics) {
+        const std::size_t extra = last_dynamic_step > so.state.step ? static_cast<std::size_t>(last_dynamic_step - so.state.step) : 0;
+        states += extra;
+        if (states > commonroad_limits::max_states)
+            fail(wr.sub(v2018 ? "obstacle" : "staticObstacle", sc.agents[so.agent].id),
+                 "repeating its pose up to step " + std::to_string(last_dynamic_step) + " (the last step of the traffic) gives the scene more than " +
+                     std::to_string(commonroad_limits::max_states) + " agent states");
+    }
     for (const static_obstacle& so : statics) {
         agent& a = sc.agents[so.agent];
+        a.track.reserve(a.track.size() + static_cast<std::size_t>(std::max(0, last_dynamic_step - so.state.step)));
         for (int k = so.state.step + 1; k <= last_dynamic_step; ++k) {
-                agent_state st = so.state;
-                st.step = k;
+            agent_state st = so.state;
+            st.step = k;
             a.track.push_back(st);
         }
     }
@@ -601,6 +642,10 @@ struct pending_lane {
 
     sc.map.build_index();
     return sc;
+} catch (const std::bad_alloc&) {
+    throw parse_error(std::string(name_for_errors) + ": out of memory while reading the scene");
+} catch (const std::length_error&) {
+    throw parse_error(std::string(name_for_errors) + ": out of memory while reading the scene");
 }
 
 /// Reads a CommonRoad scenario file (format 2018b or 2020a); see parse_commonroad. scene::source is set
@@ -612,7 +657,18 @@ struct pending_lane {
     if (std::filesystem::is_directory(file, ec)) throw parse_error(name + ": is a directory, not a file");
     std::ifstream in(file, std::ios::binary);
     if (!in) throw parse_error(name + ": cannot open the file");
-    std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+    const std::uintmax_t size = std::filesystem::file_size(file, ec);
+    if (!ec && size > commonroad_limits::max_file_bytes)
+        throw parse_error(name + ": " + std::to_string(size) + " bytes, more than the limit of " +
+                          std::to_string(commonroad_limits::max_file_bytes));
+    std::string text;
+    try {
+        text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    } catch (const std::bad_alloc&) {
+        throw parse_error(name + ": out of memory reading the file");
+    } catch (const std::length_error&) {
+        throw parse_error(name + ": out of memory reading the file");
+    }
     if (in.bad()) throw parse_error(name + ": error while reading the file");
     scene sc = parse_commonroad(text, name);
     sc.source = name;

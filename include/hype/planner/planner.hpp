@@ -127,6 +127,11 @@ struct planner_config {
     /// Ties (see tie_margin) must also be ties in their nominal cost, the proposal's cost before the
     /// search. false: the paper's rule (refined cost and score only).
     bool tie_nominal = true;
+    /// Wall-clock budget of a whole cycle, seconds (0: none). The searches stop when the cycle has used
+    /// it (each still returns at least its simulated proposal, and the fallbacks still run), so a cycle
+    /// takes about its stages before the search plus this budget at most. Results then depend on the
+    /// machine's speed; 0 keeps a cycle deterministic for a seed.
+    double cycle_budget_s = 0.0;
     std::uint64_t seed = 0;                ///< searches draw from rng::derive(seed, k)
     unsigned threads = 1;                  ///< > 1: run the K searches in parallel
 
@@ -181,6 +186,8 @@ struct planner_config {
         detail::require_positive(max_map_distance, "planner_config.max_map_distance");
         detail::require_non_negative(tie_margin, "planner_config.tie_margin");
         detail::require(threads >= 1 && threads <= 256, "planner_config.threads must be in [1, 256]");
+        detail::require(std::isfinite(cycle_budget_s) && cycle_budget_s >= 0.0,
+                        "planner_config.cycle_budget_s must be finite and >= 0");
     }
 };
 
@@ -401,8 +408,20 @@ public:
             sl.footprint.width += 2.0 * cfg_.footprint_margin;
             prepare_cost(sl, out.candidates[i].prop);
         }
+        // The cycle's budget: parallel searches share its end; sequential ones each get an equal share of
+        // what is left when they start.
+        const bool parallel = cfg_.threads > 1 && k > 1;
+        const auto cycle_end = t0 + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(cfg_.cycle_budget_s));
         auto search_one = [&](std::size_t i) {
             slot& sl = *slots_[i];
+            if (cfg_.cycle_budget_s > 0.0) {
+                auto d = cycle_end;
+                const auto now = clock::now();
+                if (!parallel && now < cycle_end) d = now + (cycle_end - now) / static_cast<int>(k - i);
+                sl.search->set_deadline(d);
+            } else {
+                sl.search->clear_deadline();
+            }
             const structured_rollout rollout(sl.heuristic, cfg_.noise);
             rng g = rng::derive(cfg_.seed, i);
             search_result<ego_state, control>& r = out.candidates[i].refined;
@@ -414,7 +433,7 @@ public:
             out.candidates[i].nominal = sl.nominal;
             out.candidates[i].stopped = try_stops(sl, root, out.candidates[i].refined);
         };
-        if (cfg_.threads > 1 && k > 1) {
+        if (parallel) {
             // The pool lives across cycles (threads start once, not every cycle).
             if (!pool_) pool_ = std::make_unique<thread_pool>(cfg_.threads);
             pool_->parallel_for(k, [&](std::size_t b, std::size_t e) {

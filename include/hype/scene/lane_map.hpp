@@ -75,8 +75,16 @@ struct lane_match {
 
 class lane_map {
 public:
-    /// Adds a lane, validating it (at least two points per bound, equal counts, finite coordinates) and
-    /// deriving its centerline, polygon and box. Throws hype::invalid_argument naming the lane.
+    /// Largest coordinate magnitude of a bound point, m (so centerlines, lengths and the index stay finite).
+    static constexpr double max_coordinate = 1e8;
+    /// Bound on the spatial index: at most this many cells, and this many (lane, cell) entries. The
+    /// index's cells are 10 m square unless the map is too large or its lanes too long for that, when
+    /// the side doubles until both counts fit.
+    static constexpr double max_index_entries = 4'194'304.0;
+
+    /// Adds a lane, validating it (at least two points per bound, equal counts, finite coordinates
+    /// within +-max_coordinate) and deriving its centerline, polygon and box. Throws
+    /// hype::invalid_argument naming the lane.
     void add(lane l) {
         const std::string name = "lane " + std::to_string(l.id);
         if (index_.count(l.id)) throw invalid_argument(name + ": duplicate id");
@@ -86,8 +94,11 @@ public:
             throw invalid_argument(name + ": left bound has " + std::to_string(l.left.size()) +
                                    " points, right bound " + std::to_string(l.right.size()));
         for (const auto* b : {&l.left, &l.right})
-            for (const vec2& p : *b)
+            for (const vec2& p : *b) {
                 if (!p.allFinite()) throw invalid_argument(name + ": a bound point is NaN or infinite");
+                if (std::abs(p.x()) > max_coordinate || std::abs(p.y()) > max_coordinate)
+                    throw invalid_argument(name + ": a bound point is more than 1e8 m from the origin");
+            }
         if (l.speed_limit && !(std::isfinite(*l.speed_limit) && *l.speed_limit > 0.0))
             throw invalid_argument(name + ": speed limit must be positive and finite");
         l.center.resize(l.left.size());
@@ -255,7 +266,7 @@ public:
         return near;
     }
 
-    /// Side of the index's square cells, m.
+    /// Side of the index's square cells, m (10 unless the map needs larger cells; see max_index_entries).
     [[nodiscard]] double index_cell_size() const noexcept { return cell_; }
 
     /// Builds the spatial index now. Queries build it on first use otherwise; call this before sharing
@@ -268,6 +279,22 @@ private:
         const aabb b = bounds();
         origin_ = b.empty() ? vec2{0.0, 0.0} : b.min;
         const vec2 ext = b.empty() ? vec2{1.0, 1.0} : vec2(b.max - b.min);
+        // The cell side: 10 m, doubled until the cells and the (lane, cell) entries fit the bound
+        // (counted in double: no overflow whatever the extents).
+        cell_ = base_cell;
+        auto too_many = [&] {
+            const double cells = (std::ceil(ext.x() / cell_) + 1.0) * (std::ceil(ext.y() / cell_) + 1.0);
+            if (cells > max_index_entries) return true;
+            double entries = 0.0;
+            for (const lane& l : lanes_) {
+                entries += (std::floor((l.box.max.x() - origin_.x()) / cell_) - std::floor((l.box.min.x() - origin_.x()) / cell_) + 1.0) *
+                           (std::floor((l.box.max.y() - origin_.y()) / cell_) - std::floor((l.box.min.y() - origin_.y()) / cell_) + 1.0);
+                if (entries > max_index_entries) return true;
+            }
+            return false;
+        };
+        const double widest = std::max({ext.x(), ext.y(), base_cell});
+        while (cell_ < 2.0 * widest && too_many()) cell_ *= 2.0;  // one cell holds everything at worst
         nx_ = std::max(1, static_cast<int>(std::ceil(ext.x() / cell_)) + 1);
         ny_ = std::max(1, static_cast<int>(std::ceil(ext.y() / cell_)) + 1);
         cells_.assign(static_cast<std::size_t>(nx_) * ny_, {});
@@ -294,7 +321,8 @@ private:
     }
     std::vector<lane> lanes_;
     std::unordered_map<std::int64_t, std::size_t> index_;
-    double cell_ = 10.0;
+    static constexpr double base_cell = 10.0;
+    mutable double cell_ = base_cell;
     mutable bool grid_ready_ = false;
     mutable vec2 origin_{0.0, 0.0};
     mutable int nx_ = 0, ny_ = 0;

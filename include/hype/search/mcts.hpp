@@ -40,7 +40,9 @@
 /// best, so the result is never worse than following the proposal.
 ///
 /// Termination: after `iterations` iterations, or earlier when `time_budget_s` > 0 and that much
-/// wall-clock time has passed (checked every 8 iterations), which makes the search anytime.
+/// wall-clock time has passed (checked every 8 iterations), or when a deadline set with set_deadline
+/// has passed (checked before the first iteration and every 8 after), which makes the search anytime.
+/// Either way the result is at least the simulated proposal.
 ///
 /// Memory. Nodes live in an arena of `node_limit()` = `iterations + 1` nodes, reserved at construction
 /// (and again by the first search of a copied or moved-from search) and reused by every call, as are the
@@ -172,6 +174,13 @@ public:
     }
 
     [[nodiscard]] const mcts_config& config() const noexcept { return cfg_; }
+    /// A wall-clock deadline for the following searches (e.g. the end of a planning cycle's budget);
+    /// a search that reaches it stops and reports time_limited. clear_deadline() removes it.
+    void set_deadline(std::chrono::steady_clock::time_point t) noexcept {
+        deadline_ = t;
+        has_deadline_ = true;
+    }
+    void clear_deadline() noexcept { has_deadline_ = false; }
     /// The most nodes a tree holds, root included: one per iteration plus the root.
     [[nodiscard]] std::size_t node_limit() const noexcept { return cfg_.iterations + 1; }
     [[nodiscard]] const D& dynamics() const noexcept { return dynamics_; }
@@ -226,6 +235,10 @@ public:
         for (; it < cfg_.iterations; ++it) {
             if (cfg_.time_budget_s > 0.0 && (it & 7u) == 7u &&
                 std::chrono::duration<double>(clock::now() - t_start).count() >= cfg_.time_budget_s) {
+                out.stats.time_limited = true;
+                break;
+            }
+            if (has_deadline_ && (it & 7u) == 0u && clock::now() >= deadline_) {
                 out.stats.time_limited = true;
                 break;
             }
@@ -424,6 +437,8 @@ private:
 
     D dynamics_;
     mcts_config cfg_;
+    std::chrono::steady_clock::time_point deadline_{};
+    bool has_deadline_ = false;
     std::vector<node> nodes_;
     std::vector<std::uint32_t> path_;
     std::vector<state_type> scratch_states_;

@@ -9,6 +9,10 @@
 /// header that is not JSON or not of that form, an unknown dtype, offsets out of range or not matching the
 /// shape, overlapping tensors or holes between them (the format allows neither).
 ///
+/// Limits (past one, a hype::parse_error): the file at most `safetensors_limits::max_file_bytes` (4 GiB),
+/// the header at most `max_header_bytes` (100 MB, as the safetensors library), JSON nested at most
+/// `max_json_depth` (64) levels, a tensor at most `max_tensor_elements` (2^40) elements.
+///
 /// Values load as float32: F32 directly, F64, F16, BF16 and the integer types converted (masks and indices
 /// in fixtures); load_into, which loads weights, accepts only the float types. Names are those of PyTorch's
 /// state_dict(). load_into() checks a tensor against the shape an architecture expects and names the
@@ -26,16 +30,27 @@
 #include <iterator>
 #include <limits>
 #include <map>
+#include <new>
 #include <set>
 #include <span>
+#include <stdexcept>
 #include <string>
 #include <string_view>
+#include <system_error>
 #include <vector>
 
 #include "hype/core/error.hpp"
 #include "hype/models/nn/tensor.hpp"
 
 namespace hype::nn {
+
+/// The reader's bounds on what a file may ask for (see the file comment).
+struct safetensors_limits {
+    static constexpr std::uint64_t max_file_bytes = std::uint64_t{1} << 32;
+    static constexpr std::uint64_t max_header_bytes = 100'000'000;
+    static constexpr int max_json_depth = 64;
+    static constexpr std::uint64_t max_tensor_elements = std::uint64_t{1} << 40;
+};
 
 namespace detail {
 
@@ -122,10 +137,12 @@ public:
         for (std::size_t i = start; i < pos_; ++i) v = v * 10 + static_cast<std::uint64_t>(s_[i] - '0');
         return v;
     }
-    /// Skips any JSON value (used for unknown keys).
-    void skip_value() {
+    /// Skips any JSON value (used for unknown keys), nested at most safetensors_limits::max_json_depth deep.
+    void skip_value(int depth = 1) {
         skip_ws();
         if (pos_ >= s_.size()) fail("unexpected end");
+        if (depth > safetensors_limits::max_json_depth)
+            fail("nested deeper than " + std::to_string(safetensors_limits::max_json_depth) + " levels");
         const char c = s_[pos_];
         if (c == '"') {
             (void)string();
@@ -138,7 +155,7 @@ public:
             do {
                 (void)string();
                 expect(':');
-                skip_value();
+                skip_value(depth + 1);
             } while (comma());
             expect('}');
         } else if (c == '[') {
@@ -147,7 +164,7 @@ public:
                 expect(']');
                 return;
             }
-            do skip_value();
+            do skip_value(depth + 1);
             while (comma());
             expect(']');
         } else if (s_.substr(pos_, 4) == "true" || s_.substr(pos_, 4) == "null") {
@@ -202,9 +219,23 @@ public:
 
     /// Reads and validates a file.
     [[nodiscard]] static safetensors_file read(const std::filesystem::path& path) {
+        std::error_code ec;
+        if (std::filesystem::is_directory(path, ec)) throw parse_error(path.string() + ": is a directory, not a file");
         std::ifstream f(path, std::ios::binary);
         if (!f) throw parse_error(path.string() + ": cannot open");
-        std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+        const std::uintmax_t size = std::filesystem::file_size(path, ec);
+        if (!ec && size > safetensors_limits::max_file_bytes)
+            throw parse_error(path.string() + ": " + std::to_string(size) + " bytes, more than the limit of " +
+                              std::to_string(safetensors_limits::max_file_bytes));
+        std::vector<std::uint8_t> bytes;
+        try {
+            bytes.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+        } catch (const std::bad_alloc&) {
+            throw parse_error(path.string() + ": out of memory reading the file");
+        } catch (const std::length_error&) {
+            throw parse_error(path.string() + ": out of memory reading the file");
+        }
+        if (f.bad()) throw parse_error(path.string() + ": error while reading the file");
         return parse(std::move(bytes), path.string());
     }
 
@@ -216,6 +247,9 @@ public:
         if (bytes.size() < 8) throw parse_error(nm + ": truncated: " + std::to_string(bytes.size()) + " bytes, not even the header length");
         std::uint64_t n = 0;
         for (int i = 7; i >= 0; --i) n = (n << 8) | bytes[static_cast<std::size_t>(i)];
+        if (n > safetensors_limits::max_header_bytes)
+            throw parse_error(nm + ": the header length " + std::to_string(n) + " is more than the limit of " +
+                              std::to_string(safetensors_limits::max_header_bytes) + " bytes");
         if (n > bytes.size() - 8) throw parse_error(nm + ": truncated: the header says " + std::to_string(n) + " bytes, the file has " + std::to_string(bytes.size() - 8) + " after the length");
         const std::string_view header(reinterpret_cast<const char*>(bytes.data() + 8), static_cast<std::size_t>(n));
         out.data_offset_ = 8 + static_cast<std::size_t>(n);
@@ -258,6 +292,13 @@ public:
                             }
                             j.expect(']');
                             if (dims.size() > 4) throw parse_error(nm + ": tensor '" + key + "' has " + std::to_string(dims.size()) + " dimensions (at most 4 supported)");
+                            // The element count, checked before it is multiplied out (no overflow).
+                            std::uint64_t count = 1;
+                            for (std::uint64_t d : dims) {
+                                if (d != 0 && count > safetensors_limits::max_tensor_elements / d)
+                                    throw parse_error(nm + ": tensor '" + key + "' has more than 2^40 elements");
+                                count *= d;
+                            }
                             e.dims.rank = dims.size();
                             for (std::size_t i = 0; i < dims.size(); ++i) e.dims.d[i] = static_cast<std::size_t>(dims[i]);
                             has_shape = true;
@@ -315,7 +356,12 @@ public:
     /// The tensor `key` as float32. Throws hype::parse_error if it is missing or not a float dtype.
     [[nodiscard]] tensor get(const std::string& key) const {
         const entry& e = find(key);
-        tensor t(e.dims.rank == 0 ? shape{1} : e.dims);
+        tensor t;
+        try {
+            t = tensor(e.dims.rank == 0 ? shape{1} : e.dims);
+        } catch (const std::bad_alloc&) {
+            throw parse_error(name_ + ": tensor '" + key + "': out of memory for " + e.dims.str() + " as float32");
+        }
         copy_floats(key, e, t.data());
         return t;
     }
