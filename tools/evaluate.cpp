@@ -389,11 +389,7 @@ int main(int argc, char** argv) {
             scenes.push_back(hype::io::read_commonroad(file));
         } catch (const std::exception& e) {
             ++bad_files;
-            if (opt.strict) {
-                std::fprintf(stderr, "hype_evaluate: %s (--strict: stopping)\n", e.what());
-                return 1;
-            }
-            std::fprintf(stderr, "hype_evaluate: skipping %s: %s\n", file.string().c_str(), e.what());
+            if (hype_tools::stop_at_unreadable("hype_evaluate", file, e, opt.strict)) return 1;
             continue;
         }
         sites.push_back(hype_tools::site_of(file));
@@ -594,9 +590,6 @@ int main(int argc, char** argv) {
     };
     if (!opt.summary_csv.empty()) write_summary(opt.summary_csv, false);
     if (!opt.summary_jsonl.empty()) write_summary(opt.summary_jsonl, true);
-    if (bad_files > 0) {
-        std::fprintf(stderr, "hype_evaluate: %zu of %zu files could not be read and were skipped\n", bad_files, files.size());
-        return 1;
-    }
-    return 0;
+    hype_tools::report_skipped("hype_evaluate", bad_files, files.size());
+    return bad_files > 0 ? 1 : 0;
 }

@@ -181,11 +181,7 @@ int main(int argc, char** argv) {
             out.sites.push_back(hype_tools::site_of(f));
             scenes.push_back(std::move(sc));
         } catch (const std::exception& e) {
-            if (strict) {
-                std::fprintf(stderr, "hype_export: %s (--strict: stopping)\n", e.what());
-                return 1;
-            }
-            std::fprintf(stderr, "hype_export: skipping %s: %s\n", f.string().c_str(), e.what());
+            if (hype_tools::stop_at_unreadable("hype_export", f, e, strict)) return 1;
             ++unreadable;
         }
     }
@@ -240,7 +236,6 @@ int main(int argc, char** argv) {
                 out_dir.string().c_str(), static_cast<double>(out.bytes_written) / 1e6,
                 done ? static_cast<double>(out.bytes_written) / 1e3 / static_cast<double>(done) : 0.0, seconds,
                 seconds > 0.0 ? static_cast<double>(done) / seconds : 0.0);
-    if (unreadable > 0)
-        std::fprintf(stderr, "hype_export: %zu of %zu files could not be read and were skipped\n", unreadable, files.size());
+    hype_tools::report_skipped("hype_export", unreadable, files.size());
     return (unreadable || refused || done == 0) ? 1 : 0;
 }

@@ -1,8 +1,10 @@
 // The command-line tools' inputs: files and folders of CommonRoad files.
 #pragma once
 
+#include <cstddef>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -14,6 +16,22 @@
 #include <hype/models/nn/safetensors.hpp>
 
 namespace hype_tools {
+
+/// A file `tool` could not read: with --strict, says so and returns true (the tool stops with exit code
+/// 1); otherwise reports it in one line and returns false (the tool skips it and goes on).
+inline bool stop_at_unreadable(const char* tool, const std::filesystem::path& file, const std::exception& e, bool strict) {
+    if (strict) {
+        std::fprintf(stderr, "%s: %s (--strict: stopping)\n", tool, e.what());
+        return true;
+    }
+    std::fprintf(stderr, "%s: skipping %s: %s\n", tool, file.string().c_str(), e.what());
+    return false;
+}
+
+/// The last line of a tool that skipped `skipped` of `total` files (nothing when it skipped none).
+inline void report_skipped(const char* tool, std::size_t skipped, std::size_t total) {
+    if (skipped > 0) std::fprintf(stderr, "%s: %zu of %zu files could not be read and were skipped\n", tool, skipped, total);
+}
 
 /// The CommonRoad files of `inputs` in order: a folder's files (hype::io::list_commonroad_files; a folder
 /// that cannot be listed is reported on stderr and skipped), a file as it is. A path that does not exist

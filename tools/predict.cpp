@@ -291,11 +291,7 @@ int main(int argc, char** argv) {
         try {
             sc = hype::io::read_commonroad(f);
         } catch (const std::exception& e) {
-            if (strict) {
-                std::fprintf(stderr, "hype_predict: %s (--strict: stopping)\n", e.what());
-                return 1;
-            }
-            std::fprintf(stderr, "hype_predict: skipping %s: %s\n", f.string().c_str(), e.what());
+            if (hype_tools::stop_at_unreadable("hype_predict", f, e, strict)) return 1;
             ++unreadable;
             continue;
         }
@@ -395,8 +391,7 @@ int main(int argc, char** argv) {
     std::printf("Prediction metrics: %zu files (%zu unreadable), %zu cases (%zu skipped), stride %d steps, 3 s horizon, "
                 "occupancy on %.2f m cells\n\n",
                 files.size(), unreadable, cases, skipped, stride, ctx.grid.resolution * static_cast<double>(downsample));
-    if (unreadable > 0)
-        std::fprintf(stderr, "hype_predict: %zu of %zu files could not be read and were skipped\n", unreadable, files.size());
+    hype_tools::report_skipped("hype_predict", unreadable, files.size());
     if (cases == 0) {
         std::printf("no case\n");
         return 1;

@@ -185,9 +185,12 @@ protected:
         return std::max(std::max(a[0], a[1]), std::max(a[2], a[3]));
     }
 
-    /// The contact box's inset from the footprint, m, when the contact term is on (else -1): the inner box
-    /// a fast policy's footprint table must hold.
-    [[nodiscard]] double contact_table_inset() const noexcept { return p_.contact_weight > 0.0 ? p_.contact_inset : -1.0; }
+    /// The contact box's inset from the footprint, m, when the contact term of `p` is on (else -1): the
+    /// inner box a fast policy's footprint table must hold.
+    [[nodiscard]] static double contact_table_inset(const grid_cost_config& p) noexcept {
+        return p.contact_weight > 0.0 ? p.contact_inset : -1.0;
+    }
+    [[nodiscard]] double contact_table_inset() const noexcept { return contact_table_inset(p_); }
 
     [[nodiscard]] double capped(double deviation_term) const noexcept { return std::min(deviation_term, p_.deviation_cap); }
 
@@ -357,7 +360,7 @@ public:
     /// set_occupancy unless use_table provides one).
     void set_config(const grid_cost_config& p) {
         const bool same_box = p.footprint.length == p_.footprint.length && p.footprint.width == p_.footprint.width &&
-                              (p.contact_weight > 0.0 ? p.contact_inset : -1.0) == contact_table_inset();
+                              contact_table_inset(p) == contact_table_inset();
         grid_cost_base::set_config(p);
         if (!same_box) table_.reset();
     }

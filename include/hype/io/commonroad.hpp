@@ -96,7 +96,7 @@ namespace hype::io {
 struct commonroad_limits {
     static constexpr std::uintmax_t max_file_bytes = 512u << 20;
     static constexpr double max_abs_value = 1e12;
-    static constexpr double max_abs_coordinate = 1e8;  ///< m (also hype::lane_map's limit)
+    static constexpr double max_abs_coordinate = lane_map::max_coordinate;  ///< m (1e8)
     static constexpr double max_obstacle_size = 1000.0;  ///< m
     static constexpr std::size_t max_states = 2'000'000;
 };

@@ -492,30 +492,26 @@ private:
     // Scores the stop fallbacks (and the hold fallback) of a slot; replaces `best` when one costs less, and
     // returns whether `best` is now a stop.
     bool try_stops(slot& sl, const ego_state& root, search_result<ego_state, control>& best) {
-        bool replaced = false;
-        for (double decel : cfg_.stop_decels) {
-            const double total = stop_search_.simulate(
-                root, [&](std::size_t t, const ego_state& s) { return control{decel, sl.heuristic.nominal(t, s).steer}; },
-                *sl.cost, sl.stop_states, sl.stop_controls);
-            if (total + cfg_.tie_margin < best.cost) {
-                best.states.assign(sl.stop_states.begin(), sl.stop_states.end());
-                best.controls.assign(sl.stop_controls.begin(), sl.stop_controls.end());
-                best.cost = total;
-                replaced = true;
-            }
-        }
-        if (cfg_.hold_fallback) {
-            const double total = sl.search->simulate(
-                root, [&](std::size_t, const ego_state&) { return control{0.0, 0.0}; },
-                *sl.cost, sl.stop_states, sl.stop_controls);
-            if (total + cfg_.tie_margin < best.cost) {
-                best.states.assign(sl.stop_states.begin(), sl.stop_states.end());
-                best.controls.assign(sl.stop_controls.begin(), sl.stop_controls.end());
-                best.cost = total;
-                replaced = false;  // the held speed moves on: not a stop
-            }
-        }
-        return replaced;
+        bool stopped = false;
+        // The fallback just simulated into the slot's buffers replaces `best` when it costs less by more
+        // than the tie margin.
+        auto take_if_cheaper = [&](double total) {
+            if (!(total + cfg_.tie_margin < best.cost)) return false;
+            best.states.assign(sl.stop_states.begin(), sl.stop_states.end());
+            best.controls.assign(sl.stop_controls.begin(), sl.stop_controls.end());
+            best.cost = total;
+            return true;
+        };
+        for (double decel : cfg_.stop_decels)
+            if (take_if_cheaper(stop_search_.simulate(
+                    root, [&](std::size_t t, const ego_state& s) { return control{decel, sl.heuristic.nominal(t, s).steer}; },
+                    *sl.cost, sl.stop_states, sl.stop_controls)))
+                stopped = true;
+        if (cfg_.hold_fallback &&
+            take_if_cheaper(sl.search->simulate(root, [&](std::size_t, const ego_state&) { return control{0.0, 0.0}; },
+                                                *sl.cost, sl.stop_states, sl.stop_controls)))
+            stopped = false;  // the held speed moves on: not a stop
+        return stopped;
     }
 
     // The vehicle the stop fallbacks drive: the planner's, with the stop jerk limit and accel_min down to
