@@ -15,6 +15,8 @@
 //   BM_PlanningCycle/networks_realtime_2threads   the same, each network on two threads (wall clock)
 //   BM_PlanningCycle/networks_shipped        the trained weights shipped in models/ngsim-realtime (one core;
 //                                            the proposal input limited to what it was trained with)
+//   BM_PlanningCycle/networks_shipped_prior  the same with the U-Net that corrects the constant-velocity
+//                                            prior (unet-realtime-prior: the prior model runs too)
 //   BM_PlanningCycle/networks_paper          the paper's configurations: E = 128, U-Net 16-32-64-128 at 0.25 m
 #include <benchmark/benchmark.h>
 
@@ -112,12 +114,13 @@ void k3_fast_conditioned_off_road(benchmark::State& s) {
 }
 
 // The shipped trained weights (models/ngsim-realtime, docs/training.md), one core.
-void networks_shipped(benchmark::State& s) {
+void shipped(benchmark::State& s, const char* unet) {
     const std::filesystem::path dir = HYPE_MODELS_DIR "/ngsim-realtime";
-    hype::network_planner planner =
-        hype::make_network_planner(dir / "proposal-realtime.safetensors", dir / "unet-realtime.safetensors");
+    hype::network_planner planner = hype::make_network_planner(dir / hype::method_set::proposal_file, dir / unet);
     run_cycles(s, planner);
 }
+void networks_shipped(benchmark::State& s) { shipped(s, hype::method_set::unet_file); }
+void networks_shipped_prior(benchmark::State& s) { shipped(s, hype::method_set::unet_prior_file); }
 
 void networks_realtime(benchmark::State& s) { BM_NetworkCycle(s, true, 1); }
 void networks_realtime_2threads(benchmark::State& s) { BM_NetworkCycle(s, true, 2); }
@@ -133,6 +136,7 @@ BENCHMARK(k3_fast_conditioned_2threads)->Name("BM_PlanningCycle/k3_fast_conditio
 
 BENCHMARK(networks_realtime)->Name("BM_PlanningCycle/networks_realtime")->Unit(benchmark::kMillisecond);
 BENCHMARK(networks_shipped)->Name("BM_PlanningCycle/networks_shipped")->Unit(benchmark::kMillisecond);
+BENCHMARK(networks_shipped_prior)->Name("BM_PlanningCycle/networks_shipped_prior")->Unit(benchmark::kMillisecond);
 BENCHMARK(networks_realtime_2threads)->Name("BM_PlanningCycle/networks_realtime_2threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(networks_paper)->Name("BM_PlanningCycle/networks_paper")->Unit(benchmark::kMillisecond);
 

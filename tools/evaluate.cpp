@@ -203,13 +203,15 @@ void apply_set(hype::planner_config& cfg, const std::string& kv) {
     else if (key == "cost.deviation_cap") cfg.cost.deviation_cap = number(value);
     else if (key == "cost.off_road_weight") cfg.cost.off_road_weight = number(value);
     else if (key == "cost.contact_weight") cfg.cost.contact_weight = number(value);
+    else if (key == "cost.alpha") cfg.cost.alpha = number(value);
+    else if (key == "cost.beta") cfg.cost.beta = number(value);
     else if (key == "vehicle.max_jerk") cfg.vehicle.max_jerk = number(value);
     else if (key == "vehicle.accel_min") cfg.vehicle.accel_min = number(value);
     else if (key == "vehicle.max_steer_rate") cfg.vehicle.max_steer_rate = number(value);
     else
         usage(("--set: unknown key " + key +
                " (footprint_margin, contact_clearance, tie_margin, brake_offsets, stop_decels, stop_jerk, hold_fallback, path_steering, refine_margin, tie_nominal, search.mean_weight, search.iterations, "
-               "cost.deviation_cap, cost.off_road_weight, cost.contact_weight, vehicle.max_jerk, vehicle.accel_min, vehicle.max_steer_rate)")
+               "cost.deviation_cap, cost.off_road_weight, cost.contact_weight, cost.alpha, cost.beta, vehicle.max_jerk, vehicle.accel_min, vehicle.max_steer_rate)")
                   .c_str());
 }
 

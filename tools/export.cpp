@@ -8,9 +8,11 @@
 //   OUT/<part>-<I>-of-<N>-<k>.safetensors   (<part>: the --part name, or "samples")
 //
 //   hype_export [DIR_OR_FILE ...] --out DIR [--stride N] [--shard I/N] [--downsample 1|2|4 | --full-resolution]
-//               [--split FILE --part NAME] [--samples-per-file N] [--dense] [--max-cases N] [--quiet]
+//               [--split FILE --part NAME] [--samples-per-file N] [--dense] [--prior] [--max-cases N] [--quiet]
 //
 // --dense writes X, E and Y as float32 instead of bit-packed (a check of readers; 8 to 32 times larger).
+// --prior also writes the constant-velocity occupancy a prior U-Net corrects (tensors prior and
+// prior_plain, 300 kB per sample at 1 m; training_sample.hpp).
 // With --split, only the files the split's list NAME names (by file stem or scenario id) are read; the
 // split file is JSON: {"validation": [names], "train": [names], ...} (tools/train/split.json). A file
 // that cannot be read, and a case the builders refuse, are reported on stderr and skipped; the rest is
@@ -37,7 +39,7 @@ namespace {
 
 constexpr const char* usage_line =
     "usage: hype_export [DIR_OR_FILE ...] --out DIR [--stride N] [--shard I/N] [--downsample 1|2|4 | --full-resolution]\n"
-    "                   [--split FILE --part NAME] [--samples-per-file N] [--dense] [--max-cases N] [--strict] [--quiet]";
+    "                   [--split FILE --part NAME] [--samples-per-file N] [--dense] [--prior] [--max-cases N] [--strict] [--quiet]";
 
 [[noreturn]] void usage(const std::string& msg) {
     std::fprintf(stderr, "hype_export: %s\n%s\n", msg.c_str(), usage_line);
@@ -80,7 +82,7 @@ int main(int argc, char** argv) {
     std::string part;
     int stride = 10;
     std::size_t shard = 0, shards = 1, per_file = 256, max_cases = 0, downsample = 4;
-    bool quiet = false, dense = false, strict = false;
+    bool quiet = false, dense = false, strict = false, prior = false;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         auto value = [&]() -> std::string {
@@ -99,6 +101,7 @@ int main(int argc, char** argv) {
         } else if (a == "--downsample") downsample = static_cast<std::size_t>(parse_count(value(), 1, 4, "downsample"));
         else if (a == "--full-resolution") downsample = 1;
         else if (a == "--dense") dense = true;
+        else if (a == "--prior") prior = true;
         else if (a == "--split") split_file = value();
         else if (a == "--part") part = value();
         else if (a == "--samples-per-file") per_file = static_cast<std::size_t>(parse_count(value(), 1, 100000, "samples per file"));
@@ -125,6 +128,7 @@ int main(int argc, char** argv) {
 
     hype::training_sample_config cfg;
     cfg.downsample = downsample;
+    cfg.prior = prior;
     try {
         cfg.validate();
     } catch (const hype::invalid_argument& e) {

@@ -7,8 +7,10 @@
 #include <filesystem>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include <hype/models/constant_velocity.hpp>
 #include <hype/models/nn/proposal_net.hpp>
 #include <hype/models/proposal_net_model.hpp>
 #include <hype/models/training_sample.hpp>
@@ -193,6 +195,66 @@ TEST(TrainingSample, EqualsWhatThePlannerAndTheProposalNetworkBuildForTheSameCas
         }
         EXPECT_GE(cases, 6u);
     }
+}
+
+TEST(TrainingSample, ThePriorIsThePlannersConstantVelocityOccupancyOfTheLoggedFuture) {
+    // With cfg.prior, the stored prior (conditioned and plain) is, pooled and quantized to 1/255, the
+    // occupancy a planner with hype::unet_prior_config's model searches against for the logged proposal.
+    hype::training_sample_config cfg;
+    cfg.prior = true;
+    hype::training_sample_builder builder(cfg);
+    hype::planner_config pc;
+    pc.rasterize = true;
+    pc.proposals = 1;
+    pc.search.iterations = 8;
+    using cv_planner = hype::planner<logged_proposal, hype::constant_velocity_occupancy>;
+    cv_planner conditioned(pc, logged_proposal{}, hype::constant_velocity_occupancy(hype::unet_prior_config(true)));
+    cv_planner plain(pc, logged_proposal{}, hype::constant_velocity_occupancy(hype::unet_prior_config(false)));
+    const std::size_t cells = cfg.pooled_cells(), F = static_cast<std::size_t>(cfg.layout.future_steps);
+    const int R = cfg.layout.grid.rows, C = cfg.layout.grid.cols, f = static_cast<int>(cfg.downsample);
+    std::size_t cases = 0, differs = 0;
+    const hype::scene sc = bundled("USA_US101-4_1_T-1.xml");
+    for (std::size_t ego : hype::ego_candidates(sc)) {
+        const auto steps = hype::planning_steps(sc, ego, 10, 30, 30);
+        if (steps.empty() || cases >= 4) continue;
+        const hype::planning_case c = hype::make_case(sc, ego, steps.front());
+        const hype::route r = hype::logged_route(c);
+        const hype::training_sample& s = builder.build(c, r);
+        ASSERT_EQ(s.prior.size(), F * cells);
+        ASSERT_EQ(s.prior_plain.size(), F * cells);
+        for (auto [planner, stored] : {std::pair{&conditioned, &s.prior}, std::pair{&plain, &s.prior_plain}}) {
+            (void)planner->plan(c, r);
+            const std::vector<float> want = pooled(planner->occupancy(0).data(), F, R, C, f);
+            std::size_t bad = 0, mass = 0;
+            for (std::size_t i = 0; i < want.size(); ++i) {
+                bad += (*stored)[i] != static_cast<std::uint8_t>(std::lround(255.0f * want[i]));
+                mass += (*stored)[i];
+            }
+            EXPECT_EQ(bad, 0u) << "ego " << sc.agents[ego].id;
+            EXPECT_GT(mass, 1000u) << "ego " << sc.agents[ego].id;
+        }
+        for (std::size_t i = 0; i < s.prior.size(); ++i) differs += s.prior[i] != s.prior_plain[i];
+        ++cases;
+    }
+    EXPECT_EQ(cases, 4u);
+    EXPECT_GT(differs, 0u);  // the logged ego conditions some agent somewhere
+    // A shard of such samples holds the two tensors; one without the prior holds neither.
+    hype::training_shard shard(cfg);
+    shard.add(builder.sample(), 0);
+    const std::filesystem::path path = std::filesystem::path(testing::TempDir()) / "prior_shard.safetensors";
+    shard.write(path, {"a.xml"}, {"US-101"});
+    const auto file = hype::nn::safetensors_file::read(path);
+    EXPECT_EQ(file.entries().at("prior").dims, (hype::nn::shape{1, F, 100, 100}));
+    EXPECT_EQ(file.entries().at("prior").dtype, "U8");
+    EXPECT_EQ(file.entries().count("prior_plain"), 1u);
+    hype::training_sample_config no_prior;
+    hype::training_shard other(no_prior);
+    hype::training_sample_builder plain_builder(no_prior);
+    other.add(plain_builder.build(hype::make_case(sc, hype::choose_ego(sc), hype::planning_steps(sc, hype::choose_ego(sc)).front()),
+                                  hype::route{}),
+              0);
+    other.write(path, {"a.xml"}, {"US-101"});
+    EXPECT_EQ(hype::nn::safetensors_file::read(path).entries().count("prior"), 0u);
 }
 
 TEST(TrainingSample, IsTheSameWhateverWasBuiltBefore) {

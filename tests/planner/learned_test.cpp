@@ -83,7 +83,8 @@ TEST(LearnedModels, ProposalNetworksMatchPyTorch) {
 }
 
 TEST(LearnedModels, UNetsMatchPyTorch) {
-    for (const char* file : {hype::method_set::unet_file, hype::method_set::unet_unconditioned_file}) {
+    for (const char* file : {hype::method_set::unet_file, hype::method_set::unet_unconditioned_file, hype::method_set::unet_prior_file,
+                             hype::method_set::unet_prior_unconditioned_file}) {
         const std::string stem = std::filesystem::path(file).stem().string();
         const auto weights = hype::nn::safetensors_file::read(models / file);
         hype::nn::unet_config cfg = hype::nn::unet_config::from_metadata(weights);
@@ -96,9 +97,15 @@ TEST(LearnedModels, UNetsMatchPyTorch) {
             const std::string p = stem + "." + std::to_string(i) + ".";
             const auto x = parity().get(p + "x"), e = parity().get(p + "e"), want = parity().get(p + "y");
             net.encode(x.data(), x.dim(1), x.dim(2));
-            hype::nn::tensor y;
-            net.decode(cfg.conditioned ? e.data() : nullptr, y);
-            EXPECT_LT(worst(y.values(), want.values()), 1e-4) << p;
+            const float* ep = cfg.conditioned ? e.data() : nullptr;
+            if (cfg.prior) {
+                const auto prior = parity().get(p + "prior");
+                EXPECT_LT(worst(net.decode(ep, prior.data()).values(), want.values()), 1e-4) << p;
+            } else {
+                hype::nn::tensor y;
+                net.decode(ep, y);
+                EXPECT_LT(worst(y.values(), want.values()), 1e-4) << p;
+            }
         }
     }
 }

@@ -27,12 +27,28 @@ Parameter names (state_dict keys), with l the level:
     head.weight       [out, w_0, 1, 1]   head.bias [out]
 
 The paper's M1 ablation is conditioned=False (a plain U-Net that ignores E).
+
+prior=True (an extension of hype, not the paper's network): the network corrects a prior occupancy
+P [B, out, H, W] (hype's constant-velocity occupancy, hype::unet_prior_config), given with X and E. The
+head predicts the log odds ratio of the occupancy to the prior's:
+    logits' = head(G_0) + logit(clamp(max_pool(P, f), PRIOR_EPS, 1 - PRIOR_EPS))
+    Y'      = sigmoid(logits')                                  (the coarse output, [B, out, H / f, W / f])
+    Y       = sigmoid(up(head(G_0)) + logit(clamp(P, PRIOR_EPS, 1 - PRIOR_EPS)))
+with up the nearest upsampling by f, and no more parameters. At the grid's resolution the prior keeps
+its own detail; max-pooling Y by f gives Y' exactly, since the sigmoid and the logit are increasing.
 """
 from __future__ import annotations
 
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
+
+PRIOR_EPS = 1e-3  # the prior's probabilities are clamped to [PRIOR_EPS, 1 - PRIOR_EPS] before the logit
+
+
+def prior_logit(p: torch.Tensor) -> torch.Tensor:
+    p = p.clamp(PRIOR_EPS, 1.0 - PRIOR_EPS)
+    return torch.log(p) - torch.log1p(-p)
 
 
 class DoubleConv(nn.Sequential):
@@ -45,14 +61,15 @@ class DoubleConv(nn.Sequential):
 
 class EgoUNet(nn.Module):
     def __init__(self, in_channels: int = 26, ego_channels: int = 30, out_channels: int = 30,
-                 widths: tuple[int, ...] = (16, 32, 64, 128), conditioned: bool = True, downsample: int = 1):
+                 widths: tuple[int, ...] = (16, 32, 64, 128), conditioned: bool = True, downsample: int = 1,
+                 prior: bool = False):
         super().__init__()
         if len(widths) < 2:
             raise ValueError("EgoUNet: needs at least two levels")
         if downsample not in (1, 2, 4):
             raise ValueError("EgoUNet: downsample must be 1, 2 or 4")
         self.in_channels, self.ego_channels, self.out_channels = in_channels, ego_channels, out_channels
-        self.widths, self.conditioned, self.downsample = tuple(widths), conditioned, downsample
+        self.widths, self.conditioned, self.downsample, self.prior = tuple(widths), conditioned, downsample, prior
         depth = len(widths)
         e = ego_channels if conditioned else 0
         self.down = nn.ModuleList(DoubleConv(in_channels if l == 0 else widths[l - 1], widths[l]) for l in range(depth))
@@ -68,7 +85,8 @@ class EgoUNet(nn.Module):
         """The configuration as strings (written as safetensors metadata by the exporters)."""
         return {"in_channels": str(self.in_channels), "ego_channels": str(self.ego_channels),
                 "out_channels": str(self.out_channels), "widths": ",".join(str(w) for w in self.widths),
-                "conditioned": "1" if self.conditioned else "0", "downsample": str(self.downsample)}
+                "conditioned": "1" if self.conditioned else "0", "downsample": str(self.downsample),
+                **({"prior": "constant-velocity"} if self.prior else {})}
 
     def _check(self, t: torch.Tensor, channels: int, what: str) -> None:
         m = self.downsample * 2 ** (self.depth - 1)
@@ -87,12 +105,25 @@ class EgoUNet(nn.Module):
             feats.append(x)
         return feats
 
-    def decode_coarse(self, feats: list[torch.Tensor], e: torch.Tensor | None) -> torch.Tensor:
+    def decode_coarse(self, feats: list[torch.Tensor], e: torch.Tensor | None, prior: torch.Tensor | None = None) -> torch.Tensor:
         """The per-proposal part at the network's resolution: probabilities [B, out, H / f, W / f]."""
-        return torch.sigmoid(self.decode_logits(feats, e))
+        return torch.sigmoid(self.decode_logits(feats, e, prior))
 
-    def decode_logits(self, feats: list[torch.Tensor], e: torch.Tensor | None) -> torch.Tensor:
+    def _prior_term(self, prior: torch.Tensor | None, pool: int) -> torch.Tensor:
+        if prior is None:
+            raise ValueError("EgoUNet: a prior network needs the prior occupancy P")
+        self._check(prior, self.out_channels, "P")
+        if pool > 1:
+            prior = F.max_pool2d(prior, pool)
+        return prior_logit(prior)
+
+    def decode_logits(self, feats: list[torch.Tensor], e: torch.Tensor | None, prior: torch.Tensor | None = None) -> torch.Tensor:
         """decode_coarse before its sigmoid: the logits a BCE-with-logits loss trains."""
+        h = self.head_logits(feats, e)
+        return h + self._prior_term(prior, self.downsample) if self.prior else h
+
+    def head_logits(self, feats: list[torch.Tensor], e: torch.Tensor | None) -> torch.Tensor:
+        """head(G_0): the decoder's logits before any prior term, [B, out, H / f, W / f]."""
         if self.conditioned:
             if e is None:
                 raise ValueError("EgoUNet: a conditioned network needs the ego proposal E")
@@ -107,12 +138,17 @@ class EgoUNet(nn.Module):
             g = self.dec[l](torch.cat(parts, dim=1))
         return self.head(g)
 
-    def decode(self, feats: list[torch.Tensor], e: torch.Tensor | None) -> torch.Tensor:
+    def decode(self, feats: list[torch.Tensor], e: torch.Tensor | None, prior: torch.Tensor | None = None) -> torch.Tensor:
         """The per-proposal part: probabilities [B, out, H, W] at the grid's resolution."""
+        if self.prior:
+            h = self.head_logits(feats, e)
+            if self.downsample > 1:
+                h = F.interpolate(h, scale_factor=self.downsample, mode="nearest")
+            return torch.sigmoid(h + self._prior_term(prior, 1))
         y = self.decode_coarse(feats, e)
         if self.downsample > 1:
             y = F.interpolate(y, scale_factor=self.downsample, mode="nearest")
         return y
 
-    def forward(self, x: torch.Tensor, e: torch.Tensor | None = None) -> torch.Tensor:
-        return self.decode(self.encode(x), e)
+    def forward(self, x: torch.Tensor, e: torch.Tensor | None = None, prior: torch.Tensor | None = None) -> torch.Tensor:
+        return self.decode(self.encode(x), e, prior)

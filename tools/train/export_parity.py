@@ -6,9 +6,10 @@ samples, for the C++ test that loads the shipped weights (tests/planner/learned_
 Proposal networks (proposal-realtime*.safetensors): the first two samples of the shards, cut to the
 agents and lanes the file was trained with ("max_agents", "max_lane_segments"): <stem>.pos, .heading,
 .valid, .lanes, .route (inputs; every lane given is real) and <stem>.traj, .logits (outputs).
-U-Nets (unet-realtime*.safetensors): the central 48 x 48 cells of the same samples' pooled X and E
+U-Nets (unet-realtime*.safetensors): the central 32 x 32 cells of the same samples' pooled X and E
 (the network at downsample 1, the function it computes on the pooled rasters): <stem>.x, .e and <stem>.y,
-the probabilities (decode_coarse)."""
+the probabilities (decode_coarse); a prior U-Net (metadata "prior") also <stem>.prior, its input P (the
+shards' prior, or prior_plain for an unconditioned one; shards exported with --prior)."""
 from __future__ import annotations
 
 import argparse
@@ -25,7 +26,7 @@ from proposal_net import ProposalNet, ProposalNetConfig  # noqa: E402
 from unet import EgoUNet  # noqa: E402
 import safetensors_io  # noqa: E402
 
-CROP = 48
+CROP = 32
 
 
 def proposal_config(meta: dict) -> ProposalNetConfig:
@@ -42,7 +43,7 @@ def main() -> int:
     ap.add_argument("--models", required=True)
     ap.add_argument("--shards", required=True)
     a = ap.parse_args()
-    ds = ShardDataset(a.shards)
+    ds = ShardDataset(a.shards, priors="prior" in ShardDataset(a.shards).shards[0].arrays)
     items = [ds[0], ds[len(ds) // 2]]
     out = {}
     for f in sorted(os.listdir(a.models)):
@@ -73,7 +74,9 @@ def main() -> int:
             widths = tuple(int(w) for w in meta["widths"].split(","))
             net = EgoUNet(in_channels=int(meta["in_channels"]), ego_channels=int(meta["ego_channels"]),
                           out_channels=int(meta["out_channels"]), widths=widths, conditioned=meta["conditioned"] == "1",
-                          downsample=1)
+                          downsample=1, prior="prior" in meta)
+            if net.prior and "prior" not in items[0]:
+                raise SystemExit(f"{f} is a prior U-Net: export the shards with hype_export --prior")
             net.load_state_dict(state)
             net.eval()
             for i, it in enumerate(items):
@@ -81,8 +84,13 @@ def main() -> int:
                 r0, c0 = (h - CROP) // 2, (w - CROP) // 2
                 x = it["x"][:, r0 : r0 + CROP, c0 : c0 + CROP].contiguous()
                 e = it["e"][:, r0 : r0 + CROP, c0 : c0 + CROP].contiguous()
+                pr = None
+                if net.prior:
+                    pr = it["prior" if net.conditioned else "prior_plain"][:, r0 : r0 + CROP, c0 : c0 + CROP].contiguous()
+                    out[f"{stem}.{i}.prior"] = pr
                 with torch.no_grad():
-                    y = net.decode_coarse(net.encode(x[None]), e[None] if net.conditioned else None)[0]
+                    y = net.decode_coarse(net.encode(x[None]), e[None] if net.conditioned else None,
+                                          pr[None] if pr is not None else None)[0]
                 out[f"{stem}.{i}.x"], out[f"{stem}.{i}.e"], out[f"{stem}.{i}.y"] = x, e.to(torch.uint8), y
     safetensors_io.save(out, os.path.join(a.models, "parity.safetensors"),
                         {"generator": "tools/train/export_parity.py", "torch": torch.__version__})

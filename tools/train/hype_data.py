@@ -110,6 +110,14 @@ class Shard:
         x[self.direction_channels] = a["x_direction"][i]
         return x, unpack_bits(a["e_bits"][i], self.rows, self.cols), unpack_bits(a["y_bits"][i], self.rows, self.cols)
 
+    def priors(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """The constant-velocity priors of sample i (hype_export --prior): conditioned and plain, [F, h, w]
+        float32 in [0, 1] (the stored bytes / 255)."""
+        a = self.arrays
+        if "prior" not in a or "prior_plain" not in a:
+            raise ValueError(f"{self.path}: no prior tensors (export with hype_export --prior)")
+        return (a["prior"][i].astype(np.float32) / np.float32(255.0), a["prior_plain"][i].astype(np.float32) / np.float32(255.0))
+
 
 class ShardDataset(torch.utils.data.Dataset):
     """The samples of hype_export shards, in file order then sample order.
@@ -121,9 +129,10 @@ class ShardDataset(torch.utils.data.Dataset):
       ego_future [F, 3] float32                          the regression target (x, y, heading), ego frame
       ego_speed [], ego_size [2] float32; ego_id, step, file_index [] int64
     and the strings file and site (collated to lists by the default DataLoader).
-    `rasters=False` leaves x, e and y out (for the proposal network alone: much faster)."""
+    `rasters=False` leaves x, e and y out (for the proposal network alone: much faster); with shards
+    exported with --prior, `priors=True` adds prior and prior_plain [F, h, w] float32 in [0, 1]."""
 
-    def __init__(self, source, rasters: bool = True):
+    def __init__(self, source, rasters: bool = True, priors: bool = False):
         if isinstance(source, (str, os.PathLike)) and not os.path.exists(source):
             raise ValueError(f"{os.fspath(source)}: no such file or folder")
         if isinstance(source, (str, os.PathLike)) and os.path.isdir(source):
@@ -136,6 +145,13 @@ class ShardDataset(torch.utils.data.Dataset):
             raise ValueError(f"no shard in {source}")
         self.shards = [Shard(p) for p in paths]
         self.rasters = rasters
+        self.priors = priors
+        for sh in self.shards if priors else []:
+            for k in ("prior", "prior_plain"):
+                if k not in sh.arrays:
+                    raise ValueError(f"{sh.path}: no tensor '{k}' (export with hype_export --prior)")
+                if sh.arrays[k].shape != (sh.samples, int(sh.meta["layout_future_steps"]), sh.rows, sh.cols):
+                    raise ValueError(f"{sh.path}: tensor '{k}' has shape {list(sh.arrays[k].shape)}")
         self.index = [(s, i) for s in range(len(self.shards)) for i in range(self.shards[s].samples)]
 
     def __len__(self) -> int:
@@ -164,4 +180,7 @@ class ShardDataset(torch.utils.data.Dataset):
         if self.rasters:
             x, e, y = sh.rasters(i)
             item["x"], item["e"], item["y"] = torch.from_numpy(x), torch.from_numpy(e), torch.from_numpy(y)
+        if self.priors:
+            p, q = sh.priors(i)
+            item["prior"], item["prior_plain"] = torch.from_numpy(p), torch.from_numpy(q)
         return item

@@ -13,7 +13,7 @@ from hype_data import Shard, ShardDataset, read_safetensors
 @pytest.fixture(scope="module")
 def shards(hype_export, bundled_scenes, tmp_path_factory):
     out = tmp_path_factory.mktemp("shards")
-    for name, extra in (("packed", []), ("dense", ["--dense"])):
+    for name, extra in (("packed", []), ("dense", ["--dense"]), ("prior", ["--prior"])):
         subprocess.run([hype_export, bundled_scenes, "--out", str(out / name), "--stride", "20", "--max-cases", "9",
                         "--samples-per-file", "4", "--quiet", *extra], check=True, capture_output=True)
     return out
@@ -58,6 +58,24 @@ def test_packed_rasters_equal_the_cpp_unpacked_ones(shards):
     arrays, meta = read_safetensors(packed.shards[0].path)
     assert meta["format"] == "hype-training-1" and meta["rasters"] == "packed"
     assert arrays["x_bits"].dtype == np.uint8 and arrays["x_bits"].shape == (4, 24, 1250)
+
+
+def test_priors_are_probabilities_beside_the_same_rasters(shards):
+    packed, prior = ShardDataset(str(shards / "packed")), ShardDataset(str(shards / "prior"), priors=True)
+    assert len(packed) == len(prior)
+    for i in range(len(prior)):
+        a, b = packed[i], prior[i]
+        for k in ("x", "e", "y", "agent_positions", "ego_future"):
+            assert torch.equal(a[k], b[k]), (i, k)
+        for k in ("prior", "prior_plain"):
+            p = b[k]
+            assert p.shape == (30, 100, 100) and p.dtype == torch.float32
+            assert p.min() >= 0 and p.max() <= 1 and p.max() > 0.5  # the agents' boxes now, near 1
+            assert torch.allclose(p * 255, torch.round(p * 255), atol=1e-3)  # the stored bytes / 255
+        # the prior lies on the agents' current boxes at the first step, as the target does
+        assert (b["prior"][0][b["y"][0] > 0] > 0).float().mean() > 0.9
+    with pytest.raises(ValueError, match="--prior"):
+        ShardDataset(str(shards / "packed"), priors=True)
 
 
 def test_batches_and_proposal_only_items(shards):

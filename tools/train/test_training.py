@@ -53,6 +53,20 @@ def test_unet_smoke_training_loads_in_cpp_and_resumes(data, tmp_path, hype_predi
     assert [e["epoch"] for e in h] == [0, 1]
 
 
+def test_prior_unet_smoke_training_loads_in_cpp(hype_export, bundled_scenes, tmp_path, hype_predict):
+    # Shards with the constant-velocity prior, a U-Net that corrects it, and hype's C++ running it.
+    for part, shard in (("train", "0/2"), ("val", "1/2")):
+        subprocess.run([hype_export, bundled_scenes, "--out", str(tmp_path / part), "--stride", "30", "--shard", shard,
+                        "--max-cases", "4", "--prior", "--quiet"], check=True, capture_output=True)
+    train("train_unet.py", tmp_path, tmp_path / "out", "--epochs", "1", "--max-steps", "2", "--batch", "2", "--max-val", "2",
+          "--prior")
+    w = tmp_path / "out" / "unet-realtime-prior.safetensors"
+    assert w.exists()
+    run = subprocess.run([hype_predict, bundled_scenes, "--max-cases", "1", "--quiet", "--unet-weights", str(w)],
+                         capture_output=True, text=True)
+    assert run.returncode == 0 and "U-Net (conditioned on the logged ego)" in run.stdout, run.stderr
+
+
 def test_proposal_smoke_training_loads_in_cpp(data, tmp_path, hype_predict, bundled_scenes):
     train("train_proposal.py", data, tmp_path, "--epochs", "1", "--max-steps", "2", "--batch", "4")
     w = tmp_path / "proposal-realtime.safetensors"

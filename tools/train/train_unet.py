@@ -39,6 +39,8 @@ def parse() -> argparse.Namespace:
     ap.add_argument("--widths", default="16,32,64")
     ap.add_argument("--unconditioned", action="store_true", help="the paper's M1 ablation: ignore E")
     ap.add_argument("--focal", action="store_true", help="focal loss (alpha 0.25, gamma 2) instead of BCE")
+    ap.add_argument("--prior", action="store_true",
+                    help="correct the constant-velocity prior (shards exported with hype_export --prior; tools/nn/unet.py)")
     ap.add_argument("--epochs", type=int, default=20)
     ap.add_argument("--batch", type=int, default=8)
     ap.add_argument("--lr", type=float, default=1e-3)
@@ -60,6 +62,11 @@ def focal_loss(logits: torch.Tensor, y: torch.Tensor, alpha: float = 0.25, gamma
     return (a * (1 - pt) ** gamma * ce).mean()
 
 
+def prior_key(net: EgoUNet) -> str:
+    """The conditioned network corrects the ego-conditioned prior, the unconditioned one the plain prior."""
+    return "prior" if net.conditioned else "prior_plain"
+
+
 @torch.no_grad()
 def validate(net: EgoUNet, val: ShardDataset, limit: int, batch: int) -> dict:
     net.eval()
@@ -70,7 +77,8 @@ def validate(net: EgoUNet, val: ShardDataset, limit: int, batch: int) -> dict:
         x = torch.stack([it["x"] for it in items])
         e = torch.stack([it["e"] for it in items])
         y = torch.stack([it["y"] for it in items])
-        p = net.decode_coarse(net.encode(x), e if net.conditioned else None)
+        pr = torch.stack([it[prior_key(net)] for it in items]) if net.prior else None
+        p = net.decode_coarse(net.encode(x), e if net.conditioned else None, pr)
         if m is None:
             m = OccupancyMetrics(p.shape[1])
         for t in range(p.shape[1]):
@@ -95,8 +103,8 @@ class _Logits(torch.nn.Module):
         super().__init__()
         self.net = net
 
-    def forward(self, x, e):
-        return self.net.decode_logits(self.net.encode(x), e)
+    def forward(self, x, e, prior=None):
+        return self.net.decode_logits(self.net.encode(x), e, prior)
 
 
 def main() -> int:
@@ -104,22 +112,24 @@ def main() -> int:
     torch.set_num_threads(a.threads)
     d = Dist()
     g = seed_everything(a.seed)
-    train, val = ShardDataset(a.train), ShardDataset(a.val)
+    train, val = ShardDataset(a.train, priors=a.prior), ShardDataset(a.val, priors=a.prior)
     meta = train.shards[0].meta
     f = int(meta["downsample"])
     widths = tuple(int(w) for w in a.widths.split(","))
-    name = a.name or "unet-realtime" + ("-unconditioned" if a.unconditioned else "") + ("-focal" if a.focal else "")
+    name = a.name or ("unet-realtime" + ("-prior" if a.prior else "") + ("-unconditioned" if a.unconditioned else "") +
+                      ("-focal" if a.focal else ""))
     sample = train[0]
     net = EgoUNet(in_channels=sample["x"].shape[0], ego_channels=sample["e"].shape[0], out_channels=sample["y"].shape[0],
-                  widths=widths, conditioned=not a.unconditioned, downsample=1)
-    with torch.no_grad():  # start from the prior occupancy (about 2 % of the cells) rather than 0.5
-        net.head.bias.fill_(-4.0)
+                  widths=widths, conditioned=not a.unconditioned, downsample=1, prior=a.prior)
+    with torch.no_grad():  # start from the base rate (about 2 % of the cells) rather than 0.5; with a prior, from it
+        net.head.bias.fill_(0.0 if a.prior else -4.0)
     model = d.wrap(_Logits(net))  # encode + decode_logits in one forward, as DistributedDataParallel needs
     run = Run(a, d, model, net, name, -1.0, g, train)
     for epoch, steps in run.epochs():
         def loss_of(batch):
             x, e, y = batch["x"].to(d.device), batch["e"].to(d.device), batch["y"].to(d.device)
-            logits = model(x, e if not a.unconditioned else None)
+            pr = batch[prior_key(net)].to(d.device) if a.prior else None
+            logits = model(x, e if not a.unconditioned else None, pr)
             return focal_loss(logits, y) if a.focal else F.binary_cross_entropy_with_logits(logits, y)
 
         train_loss = run.train_epoch(epoch, steps, loss_of)

@@ -133,6 +133,12 @@ public:
         }
         return {first, last};
     }
+    /// Columns [first, last) of row r of layer k that may hold written cells (first >= last: none);
+    /// unchecked: k and r must lie inside the stack.
+    [[nodiscard]] std::pair<int, int> written_columns(std::size_t k, int r) const noexcept {
+        const std::size_t i = k * static_cast<std::size_t>(grid_.rows) + static_cast<std::size_t>(r);
+        return {col_lo_[i], col_hi_[i]};
+    }
     /// Number of cells the next clear() will zero (the tracked extent: at least every cell written).
     [[nodiscard]] std::size_t written_cells() const noexcept {
         std::size_t n = 0;

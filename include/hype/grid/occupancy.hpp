@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <span>
 #include <string>
+#include <utility>
 
 #include "hype/core/error.hpp"
 #include "hype/core/grid.hpp"
@@ -109,6 +110,9 @@ public:
 
     /// Number of cells currently marked as written (for diagnostics and tests).
     [[nodiscard]] std::size_t written_cells() const noexcept { return s_.written_cells(); }
+    /// Columns [first, last) of row r of step t that may hold written cells (first >= last: none);
+    /// unchecked: 1 <= t <= steps() and r must lie inside the grid.
+    [[nodiscard]] std::pair<int, int> written_columns(std::size_t t, int r) const noexcept { return s_.written_columns(t - 1, r); }
 
 private:
     void check(std::size_t t) const {

@@ -78,6 +78,15 @@ struct constant_velocity_config {
     }
 };
 
+/// The constant-velocity model a prior U-Net corrects (nn::unet_config::prior): the default
+/// configuration, conditioned on the ego proposal or not. hype_export writes this model's occupancy as
+/// the `prior` tensors, and hype::unet_occupancy runs the same model at inference, so the two agree.
+[[nodiscard]] inline constant_velocity_config unet_prior_config(bool conditioned) {
+    constant_velocity_config c;
+    c.ego_conditioned = conditioned;
+    return c;
+}
+
 class constant_velocity_occupancy {
 public:
     constant_velocity_occupancy() : constant_velocity_occupancy(constant_velocity_config{}) {}

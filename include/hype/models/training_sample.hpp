@@ -34,6 +34,8 @@
 /// | ego_size         | F32   | [S, 2]           | length, width (m)                                         |
 /// | ego_id, step     | I64   | [S]              | the ego's CommonRoad id, the planning step                |
 /// | file_index       | I32   | [S]              | index into the metadata's "files" list                    |
+/// | prior            | U8    | [S, F, h, w]     | with `prior` only: the constant-velocity occupancy conditioned on the logged ego future (hype::unet_prior_config(true)), max-pooled, round(255 p) |
+/// | prior_plain      | U8    | [S, F, h, w]     | with `prior` only: the same unconditioned (unet_prior_config(false)) |
 ///
 /// With dense rasters ("rasters" metadata "dense"), x F32 [S, C, h, w], e and y F32 [S, F, h, w] replace
 /// x_bits, x_direction, e_bits and y_bits.
@@ -63,6 +65,7 @@
 #include "hype/core/types.hpp"
 #include "hype/grid/occupancy.hpp"
 #include "hype/models/concepts.hpp"
+#include "hype/models/constant_velocity.hpp"
 #include "hype/models/nn/conv.hpp"
 #include "hype/models/nn/proposal_net_config.hpp"
 #include "hype/models/nn/safetensors.hpp"
@@ -80,6 +83,7 @@ struct training_sample_config {
     std::size_t downsample = 4;           ///< X, E, Y max-pooled by this (1, 2 or 4); 4 = the `realtime` U-Net's
     nn::proposal_net_config proposal{};   ///< the proposal network's input sizes (history, radius, route waypoints)
     proposal_net_model_config vector{};   ///< how its input is built (max agents, lane segments, route spacing)
+    bool prior = false;                   ///< also store the constant-velocity prior a prior U-Net corrects (nn::unet_config::prior)
 
     [[nodiscard]] int pooled_rows() const noexcept { return layout.grid.rows / static_cast<int>(downsample); }
     [[nodiscard]] int pooled_cols() const noexcept { return layout.grid.cols / static_cast<int>(downsample); }
@@ -135,6 +139,7 @@ struct training_sample_config {
             {"vector_lane_segment_length", num(vector.lane_segment_length)},
             {"vector_route_spacing", num(vector.route_spacing)},
             {"bit_order", "row-major cells, first cell in the most significant bit (numpy.packbits default)"}};
+        if (prior) m["prior"] = "constant-velocity, unet_prior_config, max-pooled, round(255 p)";
         std::string ch;
         for (int k : x_bit_channels()) {
             if (!ch.empty()) ch += ',';
@@ -157,6 +162,7 @@ struct training_sample {
     std::vector<std::uint8_t> lane_valid;
     std::vector<float> route;
     std::vector<float> ego_future;
+    std::vector<std::uint8_t> prior, prior_plain;  ///< [F, h, w] each, with training_sample_config::prior only
     float ego_speed = 0.0f;
     float ego_length = 0.0f, ego_width = 0.0f;
     std::int64_t ego_id = 0;
@@ -214,6 +220,11 @@ public:
         s_.lane_valid.resize(M);
         s_.route.resize(cfg_.proposal.route_embedding ? cfg_.proposal.route_waypoints * 3 : 0);
         s_.ego_future.resize(steps() * 3);
+        if (cfg_.prior) {
+            s_.prior.resize(steps() * cells);
+            s_.prior_plain.resize(steps() * cells);
+            prior_volume_.reset(cfg_.layout.grid, steps());
+        }
     }
 
     [[nodiscard]] const training_sample_config& config() const noexcept { return cfg_; }
@@ -261,6 +272,22 @@ public:
         pool(y_.data().data(), steps(), H, W);
         for (std::size_t t = 0; t < steps(); ++t)
             pack_bits(std::span<const float>(pooled_.data() + t * cells, cells), s_.y_bits.data() + t * bytes, "Y");
+        if (cfg_.prior) {
+            // The constant-velocity prior, conditioned on the logged future as the planner passes a
+            // proposal (ego frame, states[0] = now), and unconditioned.
+            logged_.traj.dt = ctx.dt;
+            logged_.traj.states.assign(1, ego_state{0.0, 0.0, 0.0, c.current().speed, 0.0, 0.0});
+            for (std::size_t t = 0; t < steps(); ++t)
+                logged_.traj.states.push_back({poses_[t].x, poses_[t].y, poses_[t].heading, c.future[t].speed, 0.0, 0.0});
+            auto quantized = [&](constant_velocity_occupancy& m, std::vector<std::uint8_t>& dst) {
+                m.predict(ctx, logged_, nullptr, prior_volume_);
+                pool(prior_volume_.data().data(), steps(), H, W);
+                for (std::size_t i = 0; i < steps() * cells; ++i)
+                    dst[i] = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(pooled_[i], 0.0f, 1.0f)));
+            };
+            quantized(cv_, s_.prior);
+            quantized(cv_plain_, s_.prior_plain);
+        }
         // The proposal network's input, padded.
         vec_.build(c, r, cfg_.proposal, in_);
         std::fill(s_.agent_positions.begin(), s_.agent_positions.end(), 0.0f);
@@ -296,6 +323,9 @@ public:
     [[nodiscard]] const raster_tensor& proposal_raster() const noexcept { return e_; }
     /// The last sample's Y at full resolution.
     [[nodiscard]] const occupancy_volume& target() const noexcept { return y_; }
+    /// With training_sample_config::prior, the last sample's unconditioned prior at full resolution (the
+    /// last one computed), before pooling and quantization.
+    [[nodiscard]] const occupancy_volume& prior_volume() const noexcept { return prior_volume_; }
     /// The last sample's proposal network input, unpadded.
     [[nodiscard]] const nn::proposal_net_input& proposal_input() const noexcept { return in_; }
 
@@ -315,6 +345,9 @@ private:
     raster_tensor x_, e_;
     occupancy_volume y_;
     oracle_occupancy oracle_;
+    constant_velocity_occupancy cv_{unet_prior_config(true)}, cv_plain_{unet_prior_config(false)};
+    occupancy_volume prior_volume_;
+    proposal logged_;
     std::vector<pose2> poses_;
     std::vector<float> pooled_;
     nn::proposal_net_input in_;
@@ -350,6 +383,12 @@ public:
         put(f32_["lanes"], s.lanes);
         put(f32_["route"], s.route);
         put(f32_["ego_future"], s.ego_future);
+        if (cfg_.prior) {
+            if (s.prior.size() != s.prior_plain.size() || s.prior.empty())
+                throw invalid_argument("training_shard::add: the shard stores the prior and the sample has none");
+            put(u8_["prior"], s.prior);
+            put(u8_["prior_plain"], s.prior_plain);
+        }
         f32_["ego_speed"].push_back(s.ego_speed);
         f32_["ego_size"].push_back(s.ego_length);
         f32_["ego_size"].push_back(s.ego_width);
@@ -427,6 +466,10 @@ public:
         f32("lanes", {S, M, 4});
         f32("route", {S, L, 3});
         f32("ego_future", {S, F, 3});
+        if (cfg_.prior) {
+            u8("prior", {S, F, h, w});
+            u8("prior_plain", {S, F, h, w});
+        }
         f32("ego_speed", {S});
         f32("ego_size", {S, 2});
         ints("ego_id", ids_, "I64", 8);

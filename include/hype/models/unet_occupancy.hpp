@@ -6,13 +6,17 @@
 #include <cstddef>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
+
+#include <Eigen/Core>
 
 #include "hype/core/error.hpp"
 #include "hype/core/grid.hpp"
 #include "hype/core/thread_pool.hpp"
 #include "hype/grid/occupancy.hpp"
 #include "hype/models/concepts.hpp"
+#include "hype/models/constant_velocity.hpp"
 #include "hype/models/nn/safetensors.hpp"
 #include "hype/models/nn/simd_x86.hpp"
 #include "hype/models/nn/tensor.hpp"
@@ -32,6 +36,11 @@ inline namespace HYPE_NN_KERNELS_ABI {
 /// and ctx.steps if it does not have them; every cell of those steps is written (through row(), so
 /// clear() stays exact).
 ///
+/// A prior network (nn::unet_config::prior) also runs hype's constant-velocity occupancy
+/// (hype::unet_prior_config(config().conditioned), the model hype_export --prior stored for training) and
+/// writes sigmoid(head + logit(clamp(prior))) per grid cell: the network's coarse correction on the
+/// prior's own resolution. It then needs ctx.scene_case (encode) as that model does.
+///
 /// Errors (hype::invalid_argument): X or E missing (rasterize off), with a channel count other than the
 /// network's, or on another grid than ctx.grid; a grid whose size is not a multiple of
 /// config().size_multiple(); ctx.steps above the network's out_channels; decode before encode.
@@ -43,6 +52,7 @@ public:
         : net_(cfg), pool_(threads > 1 ? std::make_unique<thread_pool>(threads) : nullptr) {
         net_.load(weights);
         net_.set_thread_pool(pool_.get());
+        if (cfg.prior) prior_model_.emplace(unet_prior_config(cfg.conditioned));
     }
     /// The same with the configuration read from the file's metadata (nn::unet_config::from_metadata).
     explicit unet_occupancy(const nn::safetensors_file& weights, unsigned threads = 1)
@@ -60,12 +70,13 @@ public:
         if (!ctx.inputs || ctx.inputs->empty())
             throw invalid_argument("unet_occupancy: the context has no raster inputs X (turn planner_config::rasterize on)");
         check_raster(*ctx.inputs, config().in_channels, ctx.grid, "X");
+        if (prior_model_) prior_model_->encode(ctx);
         net_.encode(*ctx.inputs);
         grid_ = ctx.grid;
     }
 
     /// Per-proposal part: the decoder on the proposal's E, written into `out`.
-    void decode(const occupancy_context& ctx, const proposal& /*p*/, const raster_tensor* e, occupancy_volume& out) {
+    void decode(const occupancy_context& ctx, const proposal& p, const raster_tensor* e, occupancy_volume& out) {
         if (net_.rows() == 0) throw invalid_argument("unet_occupancy: decode before encode");
         if (!(ctx.grid == grid_)) throw invalid_argument("unet_occupancy: the context's grid differs from the encoded one");
         if (ctx.steps > config().out_channels)
@@ -78,10 +89,25 @@ public:
             check_raster(*e, config().ego_channels, ctx.grid, "E");
             ep = e->data().data();
         }
-        const nn::tensor& p = net_.decode(ep);
+        const nn::tensor* pr = nullptr;
+        if (prior_model_) {
+            // The prior on the grid, the head's odds, and the output where the prior is empty (clamped).
+            prior_model_->decode(ctx, p, e, prior_);
+            const nn::tensor& logits = net_.head_logits(ep);
+            odds_.resize(logits.dims());
+            empty_.resize(logits.dims());
+            const auto n = static_cast<Eigen::Index>(logits.size());
+            constexpr float lim = nn::ego_unet::max_head_logit, eps = nn::ego_unet::prior_eps, o = eps / (1.0f - eps);
+            Eigen::Map<Eigen::ArrayXf> odds(odds_.data(), n), empty(empty_.data(), n);
+            odds = Eigen::Map<const Eigen::ArrayXf>(logits.data(), n).max(-lim).min(lim).exp();
+            empty = (odds * o) / (1.0f + odds * o);
+            pr = &empty_;
+        } else {
+            pr = &net_.decode(ep);
+        }
         if (out.grid() != ctx.grid || out.steps() != ctx.steps) out.reset(ctx.grid, ctx.steps);
-        const std::size_t f = config().downsample, h = p.dim(1), w = p.dim(2), rows = h * f, cols = w * f;
-        write_job job{&p, &out, f, h, w, rows, cols};
+        const std::size_t f = config().downsample, h = pr->dim(1), w = pr->dim(2), rows = h * f, cols = w * f;
+        write_job job{pr, &out, prior_model_ ? &prior_ : nullptr, &odds_, f, h, w, rows, cols};
         const write_job* jp = &job;
         auto write = [jp](std::size_t q0, std::size_t q1) {  // flattened (step index, grid row)
             const write_job& j = *jp;
@@ -89,6 +115,14 @@ public:
                 const std::size_t t = q / j.rows, r = q % j.rows;
                 float* dst = j.out->row(t + 1, static_cast<int>(r), 0, static_cast<int>(j.cols));
                 nn::ego_unet::upsample_row(j.p->data() + (t * j.h + r / j.f) * j.w, j.w, j.f, dst);
+                if (!j.prior) continue;
+                // Where the prior holds more than its clamp, the cell's own combination.
+                const auto [lo, hi] = j.prior->written_columns(t + 1, static_cast<int>(r));
+                const float* src = j.prior->data().data() + (t * j.rows + r) * j.cols;
+                const float* odds = j.odds->data() + (t * j.h + r / j.f) * j.w;
+                for (int c = lo; c < hi; ++c)
+                    if (src[c] > nn::ego_unet::prior_eps)
+                        dst[c] = nn::ego_unet::prior_probability(odds[static_cast<std::size_t>(c) / j.f], src[c]);
             }
         };
         const std::size_t n = ctx.steps * rows;
@@ -106,8 +140,10 @@ public:
 
 private:
     struct write_job {
-        const nn::tensor* p;
+        const nn::tensor* p;             // coarse probabilities to upsample
         occupancy_volume* out;
+        const occupancy_volume* prior;   // the prior on the grid (null without one)
+        const nn::tensor* odds;          // exp(head) per coarse cell (with a prior)
         std::size_t f, h, w, rows, cols;
     };
     static void check_raster(const raster_tensor& t, std::size_t channels, const grid_spec& grid, const char* what) {
@@ -122,6 +158,9 @@ private:
 
     nn::ego_unet net_;
     std::unique_ptr<thread_pool> pool_;
+    std::optional<constant_velocity_occupancy> prior_model_;  // with a prior network only
+    occupancy_volume prior_;
+    nn::tensor odds_, empty_;
     grid_spec grid_{};
 };
 

@@ -247,13 +247,17 @@ struct method_set {
     static constexpr const char* proposal_noroute_file = "proposal-realtime-noroute.safetensors";
     static constexpr const char* unet_file = "unet-realtime.safetensors";
     static constexpr const char* unet_unconditioned_file = "unet-realtime-unconditioned.safetensors";
+    static constexpr const char* unet_prior_file = "unet-realtime-prior.safetensors";
+    static constexpr const char* unet_prior_unconditioned_file = "unet-realtime-prior-unconditioned.safetensors";
 
     /// HYPE with the trained networks of folder `dir`, as the paper's ablation table has it, each method
     /// present when its files are: "hype-learned" (M2: the route-conditioned proposal network and the
     /// ego-conditioned U-Net), "proposal-only-learned" (its best proposal, unrefined), "hype-learned-M0"
     /// (proposals without the route embedding), "hype-learned-M1" (the U-Net without ego conditioning),
     /// and the two halves alone: "hype-learned-proposals" (with constant-velocity occupancy) and
-    /// "hype-learned-occupancy" (with lane-following proposals). Throws hype::parse_error for a file
+    /// "hype-learned-occupancy" (with lane-following proposals); with the U-Nets that correct the
+    /// constant-velocity prior (nn::unet_config::prior), the same as "hype-learned-prior",
+    /// "hype-learned-prior-M1" and "hype-learned-prior-occupancy". Throws hype::parse_error for a file
     /// that is there but unreadable, and hype::invalid_argument when `cfg` does not fit the networks.
     static method_set learned(const planner_config& cfg, const std::filesystem::path& dir) {
         method_set s;
@@ -275,11 +279,15 @@ struct method_set {
             s.methods.push_back(std::make_unique<planner_method<P>>(
                 "hype-learned-proposals", P(cfg, make_proposal_net_model(dir / proposal_file, pc), constant_velocity_occupancy{})));
         }
-        if (has(unet_file)) {
+        auto occupancy_with = [&](const std::string& name, const char* unet) {
             using P = planner<lane_following_proposals, unet_occupancy, fast_grid_cost>;
-            s.methods.push_back(std::make_unique<planner_method<P>>(
-                "hype-learned-occupancy", P(cfg, lane_following_proposals{}, unet_occupancy(dir / unet_file))));
-        }
+            s.methods.push_back(std::make_unique<planner_method<P>>(name, P(cfg, lane_following_proposals{}, unet_occupancy(dir / unet))));
+        };
+        if (has(unet_file)) occupancy_with("hype-learned-occupancy", unet_file);
+        if (has(proposal_file) && has(unet_prior_file)) hype_with("hype-learned-prior", proposal_file, unet_prior_file);
+        if (has(proposal_file) && has(unet_prior_unconditioned_file))
+            hype_with("hype-learned-prior-M1", proposal_file, unet_prior_unconditioned_file);
+        if (has(unet_prior_file)) occupancy_with("hype-learned-prior-occupancy", unet_prior_file);
         return s;
     }
 };

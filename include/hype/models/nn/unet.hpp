@@ -27,6 +27,15 @@
 ///   dec.<l>.2.weight [w_l, w_l, 3, 3], dec.<l>.2.bias [w_l]        input order: up, skip, E
 ///   head.weight [out_channels, w_0, 1, 1], head.bias [out_channels]
 ///
+/// Prior (unet_config::prior, an extension of hype, not the paper's network): the network corrects a
+/// prior occupancy P [out_channels, H, W] (hype's constant-velocity occupancy, hype::unet_prior_config);
+/// its head predicts the log odds ratio of the occupancy to the prior's, with no more parameters:
+///   Y' = sigmoid(head(G_0) + logit(clamp(max_pool(P, f), prior_eps, 1 - prior_eps)))
+///   Y  = sigmoid(up(head(G_0)) + logit(clamp(P, prior_eps, 1 - prior_eps)))   (up: nearest by f)
+/// so that the prior keeps its detail at the grid's resolution; max-pooling Y by f gives Y' exactly (the
+/// sigmoid and the logit are increasing). decode(E, P) gives Y'; head_logits(E) gives head(G_0), and
+/// prior_probability() the combination of one cell (what hype::unet_occupancy writes on the grid).
+///
 /// Split for the planner: encode(X) runs the encoder once per planning cycle and keeps F_0 .. F_{D-1};
 /// decode(E) runs the decoder and the head for one proposal (any number of times per encode).
 /// hype::unet_occupancy (hype/models/unet_occupancy.hpp) wraps it as a hype::SplitOccupancyModel. Nothing allocates after the first
@@ -76,6 +85,7 @@ struct unet_config {
     std::vector<std::size_t> widths{16, 32, 64, 128};  ///< channels of each level, top (full resolution) first
     bool conditioned = true;        ///< concatenate E_l in every decoder stage (false: the paper's M1 ablation)
     std::size_t downsample = 1;     ///< f: the network runs on X and E max-pooled by f (1, 2 or 4)
+    bool prior = false;             ///< correct a constant-velocity prior P (see the file comment; metadata "prior")
 
     [[nodiscard]] std::size_t depth() const noexcept { return widths.size(); }
     /// Grid rows and columns must be multiples of this: f 2^(depth - 1).
@@ -122,6 +132,11 @@ struct unet_config {
         const std::string& cond = get("conditioned");
         if (cond != "0" && cond != "1") throw parse_error(f.name() + ": metadata 'conditioned' must be 0 or 1, got '" + cond + "'");
         c.conditioned = cond == "1";
+        if (const auto it = md.find("prior"); it != md.end()) {
+            if (it->second != "constant-velocity")
+                throw parse_error(f.name() + ": metadata 'prior' must be 'constant-velocity', got '" + it->second.substr(0, 64) + "'");
+            c.prior = true;
+        }
         c.widths.clear();
         const std::string& w = get("widths");
         std::size_t at = 0;
@@ -146,9 +161,14 @@ struct unet_config {
             if (i) w += ',';
             w += std::to_string(widths[i]);
         }
-        return {{"in_channels", std::to_string(in_channels)}, {"ego_channels", std::to_string(ego_channels)},
-                {"out_channels", std::to_string(out_channels)}, {"widths", w},
-                {"conditioned", conditioned ? "1" : "0"}, {"downsample", std::to_string(downsample)}};
+        std::map<std::string, std::string> m{{"in_channels", std::to_string(in_channels)},
+                                             {"ego_channels", std::to_string(ego_channels)},
+                                             {"out_channels", std::to_string(out_channels)},
+                                             {"widths", w},
+                                             {"conditioned", conditioned ? "1" : "0"},
+                                             {"downsample", std::to_string(downsample)}};
+        if (prior) m["prior"] = "constant-velocity";
+        return m;
     }
 
     friend bool operator==(const unet_config&, const unet_config&) = default;
@@ -180,6 +200,22 @@ public:
             }
         }
         head_ = conv2d(cfg_.widths[0], cfg_.out_channels, 1, 1, 0);
+    }
+
+    /// A prior network clamps the prior's probabilities to [prior_eps, 1 - prior_eps] before the logit.
+    static constexpr float prior_eps = 1e-3f;
+    /// One cell of a prior network's output, sigmoid(head + logit(clamp(prior))), computed as
+    /// q / (1 + q) with q = exp(head) p / (1 - p), from `odds` = exp(head) (see head_odds()).
+    [[nodiscard]] static float prior_probability(float odds, float prior) noexcept {
+        const float p = std::clamp(prior, prior_eps, 1.0f - prior_eps);
+        const float q = odds * (p / (1.0f - p));
+        return q / (1.0f + q);
+    }
+    /// exp(head) for prior_probability(), the head's logit clamped to [-max_head_logit, max_head_logit]
+    /// (beyond it the probability is 0 or 1 in float, and the odds stay finite).
+    static constexpr float max_head_logit = 40.0f;
+    [[nodiscard]] static float head_odds(float head) noexcept {
+        return std::exp(std::clamp(head, -max_head_logit, max_head_logit));
     }
 
     [[nodiscard]] const unet_config& config() const noexcept { return cfg_; }
@@ -284,6 +320,36 @@ public:
     /// Returns the probabilities at the network's resolution, [out_channels, H / f, W / f], valid until
     /// the next call. Throws hype::invalid_argument before encode() or for a null E when conditioned.
     const tensor& decode(const float* e) {
+        if (cfg_.prior) throw invalid_argument("ego_unet: a prior network needs the prior P (decode(e, prior))");
+        run_decoder(e, conv_activation::sigmoid);
+        return prob_;
+    }
+    /// A prior network's decode: P [out_channels, H, W] at the grid's resolution (probabilities) is
+    /// max-pooled by f and combined with the head's logits; returns Y' [out_channels, H / f, W / f].
+    const tensor& decode(const float* e, const float* prior) {
+        if (!cfg_.prior) throw invalid_argument("ego_unet: decode with a prior on a network without one");
+        if (!prior) throw invalid_argument("ego_unet: the prior P is null");
+        run_decoder(e, conv_activation::none);
+        const std::size_t f = cfg_.downsample, n = (H_ / f) * (W_ / f);
+        const float* pp = prior;
+        if (f > 1) {
+            prior_pool_.resize({cfg_.out_channels, H_ / f, W_ / f});
+            max_pool2d(prior, cfg_.out_channels, H_, W_, f, prior_pool_.data(), pool_);
+            pp = prior_pool_.data();
+        }
+        float* y = prob_.data();
+        for (std::size_t i = 0; i < cfg_.out_channels * n; ++i) y[i] = prior_probability(head_odds(y[i]), pp[i]);
+        return prob_;
+    }
+    /// The decoder and the head without the output's sigmoid or prior: head(G_0) [out_channels, H / f,
+    /// W / f], valid until the next call (for a prior network, the logits prior_probability() combines).
+    const tensor& head_logits(const float* e) {
+        run_decoder(e, conv_activation::none);
+        return prob_;
+    }
+
+private:
+    void run_decoder(const float* e, conv_activation head_act) {
         if (!encoded_) throw invalid_argument("ego_unet: decode before encode");
         if (cfg_.conditioned && !e) throw invalid_argument("ego_unet: the conditioned network needs the ego proposal E");
         const std::size_t D = levels_.size(), f = cfg_.downsample, ec = cfg_.ego_channels;
@@ -320,9 +386,10 @@ public:
             g = &L.dec;
         }
         const conv_part ph{g->data(), head_.in};
-        head_.forward(std::span<const conv_part>(&ph, 1), g->dim(1), g->dim(2), prob_, pool_, conv_activation::sigmoid);
-        return prob_;
+        head_.forward(std::span<const conv_part>(&ph, 1), g->dim(1), g->dim(2), prob_, pool_, head_act);
     }
+
+public:
     /// decode() of a raster (such as hype::raster_tensor) of config().ego_channels channels on the
     /// encoded grid size.
     template <chw_raster Raster>
@@ -335,7 +402,8 @@ public:
         return decode(e.data().data());
     }
 
-    /// decode() upsampled to the grid: y [out_channels, H, W] (nearest: each coarse cell fills f x f cells).
+    /// decode() upsampled to the grid: y [out_channels, H, W] (nearest: each coarse cell fills f x f
+    /// cells). Not for a prior network (whose grid-resolution output hype::unet_occupancy writes).
     void decode(const float* e, tensor& y) {
         const tensor& p = decode(e);
         const std::size_t f = cfg_.downsample, h = H_ / f, w = W_ / f;
@@ -396,6 +464,7 @@ private:
             s.append(", conditioned on ").append(std::to_string(cfg_.ego_channels));
         else
             s.append(", unconditioned");
+        if (cfg_.prior) s.append(", with a prior");
         return s;
     }
     void check_size(std::size_t H, std::size_t W) const {
@@ -410,7 +479,7 @@ private:
     std::vector<level> levels_;
     conv2d head_;
     thread_pool* pool_ = nullptr;
-    tensor xin_, prob_;
+    tensor xin_, prob_, prior_pool_;
     std::size_t H_ = 0, W_ = 0;
     bool loaded_ = false, encoded_ = false;
 };
