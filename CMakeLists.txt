@@ -74,8 +74,12 @@ if(HYPE_INSTALL)
     install(TARGETS hype_io EXPORT hypeIoTargets)
     install(EXPORT hypeIoTargets NAMESPACE hype:: DESTINATION ${HYPE_CMAKE_DIR})
   endif()
+  # The trained weights and their model cards (not the parity fixture, which only the tests read):
+  # <prefix>/share/hype/models/ngsim-realtime, found through hypeConfig.cmake's HYPE_MODELS_DIR.
+  set(HYPE_MODELS_INSTALL_DIR ${CMAKE_INSTALL_DATADIR}/hype/models)
+  install(DIRECTORY models/ DESTINATION ${HYPE_MODELS_INSTALL_DIR} PATTERN "parity.safetensors" EXCLUDE)
   configure_package_config_file(cmake/hypeConfig.cmake.in ${PROJECT_BINARY_DIR}/hypeConfig.cmake
-    INSTALL_DESTINATION ${HYPE_CMAKE_DIR})
+    INSTALL_DESTINATION ${HYPE_CMAKE_DIR} PATH_VARS HYPE_MODELS_INSTALL_DIR)
   write_basic_package_version_file(${PROJECT_BINARY_DIR}/hypeConfigVersion.cmake
     COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
   install(FILES ${PROJECT_BINARY_DIR}/hypeConfig.cmake ${PROJECT_BINARY_DIR}/hypeConfigVersion.cmake

@@ -9,6 +9,10 @@ else()
   # The component io (hype::io, the scene file readers) is optional: found where it was installed and
   # its dependency pugixml is available.
   find_package(hype 0.1 CONFIG REQUIRED OPTIONAL_COMPONENTS io)
+  # The installed weights are where the package says.
+  if(NOT EXISTS "${HYPE_MODELS_DIR}/ngsim-realtime/unet-realtime.safetensors")
+    message(FATAL_ERROR "hype_consumer: HYPE_MODELS_DIR (${HYPE_MODELS_DIR}) lacks ngsim-realtime/unet-realtime.safetensors")
+  endif()
 endif()
 
 add_executable(consumer main.cpp)

@@ -93,7 +93,7 @@ public:
         if (prior_model_) {
             // The prior on the grid, the head's odds, and the output where the prior is empty (clamped).
             prior_model_->decode(ctx, p, e, prior_);
-            const nn::tensor& logits = net_.head_logits(ep);
+            const nn::tensor& logits = ep ? net_.head_logits(*e) : net_.head_logits(nullptr);
             odds_.resize(logits.dims());
             empty_.resize(logits.dims());
             const auto n = static_cast<Eigen::Index>(logits.size());
@@ -103,7 +103,7 @@ public:
             empty = (odds * o) / (1.0f + odds * o);
             pr = &empty_;
         } else {
-            pr = &net_.decode(ep);
+            pr = ep ? &net_.decode(*e) : &net_.decode(nullptr);
         }
         if (out.grid() != ctx.grid || out.steps() != ctx.steps) out.reset(ctx.grid, ctx.steps);
         const std::size_t f = config().downsample, h = pr->dim(1), w = pr->dim(2), rows = h * f, cols = w * f;

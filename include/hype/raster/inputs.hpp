@@ -121,6 +121,11 @@ public:
     [[nodiscard]] const grid_spec& grid() const noexcept { return s_.grid(); }
     [[nodiscard]] int rows() const noexcept { return s_.grid().rows; }
     [[nodiscard]] int cols() const noexcept { return s_.grid().cols; }
+    /// Columns [first, last) of row r of channel k that may hold written cells (first >= last: none; the
+    /// other cells are 0); unchecked: k and r must lie inside the tensor.
+    [[nodiscard]] std::pair<int, int> written_columns(int k, int r) const noexcept {
+        return s_.written_columns(static_cast<std::size_t>(k), r);
+    }
     /// Total number of floats, channels * rows * cols.
     [[nodiscard]] std::size_t size() const noexcept { return s_.size(); }
     [[nodiscard]] bool empty() const noexcept { return s_.empty(); }

@@ -76,6 +76,14 @@ concept chw_raster = requires(const R& r) {
     { r.data().data() } -> std::convertible_to<const float*>;
 };
 
+/// A chw_raster that also tells which cells may be nonzero: written_columns(k, r) gives the columns
+/// [first, last) of row r of channel k outside which the row is 0 (hype::raster_tensor). ego_unet then
+/// pools only those cells, which for the planner's mostly empty rasters is most of the pooling's cost.
+template <class R>
+concept tracked_chw_raster = chw_raster<R> && requires(const R& r, int k) {
+    { r.written_columns(k, k) } -> std::convertible_to<std::pair<int, int>>;
+};
+
 /// The configuration of an ego_unet (the paper's by default: 26 input, 30 proposal and 30 output
 /// channels, four levels of 16, 32, 64 and 128 channels, conditioned, at the grid's resolution).
 struct unet_config {
@@ -256,6 +264,7 @@ public:
             if (name.compare(0, prefix.size(), prefix) == 0 && !names.count(name))
                 throw parse_error(f.name() + ": unexpected tensor '" + name + "' (not part of the U-Net " +
                                   describe() + ")");
+        split_ego_weights();
         loaded_ = true;
     }
 
@@ -263,11 +272,16 @@ public:
     void set_simd(conv_simd s) {
         if (!conv_simd_supported(s)) throw invalid_argument("ego_unet: the SIMD kernel is not supported by this build or CPU");
         for (level& L : levels_) {
-            L.down0.simd = L.down1.simd = L.dec0.simd = L.dec1.simd = s;
+            L.down0.simd = L.down1.simd = L.dec0.simd = L.dec1.simd = L.dec0_main.simd = s;
             L.up.simd = s;
         }
         head_.simd = s;
     }
+    /// Whether a conditioned decoder adds E's part of its first convolutions from E's nonzero cells when
+    /// they are few (at most an eighth of the cells, as for a planner's proposal: a box per step), on by
+    /// default; off: always the dense convolution over the concatenation. The same function either way
+    /// (to float rounding); the switch is for tests and benchmarks.
+    void set_sparse_ego(bool on) noexcept { sparse_ego_ = on; }
     /// Threads for the convolutions and poolings (null: the calling thread only). Not owned.
     void set_thread_pool(thread_pool* pool) noexcept { pool_ = pool; }
     [[nodiscard]] thread_pool* pool() const noexcept { return pool_; }
@@ -281,14 +295,41 @@ public:
         check_size(H, W);
         encoded_ = false;
         const std::size_t f = cfg_.downsample;
-        H_ = H;
-        W_ = W;
         const float* in = x;
         if (f > 1) {
             xin_.resize({cfg_.in_channels, H / f, W / f});
             max_pool2d(x, cfg_.in_channels, H, W, f, xin_.data(), pool_);
             in = xin_.data();
         }
+        encode_levels(in, H, W);
+    }
+    /// encode() of a raster (such as hype::raster_tensor) of config().in_channels channels; a
+    /// tracked_chw_raster is pooled over its written cells only (the same values).
+    template <chw_raster Raster>
+    void encode(const Raster& x) {
+        if (x.channels() != static_cast<int>(cfg_.in_channels))
+            throw invalid_argument("ego_unet: X has " + std::to_string(x.channels()) + " channels, the network expects " +
+                                   std::to_string(cfg_.in_channels));
+        const auto H = static_cast<std::size_t>(x.rows()), W = static_cast<std::size_t>(x.cols());
+        if constexpr (tracked_chw_raster<Raster>) {
+            if (cfg_.downsample > 1 && loaded_) {
+                check_size(H, W);
+                encoded_ = false;
+                xin_.resize({cfg_.in_channels, H / cfg_.downsample, W / cfg_.downsample});
+                pool_written(x, xin_.data());
+                encode_levels(xin_.data(), H, W);
+                return;
+            }
+        }
+        encode(x.data().data(), H, W);
+    }
+
+private:
+    // The encoder on the input at the network's resolution (pooled by f already).
+    void encode_levels(const float* in, std::size_t H, std::size_t W) {
+        const std::size_t f = cfg_.downsample;
+        H_ = H;
+        W_ = W;
         std::size_t h = H / f, w = W / f;
         for (std::size_t l = 0; l < levels_.size(); ++l) {
             level& L = levels_[l];
@@ -306,14 +347,42 @@ public:
         }
         encoded_ = true;
     }
-    /// encode() of a raster (such as hype::raster_tensor) of config().in_channels channels.
-    template <chw_raster Raster>
-    void encode(const Raster& x) {
-        if (x.channels() != static_cast<int>(cfg_.in_channels))
-            throw invalid_argument("ego_unet: X has " + std::to_string(x.channels()) + " channels, the network expects " +
-                                   std::to_string(cfg_.in_channels));
-        encode(x.data().data(), static_cast<std::size_t>(x.rows()), static_cast<std::size_t>(x.cols()));
+    // Max pool by f of a tracked raster (C = its channels, the grid of the last check) into dst, reading
+    // only the blocks its written cells touch: the other blocks are 0, as every cell of them is.
+    template <tracked_chw_raster Raster>
+    void pool_written(const Raster& src, float* dst) const {
+        const std::size_t f = cfg_.downsample, C = static_cast<std::size_t>(src.channels());
+        const std::size_t H = static_cast<std::size_t>(src.rows()), W = static_cast<std::size_t>(src.cols()), h = H / f, w = W / f;
+        const float* x = src.data().data();
+        for (std::size_t k = 0; k < C; ++k)
+            for (std::size_t R = 0; R < h; ++R) {
+                float* out = dst + (k * h + R) * w;
+                int lo = static_cast<int>(W), hi = 0;
+                for (std::size_t r = R * f; r < R * f + f; ++r) {
+                    const auto [a, b] = src.written_columns(static_cast<int>(k), static_cast<int>(r));
+                    if (b > a) {
+                        lo = std::min(lo, a);
+                        hi = std::max(hi, b);
+                    }
+                }
+                if (hi <= lo) {
+                    std::fill(out, out + w, 0.0f);
+                    continue;
+                }
+                const std::size_t c0 = static_cast<std::size_t>(std::max(lo, 0)) / f;
+                const std::size_t c1 = std::min(w, (static_cast<std::size_t>(hi) + f - 1) / f);
+                std::fill(out, out + c0, 0.0f);
+                std::fill(out + c1, out + w, 0.0f);
+                for (std::size_t c = c0; c < c1; ++c) {
+                    float m = x[(k * H + R * f) * W + c * f];
+                    for (std::size_t r = R * f; r < R * f + f; ++r)
+                        for (std::size_t q = c * f; q < c * f + f; ++q) m = std::max(m, x[(k * H + r) * W + q]);
+                    out[c] = m;
+                }
+            }
     }
+
+public:
 
     /// Runs the decoder and the head for the ego proposal E [ego_channels, H, W] (at the grid's
     /// resolution, the H x W of the last encode; ignored, and may be null, when not conditioned).
@@ -349,14 +418,37 @@ public:
     }
 
 private:
+    template <chw_raster Raster>
+    void check_ego(const Raster& e) const {
+        if (e.channels() != static_cast<int>(cfg_.ego_channels) || static_cast<std::size_t>(e.rows()) != H_ ||
+            static_cast<std::size_t>(e.cols()) != W_)
+            throw invalid_argument("ego_unet: E is " + std::to_string(e.channels()) + " x " + std::to_string(e.rows()) + " x " +
+                                   std::to_string(e.cols()) + ", the network expects " + std::to_string(cfg_.ego_channels) +
+                                   " x " + std::to_string(H_) + " x " + std::to_string(W_));
+    }
+    // E_0 = E pooled by f over its written cells, for the next run_decoder (true when done: conditioned,
+    // encoded and f > 1).
+    template <tracked_chw_raster Raster>
+    bool prepool_ego(const Raster& e) {
+        if (!cfg_.conditioned || !encoded_ || cfg_.downsample == 1) return false;
+        levels_[0].epool.resize({cfg_.ego_channels, H_ / cfg_.downsample, W_ / cfg_.downsample});
+        pool_written(e, levels_[0].epool.data());
+        ego_prepooled_ = true;
+        return true;
+    }
+
     void run_decoder(const float* e, conv_activation head_act) {
+        const bool prepooled = ego_prepooled_;
+        ego_prepooled_ = false;
         if (!encoded_) throw invalid_argument("ego_unet: decode before encode");
         if (cfg_.conditioned && !e) throw invalid_argument("ego_unet: the conditioned network needs the ego proposal E");
         const std::size_t D = levels_.size(), f = cfg_.downsample, ec = cfg_.ego_channels;
         // E_l for every level that reads it (E_0 is E itself when f = 1).
         const float* e_level = e;
         if (cfg_.conditioned) {
-            if (f > 1) {
+            if (prepooled) {
+                e_level = levels_[0].epool.data();
+            } else if (f > 1) {
                 levels_[0].epool.resize({ec, H_ / f, W_ / f});
                 max_pool2d(e, ec, H_, W_, f, levels_[0].epool.data(), pool_);
                 e_level = levels_[0].epool.data();
@@ -379,8 +471,16 @@ private:
             std::array<conv_part, 3> parts{conv_part{L.upsampled.data(), L.up.out}, conv_part{L.feat.data(), L.feat.dim(0)},
                                            conv_part{nullptr, 0}};
             std::size_t n = 2;
-            if (cfg_.conditioned) parts[n++] = conv_part{l == 0 ? e_level : L.epool.data(), ec};
-            L.dec0.forward(std::span<const conv_part>(parts.data(), n), h, w, L.mid, pool_, conv_activation::relu);
+            const float* el = l == 0 ? e_level : L.epool.data();
+            if (cfg_.conditioned && sparse_ego_ && sparse_cells(L, el, ec * h * w)) {
+                // E_l is a few boxes: the up and skip channels densely, E's few cells added, then the ReLU.
+                L.dec0_main.forward(std::span<const conv_part>(parts.data(), n), h, w, L.mid, pool_, conv_activation::none);
+                add_sparse_ego(L, el, h, w);
+                relu(L.mid);
+            } else {
+                if (cfg_.conditioned) parts[n++] = conv_part{el, ec};
+                L.dec0.forward(std::span<const conv_part>(parts.data(), n), h, w, L.mid, pool_, conv_activation::relu);
+            }
             const conv_part p1{L.mid.data(), L.dec1.in};
             L.dec1.forward(std::span<const conv_part>(&p1, 1), h, w, L.dec, pool_, conv_activation::relu);
             g = &L.dec;
@@ -394,12 +494,23 @@ public:
     /// encoded grid size.
     template <chw_raster Raster>
     const tensor& decode(const Raster& e) {
-        if (e.channels() != static_cast<int>(cfg_.ego_channels) || static_cast<std::size_t>(e.rows()) != H_ ||
-            static_cast<std::size_t>(e.cols()) != W_)
-            throw invalid_argument("ego_unet: E is " + std::to_string(e.channels()) + " x " + std::to_string(e.rows()) + " x " +
-                                   std::to_string(e.cols()) + ", the network expects " + std::to_string(cfg_.ego_channels) +
-                                   " x " + std::to_string(H_) + " x " + std::to_string(W_));
+        check_ego(e);
+        if constexpr (tracked_chw_raster<Raster>) {
+            if (!cfg_.prior && prepool_ego(e)) {  // a prior network's decode(e) is an error, raised below
+                run_decoder(e.data().data(), conv_activation::sigmoid);
+                return prob_;
+            }
+        }
         return decode(e.data().data());
+    }
+    /// head_logits() and the prior decode of a raster E: a tracked_chw_raster is pooled over its written
+    /// cells only (the same values). `e` is ignored when not conditioned.
+    template <chw_raster Raster>
+    const tensor& head_logits(const Raster& e) {
+        check_ego(e);
+        if constexpr (tracked_chw_raster<Raster>) prepool_ego(e);
+        run_decoder(e.data().data(), conv_activation::none);
+        return prob_;
     }
 
     /// decode() upsampled to the grid: y [out_channels, H, W] (nearest: each coarse cell fills f x f
@@ -445,6 +556,9 @@ public:
 private:
     struct level {
         conv2d down0, down1, dec0, dec1;
+        conv2d dec0_main;  // dec0 on the up and skip channels only (conditioned): E's part is added sparsely
+        tensor e_weight;   // dec0's weights on E's channels, [w_l, ego_channels, 3, 3]
+        std::vector<std::uint32_t> e_nonzero;  // E_l's nonzero cells (channel-major flat index), capped
         conv_transpose2d up;
         tensor pooled;     // encoder input of the level (l >= 1)
         tensor mid;        // after the first convolution of a double convolution
@@ -453,6 +567,59 @@ private:
         tensor upsampled;  // up[l](G_{l+1})
         tensor dec;        // G_l
     };
+
+    // After load: each conditioned decoder level's first convolution split into its up and skip part
+    // (dec0_main) and its weights on E (e_weight), for the sparse path of run_decoder.
+    void split_ego_weights() {
+        if (!cfg_.conditioned) return;
+        const std::size_t ec = cfg_.ego_channels;
+        for (std::size_t l = 0; l + 1 < levels_.size(); ++l) {
+            level& L = levels_[l];
+            const std::size_t w = cfg_.widths[l], main = 2 * w, in = main + ec;
+            L.dec0_main = conv2d(main, w);
+            L.dec0_main.simd = L.dec0.simd;
+            L.dec0_main.weight.resize({w, main, 3, 3});
+            L.dec0_main.bias = L.dec0.bias;
+            L.e_weight.resize({w, ec, 3, 3});
+            for (std::size_t o = 0; o < w; ++o) {
+                const float* src = L.dec0.weight.data() + o * in * 9;
+                std::copy(src, src + main * 9, L.dec0_main.weight.data() + o * main * 9);
+                std::copy(src + main * 9, src + in * 9, L.e_weight.data() + o * ec * 9);
+            }
+        }
+    }
+    // Collects the nonzero cells of E_l (n values) into L.e_nonzero while they are at most an eighth of
+    // the cells (a planner's proposal: a box per step); false (dense path) past that.
+    static bool sparse_cells(level& L, const float* e, std::size_t n) {
+        const std::size_t cap = n / 8;
+        if (L.e_nonzero.capacity() < cap) L.e_nonzero.reserve(cap);
+        L.e_nonzero.clear();
+        for (std::size_t i = 0; i < n; ++i)
+            if (e[i] != 0.0f) {
+                if (L.e_nonzero.size() == cap) return false;
+                L.e_nonzero.push_back(static_cast<std::uint32_t>(i));
+            }
+        return true;
+    }
+    // Adds the 3 x 3 convolution (padding 1) of E_l's nonzero cells with e_weight to L.mid [w_l, h, w].
+    void add_sparse_ego(level& L, const float* e, std::size_t h, std::size_t w) const {
+        const std::size_t out = L.mid.dim(0), ec = cfg_.ego_channels, plane = h * w;
+        float* y = L.mid.data();
+        for (const std::uint32_t i : L.e_nonzero) {
+            const std::size_t c = i / plane, yy = (i % plane) / w, xx = i % w;
+            const float v = e[i];
+            for (std::size_t ky = 0; ky < 3; ++ky) {
+                if (yy + 1 < ky || yy + 1 - ky >= h) continue;
+                const std::size_t oy = yy + 1 - ky;
+                for (std::size_t kx = 0; kx < 3; ++kx) {
+                    if (xx + 1 < kx || xx + 1 - kx >= w) continue;
+                    const std::size_t ox = xx + 1 - kx, at = oy * w + ox;
+                    const float* wt = L.e_weight.data() + (c * 9 + ky * 3 + kx);
+                    for (std::size_t o = 0; o < out; ++o) y[o * plane + at] += v * wt[o * ec * 9];
+                }
+            }
+        }
+    }
 
     [[nodiscard]] std::string describe() const {
         // Appended piece by piece: GCC 12 warns falsely (-Wrestrict) on some chained string concatenations.
@@ -481,7 +648,7 @@ private:
     thread_pool* pool_ = nullptr;
     tensor xin_, prob_, prior_pool_;
     std::size_t H_ = 0, W_ = 0;
-    bool loaded_ = false, encoded_ = false;
+    bool loaded_ = false, encoded_ = false, sparse_ego_ = true, ego_prepooled_ = false;
 };
 
 /// Every parameter of a U-Net of configuration `cfg`: its name (the state_dict key) and shape, in the
