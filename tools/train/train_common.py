@@ -66,8 +66,16 @@ class Dist:
             dist.barrier()
 
     def close(self) -> None:
+        """Leaves the process group. With several processes this also ends the process (exit code 0):
+        torch 1.13's DistributedDataParallel can deadlock in the interpreter's teardown (the Reducer's
+        destructor joins a gloo worker thread that waits for the GIL), so every file must be written
+        before this is called."""
         if self.world > 1:
+            dist.barrier()
             dist.destroy_process_group()
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(0)
 
 
 def adamw_groups(model: torch.nn.Module, weight_decay: float) -> list[dict]:
