@@ -16,7 +16,39 @@ foreach(src IN LISTS hype_examples)
   endif()
   target_compile_definitions(example_${name} PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
   hype_target_defaults(example_${name})
-  add_test(NAME example.${name} COMMAND example_${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endforeach()
+
+# Each example runs as a test that checks what it promises (cmake/check_example.cmake: exit code 0, the
+# lines below in its output, the pictures it writes).
+set(hype_num "[0-9]+\\.[0-9]+")
+set(hype_expect_01_bicycle
+    "turning radius L / tan\\(0\\.1\\) = 26\\.91 m"                      # the bicycle's geometry
+    "0\\.6 s  applied accel 3\\.00  steer 0\\.60"                          # the limits clamp the request
+    "re-simulated, the largest distance to a waypoint is 0\\.0[0-4][0-9]* m")  # the inverse, within 5 cm
+set(hype_expect_02_refine_proposal
+    "exact  policy: proposal cost +${hype_num} -> refined cost +[0-4]\\.[0-9]+ "  # from about 60 to below 5
+    "fast   policy: proposal cost +${hype_num} -> refined cost +[0-4]\\.[0-9]+ "
+    "refined y = [+-]2\\.[0-9]+ m \\(exact\\), [+-]2\\.[0-9]+ m \\(fast\\)")  # beside the obstacle
+set(hype_expect_03_real_scene
+    "scene USA_Lanker-1_1_T-1: 91 lanes, 24 agents"
+    "proposal route, 1\\.00 x" "proposal left lane" "X has 26 channels" "agent\\(s\\) yield to the proposal"
+    "wrote real_scene.svg")
+set(hype_files_03_real_scene real_scene.svg)
+set(hype_expect_04_plug_in_your_model
+    "lambda models: plan ends at \\(${hype_num}, -?${hype_num}\\) m, cost ${hype_num}"
+    "reference networks \\(untrained\\): 3 proposals, plan ends at")
+foreach(src IN LISTS hype_examples)
+  get_filename_component(name ${src} NAME_WE)
+  if(NOT TARGET example_${name})
+    continue()
+  endif()
+  if(NOT DEFINED hype_expect_${name})
+    message(FATAL_ERROR "examples/CMakeLists.txt: say what example ${name} promises (hype_expect_${name})")
+  endif()
+  add_test(NAME example.${name}
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:example_${name}> -DDIR=${CMAKE_CURRENT_BINARY_DIR}
+            "-DEXPECT=${hype_expect_${name}}" "-DFILES=${hype_files_${name}}" "-DFILE_EXPECT=<svg;</svg>"
+            -P ${PROJECT_SOURCE_DIR}/cmake/check_example.cmake)
 endforeach()
 
 # The demo: one HYPE planning cycle on a bundled real scene (the README's main command).
@@ -27,12 +59,23 @@ if(TARGET hype::io)
   target_compile_definitions(hype_demo PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
                             HYPE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
   hype_target_defaults(hype_demo)
-  add_test(NAME example.demo COMMAND hype_demo WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  set_tests_properties(example.demo PROPERTIES PASS_REGULAR_EXPRESSION "wrote demo.svg")
-  add_test(NAME example.demo_learned COMMAND hype_demo --learned WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  # The demo plans three candidates, the plan misses every logged agent, and the picture shows the plan
+  # (red) over the occupancy.
+  set(hype_demo_expect "plug-ins: lane-following proposals" "\\* [0-2]  " "hype plan +collision no "
+      "stage timings \\(one core\\)" "wrote demo.svg")
+  add_test(NAME example.demo
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_demo> -DDIR=${CMAKE_CURRENT_BINARY_DIR}
+            "-DEXPECT=${hype_demo_expect}" -DFILES=demo.svg "-DFILE_EXPECT=<svg;stroke=\"#d62728\";</svg>"
+            -P ${PROJECT_SOURCE_DIR}/cmake/check_example.cmake)
+  set(hype_demo_expect "plug-ins: the trained networks of " "\\* [0-2]  proposal net" "hype plan +collision no "
+      "wrote demo.svg")
+  add_test(NAME example.demo_learned
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_demo> -DDIR=${CMAKE_CURRENT_BINARY_DIR}/learned -DARGS=--learned
+            "-DEXPECT=${hype_demo_expect}" -DFILES=demo.svg "-DFILE_EXPECT=<svg;stroke=\"#d62728\";</svg>"
+            -P ${PROJECT_SOURCE_DIR}/cmake/check_example.cmake)
+  file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/learned)
   # Its command line: --help, an unknown option, a broken file (one line, exit code 1).
   add_test(NAME example.demo_cli
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_demo> -DNAME=hype_demo -DOUT=${CMAKE_CURRENT_BINARY_DIR}/demo_cli
             -P ${PROJECT_SOURCE_DIR}/cmake/check_cli.cmake)
-  set_tests_properties(example.demo_learned PROPERTIES PASS_REGULAR_EXPRESSION "the trained networks of .*wrote demo.svg")
 endif()

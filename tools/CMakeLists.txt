@@ -17,13 +17,22 @@ target_link_libraries(hype_export PRIVATE hype::hype hype::io)
 target_compile_definitions(hype_export PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
 hype_target_defaults(hype_export)
 if(HYPE_BUILD_TESTS)
-  # Smoke test: a few cases of the bundled scenes, every method, with the ablations and a CSV.
+  # Smoke test: a few cases of the bundled scenes, every method with the ablations, each planning every
+  # case (hype_evaluate exits 1 when a plan fails; check_evaluate_smoke.cmake reads the CSVs).
+  set(hype_smoke_methods hype proposal-only tree-search constant-velocity idm-lane-following hype-oracle hype-paper
+      hype-no-margin hype-no-brake-candidates hype-max-only hype-no-deviation-cap hype-tight-ties hype-off-road-term
+      hype-no-stop-fallback hype-no-hold-fallback hype-no-contact-term hype-no-path-steering hype-no-refine-margin
+      hype-no-tie-nominal hype-K1 hype-K2 hype-K6 hype-unconditioned)
   add_test(NAME tool.evaluate_smoke
-    COMMAND hype_evaluate --max-cases 4 --ablations --quiet --csv ${CMAKE_CURRENT_BINARY_DIR}/smoke.csv)
-  set_tests_properties(tool.evaluate_smoke PROPERTIES PASS_REGULAR_EXPRESSION "hype-unconditioned")
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_evaluate> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/smoke -DCASES=4
+            "-DARGS=--ablations" "-DMETHODS=${hype_smoke_methods}" -P ${CMAKE_CURRENT_SOURCE_DIR}/check_evaluate_smoke.cmake)
   # The trained networks of models/ngsim-realtime as methods, with the paper's ablations.
-  add_test(NAME tool.evaluate_learned COMMAND hype_evaluate --max-cases 2 --learned --no-baselines --quiet)
-  set_tests_properties(tool.evaluate_learned PROPERTIES PASS_REGULAR_EXPRESSION "hype-learned-M0.*hype-learned-M1")
+  set(hype_learned_methods hype-learned proposal-only-learned hype-learned-M0 hype-learned-M1 hype-learned-proposals
+      hype-learned-occupancy hype-learned-prior hype-learned-prior-M1 hype-learned-prior-occupancy)
+  add_test(NAME tool.evaluate_learned
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_evaluate> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/learned -DCASES=2
+            "-DARGS=--learned;--no-baselines" "-DMETHODS=${hype_learned_methods}"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_evaluate_smoke.cmake)
   # hype_predict: its rows, and the truth scored against itself perfectly.
   add_test(NAME tool.predict
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_predict> -DNN=${PROJECT_SOURCE_DIR}/tests/data/nn

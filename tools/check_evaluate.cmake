@@ -106,4 +106,15 @@ execute_process(COMMAND ${EXE} ${scenes} --max-cases 1 --set vehicle.max_jerk=-1
 if(rc EQUAL 0 OR NOT err MATCHES "max_jerk")
   message(FATAL_ERROR "a bad --set value was accepted (${rc}): ${err}")
 endif()
+# A plan that fails is never silent: a scene whose vehicles all drive at 1e9 m/s (readable, but every plan
+# leaves any grid) makes hype and the oracle fail every case; the tool says so and exits 1.
+file(READ ${DATA}/USA_Lanker-1_1_T-1.xml xml)
+string(REGEX REPLACE "<velocity>([ \t\r\n]*)<exact>[^<]*</exact>" "<velocity>\\1<exact>1e9</exact>" xml "${xml}")
+file(WRITE ${OUT}/USA_Lanker-9_9_T-1.xml "${xml}")
+execute_process(COMMAND ${EXE} ${OUT}/USA_Lanker-9_9_T-1.xml --max-cases 2 --no-baselines --quiet
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 1 OR NOT err MATCHES "hype_evaluate: 4 plan\\(s\\) failed \\(hype 2, hype-oracle 2\\)"
+   OR NOT out MATCHES "hype +0 [^\n]*\\(2 failed\\)")
+  message(FATAL_ERROR "failed plans were not reported (${rc}):\n${out}\n${err}")
+endif()
 message(STATUS "hype_evaluate outputs check out (${pictures} pictures; ${all_pictures} with --gallery-all)")

@@ -140,7 +140,8 @@ options parse(int argc, char** argv) {
             else if (a == "--strict") o.strict = true;
             else if (a == "--help" || a == "-h") {
                 std::printf("hype_evaluate: open-loop evaluation of HYPE and the baselines on CommonRoad files (docs/evaluation.md)\n%s"
-                            "A file that cannot be read is reported and skipped, and the exit code is then 1 (--strict: stop at it).\n",
+                            "A file that cannot be read is reported and skipped, and the exit code is then 1 (--strict: stop at it);\n"
+                            "so it is when a method fails to plan a case (counted in the tables).\n",
                             usage_line);
                 std::exit(0);
             }
@@ -425,7 +426,7 @@ int main(int argc, char** argv) {
     std::vector<std::string> order{"log-replay"};
     for (const auto& m : methods) order.push_back(m->name());
     const bool bar = !opt.quiet && isatty(fileno(stderr));
-    std::size_t skipped = 0, pictures = 0;
+    std::size_t skipped = 0, pictures = 0, failed_cases = 0;
     for (std::size_t ci = 0; ci < cases.size(); ++ci) {
         const case_ref& cr = cases[ci];
         const hype::scene& sc = scenes[cr.file];
@@ -478,6 +479,7 @@ int main(int argc, char** argv) {
             } catch (const hype::invalid_argument& e) {
                 for (const std::string& g : {site, std::string("all")}) ++results[g][m.name()].failures;
                 if (m.name() == "hype") ++skipped;
+                ++failed_cases;
                 if (!opt.quiet) std::fprintf(stderr, "%s%s ego %lld step %d: %s: %s\n", bar ? "\n" : "", sc.id.c_str(),
                                              static_cast<long long>(sc.agents[cr.ego].id), cr.step, m.name().c_str(), e.what());
             }
@@ -593,5 +595,13 @@ int main(int argc, char** argv) {
     if (!opt.summary_csv.empty()) write_summary(opt.summary_csv, false);
     if (!opt.summary_jsonl.empty()) write_summary(opt.summary_jsonl, true);
     hype_tools::report_skipped("hype_evaluate", bad_files, files.size());
-    return bad_files > 0 ? 1 : 0;
+    if (failed_cases > 0) {
+        // Which methods failed how often (the tables' "(n failed)"), so that a sweep's failure is never silent.
+        std::string which;
+        for (const std::string& name : order)
+            if (auto it = results["all"].find(name); it != results["all"].end() && it->second.failures)
+                which += (which.empty() ? "" : ", ") + name + " " + std::to_string(it->second.failures);
+        std::fprintf(stderr, "hype_evaluate: %zu plan(s) failed (%s)\n", failed_cases, which.c_str());
+    }
+    return bad_files > 0 || failed_cases > 0 ? 1 : 0;
 }

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <random>
 #include <set>
 
@@ -18,14 +19,31 @@ TEST(Rng, SameSeedSameStream) {
 }
 
 TEST(Rng, KnownFirstOutputsArePinned) {
-    // Pins the engine so that seeded results stay reproducible across versions.
-    hype::rng g(0);
-    const std::uint64_t first = g();
-    hype::rng h(0);
-    EXPECT_EQ(first, h());
-    hype::rng z(0);
+    // Pins the engine, so that seeded results stay reproducible across versions. The words come from an
+    // independent implementation of splitmix64 seeding and xoshiro256++ (Blackman and Vigna's reference
+    // algorithm, written again in Python); splitmix64's first output for seed 0, 0xe220a8397b1dcdaf, is
+    // the published one and is the engine's first state word.
+    const std::uint64_t seed0[4] = {0x53175d61490b23dfULL, 0x61da6f3dc380d507ULL, 0x5c0fdf91ec9a7bfcULL, 0x02eebf8c3bbe5e1aULL};
+    const std::uint64_t seed42[4] = {0xd0764d4f4476689fULL, 0x519e4174576f3791ULL, 0xfbe07cfb0c24ed8cULL, 0xb37d9f600cd835b8ULL};
+    hype::rng g(0), h(42);
+    for (int i = 0; i < 4; ++i) {
+        EXPECT_EQ(g(), seed0[i]) << i;
+        EXPECT_EQ(h(), seed42[i]) << i;
+    }
+    hype::rng z(42);
     z.reseed(0);
-    EXPECT_EQ(first, z());
+    EXPECT_EQ(z(), seed0[0]);
+    // uniform() takes the top 53 bits, below(n) the top word of the 128-bit product (same reference).
+    hype::rng u(7);
+    EXPECT_EQ(u.uniform(), 0.05536043647833311);
+    EXPECT_EQ(u.uniform(), 0.17211585444811772);
+    hype::rng b(7);
+    for (std::uint64_t want : {0u, 1u, 7u, 4u, 9u}) EXPECT_EQ(b.below(10), want);
+    // The ziggurat's normal draws and a derived stream, pinned as this version computes them.
+    hype::rng n(11);
+    for (double want : {1.1047800737944227, 0.85468181053242132, 1.9435099367532136, 0.57614462046003456})
+        EXPECT_EQ(n.normal(), want);
+    EXPECT_EQ(hype::rng::derive(5, 2)(), 0xab26fd89c2bf3235ULL);
 }
 
 TEST(Rng, UniformInRangeAndMeanHalf) {

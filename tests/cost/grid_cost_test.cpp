@@ -84,6 +84,20 @@ TEST(Footprint, RowSpansEqualTheBruteForceCellSetForRandomPoses) {
     }
 }
 
+TEST(Footprint, TheBoxCenterLiesCenterOffsetAheadAlongTheHeading) {
+    const hype::vehicle_footprint f{4.0, 2.0, 1.3};
+    const pose2 north = f.center({1.0, 2.0, std::numbers::pi / 2});
+    EXPECT_NEAR(north.x, 1.0, 1e-12);
+    EXPECT_NEAR(north.y, 3.3, 1e-12);
+    EXPECT_EQ(north.heading, std::numbers::pi / 2);
+    const pose2 east = f.center({0.0, 0.0, 0.0});
+    EXPECT_NEAR(east.x, 1.3, 1e-12);
+    EXPECT_NEAR(east.y, 0.0, 1e-12);
+    const pose2 turned = f.center({-2.0, 5.0, std::numbers::pi / 6});
+    EXPECT_NEAR(turned.x, -2.0 + 1.3 * std::sqrt(3.0) / 2, 1e-12);
+    EXPECT_NEAR(turned.y, 5.0 + 0.65, 1e-12);
+}
+
 TEST(Footprint, CellCountApproximatesTheArea) {
     hype::rng rg(6);
     grid_spec g;
@@ -200,32 +214,79 @@ TEST(GridCost, FastAgreesWithExactOnRandomGridsAndPoses) {
         }
 }
 
+// Both policies with beta = 0.3 on scene s.
+struct policy_pair {
+    hype::grid_cost_config p;
+    hype::exact_grid_cost exact;
+    hype::fast_grid_cost fast;
+    explicit policy_pair(const scene& s) : p(with_beta(0.3)), exact(p), fast(p) {
+        exact.set_occupancy(s.occ.view());
+        fast.set_occupancy(s.occ.view());
+        exact.set_reference(s.reference);
+        fast.set_reference(s.reference);
+    }
+    static hype::grid_cost_config with_beta(double beta) {
+        hype::grid_cost_config c;
+        c.beta = beta;
+        return c;
+    }
+};
+
+// A random pose on the fast policy's quantization lattice of grid g: center on a quarter-cell point,
+// heading on one of 256 bin centers.
+pose2 lattice_pose(hype::rng& rg, const grid_spec& g) {
+    const int col = 20 + static_cast<int>(rg.below(120)), row = 20 + static_cast<int>(rg.below(80));
+    const int sx = static_cast<int>(rg.below(4)), sy = static_cast<int>(rg.below(4));
+    const int bin = static_cast<int>(rg.below(256));
+    return {g.x_min + (col + (sx + 0.5) / 4.0) * g.resolution, g.y_min + (row + (sy + 0.5) / 4.0) * g.resolution,
+            bin * (2.0 * std::numbers::pi / 256.0)};
+}
+
 TEST(GridCost, FastEqualsExactWhenThePoseIsOnTheQuantizationLattice) {
     // Center on a quarter-cell lattice point and heading on a bin center: same cells, so the two
     // policies agree to float rounding (both terms).
     scene s = random_scene(4);
-    hype::grid_cost_config p;
-    p.beta = 0.3;
-    hype::exact_grid_cost exact(p);
-    hype::fast_grid_cost fast(p);
-    exact.set_occupancy(s.occ.view());
-    fast.set_occupancy(s.occ.view());
-    exact.set_reference(s.reference);
-    fast.set_reference(s.reference);
+    policy_pair pp(s);
+    hype::exact_grid_cost& exact = pp.exact;
+    hype::fast_grid_cost& fast = pp.fast;
     hype::rng rg(8);
-    const double res = s.grid.resolution;
     for (int i = 0; i < 500; ++i) {
-        const int col = 20 + static_cast<int>(rg.below(120)), row = 20 + static_cast<int>(rg.below(80));
-        const int sx = static_cast<int>(rg.below(4)), sy = static_cast<int>(rg.below(4));
-        const int bin = static_cast<int>(rg.below(256));
-        const pose2 q{s.grid.x_min + (col + (sx + 0.5) / 4.0) * res, s.grid.y_min + (row + (sy + 0.5) / 4.0) * res,
-                      bin * (2.0 * std::numbers::pi / 256.0)};
+        const pose2 q = lattice_pose(rg, s.grid);
         const std::size_t t = 1 + rg.below(5);
         const auto e = exact.footprint_terms(q, t);
         const auto f = fast.footprint_terms(q, t);
         ASSERT_NEAR(f.occupancy, e.occupancy, 1e-5 * (1.0 + e.occupancy));
         ASSERT_NEAR(f.deviation, e.deviation, 1e-9 * (1.0 + e.deviation));
     }
+}
+
+TEST(GridCost, FastDeviationNextToTheLatticeMovesThePatternRigidly) {
+    // A center d = 1/100 cell off a lattice point keeps the lattice point's pattern, moved rigidly by d.
+    // With E0 = beta w sum |c_i - p|^2 at the lattice pose (the exact term: same cells), the fast term is
+    // E0 + beta (2 w d . sum (c_i - p) + |d|^2), so by Cauchy-Schwarz
+    //   |fast - E0| <= 2 |d| sqrt(beta E0) + beta |d|^2,
+    // far tighter than the stated 3% / 8% agreement; the term's cross part 2 (b - q) . (sx, sy) is what
+    // makes it hold.
+    scene s = random_scene(9);
+    policy_pair pp(s);
+    const hype::grid_cost_config& p = pp.p;
+    hype::exact_grid_cost& exact = pp.exact;
+    hype::fast_grid_cost& fast = pp.fast;
+    hype::rng rg(17);
+    const double res = s.grid.resolution;
+    double worst_ratio = 0.0;
+    for (int i = 0; i < 2000; ++i) {
+        const pose2 q = lattice_pose(rg, s.grid);
+        const double a = rg.uniform(-std::numbers::pi, std::numbers::pi), d = 0.01 * res;
+        const pose2 moved{q.x + d * std::cos(a), q.y + d * std::sin(a), q.heading};
+        const std::size_t t = 1 + rg.below(5);
+        const double e0 = exact.footprint_terms(q, t).deviation;
+        const double f = fast.footprint_terms(moved, t).deviation;
+        const double bound = 2.0 * d * std::sqrt(p.beta * e0) + p.beta * d * d;
+        ASSERT_LE(std::abs(f - e0), bound + 1e-9 * (1.0 + e0)) << "pose " << i;
+        worst_ratio = std::max(worst_ratio, std::abs(f - e0) / e0);
+    }
+    EXPECT_LT(worst_ratio, 0.005);  // measured 0.0018
 }
 
 TEST(GridCost, FullOccupancyCostsAlphaAndTheOutsideRuleAppliesOffGrid) {

@@ -50,11 +50,54 @@ TEST(Metrics, CollisionWithALoggedAgentIsFoundAtTheRightStep) {
     EXPECT_TRUE(fast.collision);
     EXPECT_EQ(fast.first_collision_step, 23);  // 20 * 2.3 = 46: the bumpers touch (closed boxes: a hit)
     EXPECT_EQ(fast.collided_with, 2);
+    // Driving into a stopped car is the ego's fault (nuPlan's stopped_track), and the log never hits it.
+    ASSERT_EQ(fast.collisions.size(), 1u);
+    EXPECT_EQ(fast.collisions[0].type, hype::collision_type::stopped_track);
+    EXPECT_FALSE(fast.collisions[0].in_recording);
+    EXPECT_TRUE(fast.at_fault_collision);
+    EXPECT_EQ(fast.first_at_fault_step, 23);
     const auto logged = hype::evaluate_open_loop(c, straight_plan(c, 10.0));
     EXPECT_FALSE(logged.collision);
     EXPECT_EQ(logged.first_collision_step, -1);
     // Passing beside it in the other lane is no collision.
     EXPECT_FALSE(hype::evaluate_open_loop(c, straight_plan(c, 20.0, 3.5, 0.1)).collision);
+}
+
+// A car coming the other way at 80 m/s (heading pi), whose box meets the plan's at one step only: the
+// boxes (4 m long) touch while their centers are within 4 m, and they close 9 m (plan 10 m/s) or 8 m
+// (plan standing) per step.
+hype::agent oncoming(std::int64_t id, double x0, double v) {
+    hype::agent a = hype_test::constant_speed_agent(id, x0, 0.0, 0.0, 60, 4.0, 2.0);
+    for (auto& s : a.track) {
+        s.x = x0 - v * 0.1 * s.step;
+        s.heading = std::numbers::pi;
+        s.speed = v;
+    }
+    return a;
+}
+
+TEST(Metrics, AMovingAgentIsHitAtTheOneStepItsBoxMeetsThePlan) {
+    hype::scene sc = road();
+    sc.agents.push_back(mover(1, 0.0, 0.0, 10.0));  // the ego, at x = 10 at step 10
+    sc.agents.push_back(oncoming(2, 243.0, 80.0));   // at future step k: x = 163 - 8 k
+    const auto c = hype::make_case(sc, 0, 10);
+    // Plan at 10 m/s: the centers are 153 - 9 k apart, within 4 m at k = 17 only (16: 9 m, 18: -9 m).
+    const auto m = hype::evaluate_open_loop(c, straight_plan(c, 10.0));
+    ASSERT_TRUE(m.collision);
+    EXPECT_EQ(m.first_collision_step, 17);
+    EXPECT_EQ(m.collided_with, 2);
+    ASSERT_EQ(m.collisions.size(), 1u);
+    EXPECT_EQ(m.collisions[0].step, 17);
+    EXPECT_TRUE(m.collisions[0].in_recording);  // the log drives the same plan
+    // Standing at x = 10: 153 - 8 k apart, within 4 m at k = 19 only (18: 9 m, 20: -7 m). The ego stands:
+    // not its fault, and the logged ego (then at x = 29) is 18 m from the car: not in the recording.
+    const auto s = hype::evaluate_open_loop(c, straight_plan(c, 0.0));
+    ASSERT_TRUE(s.collision);
+    EXPECT_EQ(s.first_collision_step, 19);
+    ASSERT_EQ(s.collisions.size(), 1u);
+    EXPECT_EQ(s.collisions[0].type, hype::collision_type::stopped_ego);
+    EXPECT_FALSE(s.collisions[0].in_recording);
+    EXPECT_FALSE(s.at_fault_collision);
 }
 
 TEST(Metrics, AgentsAbsentAtAStepCannotBeHit) {

@@ -1,12 +1,14 @@
 // The non-learned plug-ins on hand-made scenes with known answers.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <vector>
 
 #include <hype/models/constant_velocity.hpp>
+#include <hype/models/idm.hpp>
 #include <hype/models/lane_following.hpp>
 #include <hype/models/oracle_occupancy.hpp>
 #include <hype/cost/footprint.hpp>
@@ -86,6 +88,17 @@ agent straight_agent(std::int64_t id, double x0, double y0, double v, int steps,
         h += w * 0.1;
     }
     return a;
+}
+
+TEST(Idm, KnownAccelerations) {
+    // a = a_max (1 - (v / v_des)^4 - (s* / gap)^2), s* = s0 + v T + v (v - v_lead) / (2 sqrt(a_max b)), with
+    // the defaults a_max 1.5, b 2, T 1.5 s, s0 2 m; values computed by hand (Python, double).
+    const hype::idm_config p;
+    EXPECT_DOUBLE_EQ(hype::idm_accel(p, 10.0, 20.0, std::numeric_limits<double>::infinity()), 1.40625);  // free road
+    EXPECT_NEAR(hype::idm_accel(p, 10.0, 20.0, 30.0, 8.0), 0.5418626252369898, 1e-12);   // closing on a slower leader
+    EXPECT_NEAR(hype::idm_accel(p, 10.0, 20.0, 30.0, 14.0), 1.356691416192687, 1e-12);   // a faster leader pulls away
+    EXPECT_DOUBLE_EQ(hype::idm_accel(p, 10.0, 20.0, 0.5, 0.0), -p.max_decel);             // clamped
+    EXPECT_DOUBLE_EQ(hype::idm_accel(p, 30.0, 20.0, std::numeric_limits<double>::infinity()), -6.09375);  // above v_des: 1.5 (1 - 1.5^4)
 }
 
 TEST(LaneFollowing, ProposesKeepLaneAndLaneChangeWithDistinctSpeeds) {
@@ -172,6 +185,48 @@ TEST(LaneFollowing, AStoppingProposalDoesNotSlideSideways) {
     EXPECT_GE(stopped, 1);
     cfg.max_lateral_slope = 0.0;
     EXPECT_THROW(hype::lane_following_proposals{cfg}, hype::invalid_argument);
+}
+
+TEST(LaneFollowing, AnUnsafeLaneChangeLosesToKeepingTheLane) {
+    // A slow lead makes the lane change the best proposal (test above); a car beside the ego in the left
+    // lane makes that change unsafe (its box meets the ego's): the penalty puts keeping the lane first.
+    hype::scene sc = two_lane_road();
+    sc.agents.push_back(straight_agent(7, 0.0, 0.0, 10.0, 60));   // ego
+    sc.agents.push_back(straight_agent(8, 25.0, 0.0, 3.0, 60));   // slow lead in the ego's lane
+    sc.agents.push_back(straight_agent(9, 0.0, 3.5, 10.0, 60));   // beside the ego in the left lane
+    const auto c = hype::make_case(sc, 0, 10);
+    const auto r = hype::straight_route(sc.map, 0, 200.0);
+    const auto props = hype::lane_following_proposals{}.propose(c, r, 4);
+    EXPECT_EQ(props[0].label.find("left lane"), std::string::npos) << props[0].label;
+    hype::lane_following_config no_penalty;
+    no_penalty.unsafe_penalty = 0.0;
+    const auto unpenalized = hype::lane_following_proposals(no_penalty).propose(c, r, 4);
+    EXPECT_NE(unpenalized[0].label.find("left lane"), std::string::npos) << unpenalized[0].label;
+}
+
+TEST(LaneFollowing, ScoresAreASoftmaxOfTheUtilitiesAtTheTemperature) {
+    // The utilities do not depend on the temperature T, so T log(score_k / score_0) = u_k - u_0 is the same
+    // for every T (and below 0: the proposals come sorted by utility).
+    hype::scene sc = two_lane_road();
+    sc.agents.push_back(straight_agent(7, 0.0, 0.0, 10.0, 60));
+    sc.agents.push_back(straight_agent(8, 25.0, 0.0, 3.0, 60));
+    const auto c = hype::make_case(sc, 0, 10);
+    const auto r = hype::straight_route(sc.map, 0, 200.0);
+    auto gaps = [&](double temperature) {
+        hype::lane_following_config cfg;
+        cfg.score_temperature = temperature;
+        const auto props = hype::lane_following_proposals(cfg).propose(c, r, 4);
+        std::vector<double> g;
+        for (const auto& p : props) g.push_back(temperature * std::log(p.score / props[0].score));
+        return g;
+    };
+    const auto a = gaps(0.1), b = gaps(0.5);
+    ASSERT_EQ(a.size(), 4u);
+    ASSERT_EQ(b.size(), 4u);
+    for (std::size_t k = 1; k < 4; ++k) {
+        EXPECT_LT(a[k], -1e-3) << k;
+        EXPECT_NEAR(a[k], b[k], 1e-9) << k;
+    }
 }
 
 TEST(LaneFollowing, FallsBackOffTheRouteAndOffTheMapAndRejectsBadInput) {
@@ -312,6 +367,57 @@ TEST(ConstantVelocity, EgoConditionedAgentYieldsOnlyWhenTheProposalIsOnItsPathAh
     cond.predict(context_for(c), slow, nullptr, e);
     for (std::size_t t = 1; t <= 30; t += 7)
         for (std::size_t i = 0; i < e.grid().cells(); i += 31) ASSERT_EQ(std::as_const(e).step(t)[i], std::as_const(a).step(t)[i]);
+}
+
+// Largest cell difference of two volumes at step t.
+float max_difference(const hype::occupancy_volume& a, const hype::occupancy_volume& b, std::size_t t) {
+    float d = 0.0f;
+    const auto sa = a.step(t), sb = b.step(t);
+    for (std::size_t i = 0; i < sa.size(); ++i) d = std::max(d, std::abs(sa[i] - sb[i]));
+    return d;
+}
+
+TEST(ConstantVelocity, OnlyAnEgoAheadOnTheAgentsPathConditionsItAndOnlyAfterTheReactionTime) {
+    // The ego at x = 30 (world) at step 10, an agent at 10 m/s in the left or the right lane (y = 3.5 or 0),
+    // 20 m behind or 10 m ahead of the ego; ego proposals at 5 m/s in one lane (local y = lane). The agent
+    // yields only to an ego that is on its own lane ahead of it: not beside it on either side (half
+    // widths plus margin 2.3 m < 3.5 m), not behind it.
+    struct placement {
+        const char* what;
+        double agent_x0, agent_y, ego_lane;
+        bool conditions;
+    };
+    const placement cases[] = {
+        {"ego ahead in the agent's lane", 0.0, 3.5, 3.5, true},
+        {"ego ahead, in the lane right of the agent", 0.0, 3.5, 0.0, false},
+        {"ego ahead, in the lane left of the agent", 0.0, 0.0, 3.5, false},
+        {"ego behind the agent in its lane", 30.0, 0.0, 0.0, false},
+    };
+    for (const placement& pl : cases)
+        for (double reaction : {0.0, 0.5, 1.2}) {
+            hype::scene sc = two_lane_road();
+            sc.agents.push_back(straight_agent(7, 20.0, 0.0, 10.0, 60));  // ego
+            sc.agents.push_back(straight_agent(8, pl.agent_x0, pl.agent_y, 10.0, 60));
+            const auto c = hype::make_case(sc, 0, 10);
+            hype::proposal p;
+            for (int t = 0; t <= 30; ++t) p.traj.states.push_back({0.5 * t, pl.ego_lane, 0.0, 5.0, 0.0, 0.0});
+            hype::constant_velocity_config cp;
+            cp.reaction_time = reaction;
+            hype::constant_velocity_occupancy cond(cp), plain(plain_config());
+            hype::occupancy_volume a(hype::grid_spec{}, 30), d(hype::grid_spec{}, 30);
+            cond.predict(context_for(c), p, nullptr, a);
+            plain.predict(context_for(c), p, nullptr, d);
+            EXPECT_EQ(cond.conditioned_agents().size(), pl.conditions ? 1u : 0u) << pl.what << ", reaction " << reaction;
+            // Up to the reaction time (steps 1 .. reaction / dt) the prediction is the plain one; a conditioned
+            // agent brakes from the step after it, an unconditioned one never.
+            const auto react = static_cast<std::size_t>(std::lround(reaction / 0.1));
+            for (std::size_t t = 1; t <= react; ++t)
+                EXPECT_LT(max_difference(a, d, t), 1e-5f) << pl.what << ", reaction " << reaction << ", step " << t;
+            if (pl.conditions)
+                EXPECT_GT(max_difference(a, d, react + 1), 1e-3f) << pl.what << ", reaction " << reaction;
+            else
+                for (std::size_t t = 1; t <= 30; ++t) ASSERT_EQ(max_difference(a, d, t), 0.0f) << pl.what << ", step " << t;
+        }
 }
 
 TEST(ConstantVelocity, TheConditioningUsesTheCasesEgoBox) {

@@ -18,6 +18,11 @@ std::vector<std::filesystem::path> bundled() {
     return hype::io::list_commonroad_files(std::filesystem::path(HYPE_TEST_DATA_DIR) / "commonroad");
 }
 
+TEST(RealScenes, TheBundledScenesAreThere) {
+    // The tests below loop over these files: an empty folder would let them pass without checking anything.
+    EXPECT_EQ(bundled().size(), 4u);
+}
+
 TEST(RealScenes, LaneFollowingProposalsStartAtTheEgoAndStayOnTheRoad) {
     std::size_t cases = 0;
     for (const auto& file : bundled()) {
@@ -42,11 +47,13 @@ TEST(RealScenes, LaneFollowingProposalsStartAtTheEgoAndStayOnTheRoad) {
 }
 
 TEST(RealScenes, ConstantVelocityOccupancyCoversEveryAgentAtTheFirstStep) {
+    std::size_t scenes = 0;
     for (const auto& file : bundled()) {
         const hype::scene sc = hype::io::read_commonroad(file);
         const std::size_t ego = hype::choose_ego(sc);
         const auto steps = hype::planning_steps(sc, ego);
         if (steps.empty()) continue;
+        ++scenes;
         const auto pc = hype::make_case(sc, ego, steps.front());
         hype::constant_velocity_occupancy model;  // ego-conditioned by default
         hype::occupancy_context ctx;
@@ -71,6 +78,9 @@ TEST(RealScenes, ConstantVelocityOccupancyCoversEveryAgentAtTheFirstStep) {
         EXPECT_GT(checked, 0) << file;
         EXPECT_GT(out.mass(1), 0.0);
     }
+    // Three of the four bundled scenes have a planning step (1 s of history, 3 s of future) for the ego
+    // choose_ego picks; the fourth's is too short.
+    EXPECT_EQ(scenes, 3u);
 }
 
 }  // namespace

@@ -331,6 +331,8 @@ TEST(TrainingSample, ShardStoresEverySampleWithItsShapesAndMetadata) {
     EXPECT_THROW(shard.write(path, {"a.xml"}, {"A"}), hype::invalid_argument);
 }
 
+#else
+TEST(TrainingSampleOnARealScene, NeedsTheCommonRoadReader) { GTEST_SKIP() << "hype::io (pugixml) is not available"; }
 #endif
 
 }  // namespace

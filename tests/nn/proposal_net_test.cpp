@@ -448,6 +448,8 @@ TEST(NnProposalNet, AdapterRejectsBadRequests) {
     p.max_agents = 0;
     EXPECT_THROW(hype::proposal_net_model(loaded(true), p), hype::invalid_argument);
 }
+#else
+TEST(ProposalNetOnARealScene, NeedsTheCommonRoadReader) { GTEST_SKIP() << "hype::io (pugixml) is not available"; }
 #endif
 
 }  // namespace

@@ -76,6 +76,26 @@ TEST(Safetensors, ConvertsHalfBfloatAndDouble) {
     EXPECT_FLOAT_EQ(f.get("d")[0], 0.25f);
 }
 
+TEST(Safetensors, ConvertsSignedAndUnsignedIntegers) {
+    // Little-endian two's complement: I8 -5, I16 -2 and 300, I32 -3, I64 -7; U8 200 (not sign-extended).
+    const std::vector<std::uint8_t> data{0xfb,                    // I8 -5
+                                         0xfe, 0xff, 0x2c, 0x01,  // I16 -2, 300
+                                         0xfd, 0xff, 0xff, 0xff,  // I32 -3
+                                         0xf9, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff,  // I64 -7
+                                         0xc8};                   // U8 200
+    const std::string h =
+        R"({"i8":{"dtype":"I8","shape":[1],"data_offsets":[0,1]},"i16":{"dtype":"I16","shape":[2],"data_offsets":[1,5]},)"
+        R"("i32":{"dtype":"I32","shape":[1],"data_offsets":[5,9]},"i64":{"dtype":"I64","shape":[1],"data_offsets":[9,17]},)"
+        R"("u8":{"dtype":"U8","shape":[1],"data_offsets":[17,18]}})";
+    const auto f = safetensors_file::parse(file_of(h, data), "w");
+    EXPECT_EQ(f.get("i8")[0], -5.0f);
+    EXPECT_EQ(f.get("i16")[0], -2.0f);
+    EXPECT_EQ(f.get("i16")[1], 300.0f);
+    EXPECT_EQ(f.get("i32")[0], -3.0f);
+    EXPECT_EQ(f.get("i64")[0], -7.0f);
+    EXPECT_EQ(f.get("u8")[0], 200.0f);
+}
+
 TEST(Safetensors, MalformedFilesAreClearErrors) {
     const auto data = floats({1, 2, 3, 4});
     auto has = [](const std::string& msg, const std::string& part) {
@@ -120,6 +140,13 @@ TEST(Safetensors, LimitsAreErrorsNotCrashes) {
     const std::string ok = std::string(R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0,4],"x":)") +
                            std::string(63, '[') + std::string(63, ']') + "}}";
     EXPECT_EQ(error_of(file_of(ok, floats({1}))), "");
+    // The limit is exact: an unknown value of 64 nested arrays is read, one of 65 is refused.
+    const std::string at_limit = std::string(R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0,4],"x":)") +
+                                 std::string(64, '[') + std::string(64, ']') + "}}";
+    EXPECT_EQ(error_of(file_of(at_limit, floats({1}))), "");
+    const std::string over = std::string(R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0,4],"x":)") +
+                             std::string(65, '[') + std::string(65, ']') + "}}";
+    EXPECT_TRUE(has(error_of(file_of(over, floats({1}))), "nested deeper than 64 levels"));
     // Shapes whose element count overflows 64 bits: 7 x 7905747460161236407 x 4 bytes wraps to 4 bytes,
     // 2^32 x 2^32 to 0 bytes; 2^62 + 1 elements would make get() throw std::length_error.
     EXPECT_TRUE(has(error_of(file_of(R"({"a":{"dtype":"F32","shape":[7,7905747460161236407],"data_offsets":[0,4]}})", floats({1}))),

@@ -181,6 +181,8 @@ TEST(PriorUNet, TheOccupancyModelNeedsTheCase) {
     ctx.grid = layout.grid;
     EXPECT_THROW(model.encode(ctx), hype::invalid_argument);
 }
+#else
+TEST(UnetPriorOnARealScene, NeedsTheCommonRoadReader) { GTEST_SKIP() << "hype::io (pugixml) is not available"; }
 #endif
 
 }  // namespace

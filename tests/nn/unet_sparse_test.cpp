@@ -116,4 +116,6 @@ TEST(UNetSparseEgo, ADenseProposalTakesTheDensePathAndAgrees) {
 }
 
 }  // namespace
+#else
+TEST(UnetSparse, NeedsTheCommonRoadReader) { GTEST_SKIP() << "hype::io (pugixml) is not available"; }
 #endif

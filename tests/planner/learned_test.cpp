@@ -132,6 +132,8 @@ TEST(LearnedModels, PlanABundledSceneDeterministically) {
     EXPECT_GT(a.candidates[a.best].prop.traj.states.back().x, 10.0);
     EXPECT_LT(std::abs(a.candidates[a.best].prop.traj.states.back().y), 10.0);
 }
+#else
+TEST(LearnedPlannerOnARealScene, NeedsTheCommonRoadReader) { GTEST_SKIP() << "hype::io (pugixml) is not available"; }
 #endif
 
 }  // namespace

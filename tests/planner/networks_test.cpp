@@ -10,6 +10,8 @@
 #include <hype/io/commonroad.hpp>
 #include <hype/planner/network_planner.hpp>
 
+#include "../support/replay.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -106,7 +108,8 @@ TEST(NetworkPlanner, PlansARealSceneWithBothNetworks) {
     EXPECT_EQ(r.cost, r.candidates[r.best].refined.cost);
     for (const auto& cand : r.candidates) {
         EXPECT_EQ(cand.refined.stats.iterations, 200u);
-        EXPECT_LE(cand.refined.cost, cand.refined.nominal_cost);
+        if (!cand.stopped)
+            hype_test::expect_replays(p.bicycle(), cand.refined.states, cand.refined.controls, 0.1, cand.prop.label);
         EXPECT_NE(cand.prop.label.find("proposal net"), std::string::npos);
     }
     EXPECT_GT(r.timings.proposal, 0.0);

@@ -7,6 +7,7 @@
 #include <limits>
 #include <numbers>
 #include <span>
+#include <string>
 #include <vector>
 
 #include <hype/eval/metrics.hpp>
@@ -14,6 +15,7 @@
 #include <hype/planner/planner.hpp>
 #include <hype/models/oracle_occupancy.hpp>
 
+#include "../support/replay.hpp"
 #include "../support/scenes.hpp"
 
 namespace {
@@ -39,18 +41,25 @@ TEST(Planner, PlansACycleWithEveryStageAndKeepsEveryCandidate) {
     ASSERT_EQ(r.plan.controls.size(), 30u);
     EXPECT_LT(r.best, 3u);
     EXPECT_EQ(r.cost, r.candidates[r.best].refined.cost);
-    for (const auto& cand : r.candidates) {
-        EXPECT_LE(cand.refined.cost, cand.refined.nominal_cost);  // refinement never worsens a proposal
+    for (std::size_t i = 0; i < r.candidates.size(); ++i) {
+        const auto& cand = r.candidates[i];
         EXPECT_EQ(cand.refined.stats.iterations, 200u);
         EXPECT_EQ(cand.nominal.size(), 30u);
+        // Each refinement starts at the ego and is what its controls produce (a stop fallback drives the
+        // stop vehicle, whose limits differ: not replayed here).
+        EXPECT_EQ(cand.refined.states[0].x, 0.0);
+        if (!cand.stopped)
+            hype_test::expect_replays(planner.bicycle(), cand.refined.states, cand.refined.controls, 0.1,
+                                      "candidate " + std::to_string(i));
     }
     // The plan's cost is the lowest, up to the tie margin.
     for (const auto& cand : r.candidates) EXPECT_LE(r.cost, cand.refined.cost + planner.config().tie_margin);
-    EXPECT_GE(r.timings.proposal, 0.0);
+    // Every stage took time, and the cycle's total holds them all.
+    EXPECT_GT(r.timings.proposal, 0.0);
     EXPECT_GT(r.timings.rasterization, 0.0);
     EXPECT_GT(r.timings.occupancy, 0.0);
     EXPECT_GT(r.timings.mcts, 0.0);
-    EXPECT_GE(r.timings.total, r.timings.mcts);
+    EXPECT_GE(r.timings.total, r.timings.proposal + r.timings.rasterization + r.timings.occupancy + r.timings.mcts);
     // The raster inputs were built (the ego is drawn at the current step).
     std::size_t ego_cells = 0;
     for (float v : planner.inputs().channel(planner.config().layout.ego_channel(0))) ego_cells += v > 0.0f;
@@ -205,7 +214,7 @@ TEST(Methods, EveryBaselinePlansTheHorizon) {
         const auto out = m->plan(c, rt);
         ASSERT_EQ(out.plan.states.size(), 31u) << m->name();
         EXPECT_EQ(out.plan.states[0].x, 0.0) << m->name();
-        EXPECT_GE(out.timings.total, 0.0);
+        EXPECT_GT(out.timings.total, 0.0) << m->name();  // every method reports its cycle time
         // None of them drives into the slow car in this easy case.
         std::vector<hype::pose2> w;
         for (const auto& s : out.plan.states) w.push_back(c.ego_frame.to_world(s.pose()));
@@ -318,9 +327,10 @@ TEST(PlannerOptions, StopFallbackReplacesARefinementThatCostsMore) {
     const auto r = planner.plan(c, route_of(c));
     bool any = false;
     for (const auto& cand : r.candidates) {
-        EXPECT_LE(cand.refined.cost, cand.refined.nominal_cost);
         if (!cand.stopped) continue;
         any = true;
+        // The stop replaced the refinement because it costs less than the proposal it replaced.
+        EXPECT_LT(cand.refined.cost, cand.refined.nominal_cost);
         // A stop: the speed never rises, and it ends at rest (4 m/s^2 stops 10 m/s within 3 s).
         for (std::size_t t = 1; t < cand.refined.states.size(); ++t)
             EXPECT_LE(cand.refined.states[t].speed, cand.refined.states[t - 1].speed + 1e-12);
@@ -392,6 +402,36 @@ struct blocked_turn {
         for (std::size_t t = 1; t <= ctx.steps; ++t) out.add_disk(t, p.traj.states[18].x, p.traj.states[18].y, 1.5, 1.0f);
     }
 };
+
+// The same straight proposal twice, and an obstacle on it 15 m ahead.
+struct twin_proposals {
+    std::vector<hype::proposal> propose(const hype::planning_case&, const hype::route&, std::size_t) const {
+        auto one = one_proposal(std::vector<hype::control>(30, hype::control{0.0, 0.0}), hype::kinematic_bicycle_config{});
+        one[0].score = 0.5;
+        return {one[0], one[0]};
+    }
+};
+struct blob_ahead {
+    void predict(const hype::occupancy_context& ctx, const hype::proposal&, const hype::raster_tensor*,
+                 hype::occupancy_volume& out) const {
+        for (std::size_t t = 1; t <= ctx.steps; ++t) out.add_disk(t, 15.0, 0.0, 1.5, 1.0f);
+    }
+};
+
+TEST(Planner, EachProposalsSearchDrawsItsOwnRandomStream) {
+    // Two identical proposals get two independent searches (rng::derive(seed, proposal index)): their
+    // refinements differ, and each is reproduced by the same seed.
+    hype::scene sc = road(1);
+    sc.agents.push_back(mover(1, 0.0, 0.0, 10.0));
+    const auto c = hype::make_case(sc, 0, 10);
+    hype::planner<twin_proposals, blob_ahead> p(hype::planner_config::paper());
+    const auto r = p.plan(c, route_of(c));
+    ASSERT_EQ(r.candidates.size(), 2u);
+    EXPECT_EQ(r.candidates[0].refined.nominal_cost, r.candidates[1].refined.nominal_cost);
+    EXPECT_NE(r.candidates[0].refined.states, r.candidates[1].refined.states);
+    const auto again = p.plan(c, route_of(c));
+    EXPECT_EQ(again.candidates[1].refined.states, r.candidates[1].refined.states);
+}
 
 TEST(PlannerOptions, PathSteeringKeepsAStopOnTheProposalsPath) {
     // An obstacle after the turn forces a stop (-6 m/s^2 from 10 m/s: about 9 m, before the turn).

@@ -1,6 +1,6 @@
 // The input builders on the bundled real scene (CommonRoad NGSIM Lankershim), checked cell by cell
 // against brute-force geometry on the scene's own lanes and tracks. Needs the optional hype::io reader;
-// without it this file compiles to nothing.
+// without it the file is one skipped test.
 #if __has_include(<hype/io/commonroad.hpp>) && __has_include(<pugixml.hpp>)
 
 #include <gtest/gtest.h>
@@ -284,4 +284,7 @@ TEST(RealScene, RebuildingIsIdenticalAndClearZeroesEverything) {
 
 }  // namespace
 
+#else
+#include <gtest/gtest.h>
+TEST(RasterOnARealScene, NeedsTheCommonRoadReader) { GTEST_SKIP() << "hype::io (pugixml) is not available"; }
 #endif

@@ -99,8 +99,9 @@ TYPED_TEST(MctsBothPolicies, OnAFreeRoadTheRefinementStaysOnTheProposal) {
         const hype::structured_rollout rollout(s.heuristic, hype::gaussian_control_noise{});
         hype::rng g(11);
         const auto r = search.search(s.start, s.heuristic, cost, rollout, g);
-        // Nothing beats following the proposal on a free road: the refined trajectory is the proposal.
-        EXPECT_LE(r.cost, r.nominal_cost);
+        // Nothing beats following the proposal on a free road: the refined trajectory is the proposal, and
+        // the nominal cost is the proposal's own (its minimal deviation term).
+        EXPECT_NEAR(r.nominal_cost, cost.minimum_deviation_term(), 0.03);
         double worst = 0.0;
         for (std::size_t t = 0; t <= s.cfg.horizon; ++t)
             worst = std::max(worst, std::hypot(r.states[t].x - s.proposal[t].x, r.states[t].y - s.proposal[t].y));
@@ -157,8 +158,12 @@ TEST(Mcts, TreeStatisticsAreConsistent) {
         if (tree[i].num_children > 0) {
             EXPECT_EQ(tree[i].visits, child_visits + (i == 0 ? 0u : 1u));
         }
-        EXPECT_GE(tree[i].total_reward, 0.0);
+        // Every visit backed up a reward in (0, 1], and the cached statistics are the visits' own.
+        ASSERT_GT(tree[i].visits, 0u);
+        EXPECT_GT(tree[i].total_reward, 0.0);
         EXPECT_LE(tree[i].total_reward, tree[i].visits);
+        EXPECT_NEAR(tree[i].mean_reward, tree[i].total_reward / tree[i].visits, 1e-12);
+        EXPECT_NEAR(tree[i].inv_sqrt_visits, 1.0 / std::sqrt(static_cast<double>(tree[i].visits)), 1e-12);
     }
     EXPECT_EQ(r.stats.root_children, 9u);
     EXPECT_GE(r.stats.max_depth, 2u);
@@ -311,10 +316,98 @@ TEST(Mcts, StepsPerLevelOfOneAndUnevenLevelsWork) {
         const hype::structured_rollout rollout(s.heuristic, hype::gaussian_control_noise{});
         hype::rng g(2);
         const auto r = search.search(s.start, s.heuristic, cost, rollout, g);
-        EXPECT_EQ(r.states.size(), 31u);
-        EXPECT_LE(r.cost, r.nominal_cost);
+        ASSERT_EQ(r.states.size(), 31u);
+        ASSERT_EQ(r.controls.size(), 30u);
+        EXPECT_EQ(s.cfg.levels(), (30 + spl - 1) / spl);  // 4: 8 levels, the last of 2 steps; 7: 5, the last of 2
         EXPECT_LE(r.stats.max_depth, s.cfg.levels());
+        EXPECT_GE(r.stats.max_depth, std::min<std::size_t>(2, s.cfg.levels()));
+        // The search found a cheaper way than the proposal, which drives through the blob (measured: 13%,
+        // 4% and 2% of its cost for 1, 4 and 7 steps per level; 36% with one level of nine fixed offsets).
+        EXPECT_LT(r.cost, (spl == 30 ? 0.5 : 0.2) * r.nominal_cost) << "steps per level " << spl;
+        // Its trajectory is what its controls produce through every level, the short last one included,
+        // and its cost is the max of the step costs along it.
+        const auto replay = hype::simulate(s.bicycle, s.start, std::span<const control>(r.controls), s.cfg.dt);
+        double worst = 0.0;
+        for (std::size_t t = 1; t <= 30; ++t) {
+            ASSERT_NEAR(replay[t].x, r.states[t].x, 1e-12) << "steps per level " << spl << " step " << t;
+            ASSERT_NEAR(replay[t].y, r.states[t].y, 1e-12) << "steps per level " << spl << " step " << t;
+            ASSERT_NEAR(replay[t].heading, r.states[t].heading, 1e-12) << "steps per level " << spl << " step " << t;
+            worst = std::max(worst, cost.step_cost(r.states[t], t));
+        }
+        EXPECT_DOUBLE_EQ(worst, r.cost);
     }
+}
+
+// UCB1 on a one-level tree with three children of known, deterministic rewards (hype::minimal's line
+// dynamics: one step of dt = 1 at velocity 1, 0 or 2 toward a target at 0.8, so the costs are 0.2, 0.8 and
+// 1.2 and the rewards 1/1.2, 1/1.8 and 1/2.2). Each child is a terminal node: its reward never varies.
+struct one_level_search {
+    hype::mcts_config cfg;
+    hype::minimal::three_way_heuristic heuristic;
+    hype::minimal::distance_cost cost{0.8, 1};
+    hype::minimal::nominal_rollout rollout;
+
+    explicit one_level_search(std::size_t iterations, double exploration) {
+        cfg.iterations = iterations;
+        cfg.horizon = 1;
+        cfg.steps_per_level = 1;
+        cfg.dt = 1.0;
+        cfg.widening_k = 10.0;  // all three children after the root's first visit
+        cfg.exploration = exploration;
+    }
+    // Visits per child (candidate order) after the search.
+    std::vector<std::uint32_t> visits() const {
+        hype::mcts<hype::minimal::line_dynamics> search(hype::minimal::line_dynamics{}, cfg);
+        hype::rng g(1);
+        const auto r = search.search(0.0, heuristic, cost, rollout, g);
+        EXPECT_EQ(r.stats.iterations, cfg.iterations);
+        EXPECT_DOUBLE_EQ(r.cost, 0.2);  // the best child is the nominal one
+        std::vector<std::uint32_t> v;
+        const auto& tree = search.tree();
+        for (auto k = tree[0].first_child; k != hype::mcts<hype::minimal::line_dynamics>::npos; k = tree[k].next_sibling)
+            v.push_back(tree[k].visits);
+        return v;
+    }
+};
+
+// Independent UCB1: after one expansion per child, each iteration visits the child maximizing
+// mean + c sqrt(ln N / n) (N the parent's visits, ties to the first).
+std::vector<std::uint32_t> ucb1_reference(std::size_t iterations, double c) {
+    const double reward[3] = {1.0 / 1.2, 1.0 / 1.8, 1.0 / 2.2};
+    std::vector<std::uint32_t> n{1, 1, 1};
+    for (std::size_t parent = 3; parent < iterations; ++parent) {
+        std::size_t best = 0;
+        double best_score = -1.0;
+        for (std::size_t i = 0; i < 3; ++i) {
+            const double score = reward[i] + c * std::sqrt(std::log(static_cast<double>(parent)) / n[i]);
+            if (score > best_score) {
+                best_score = score;
+                best = i;
+            }
+        }
+        ++n[best];
+    }
+    return n;
+}
+
+TEST(Mcts, UcbSelectionSplitsTheVisitsAsUcb1Does) {
+    // Greedy (c = 0): once each child is expanded, every visit goes to the best one.
+    EXPECT_EQ(one_level_search(20, 0.0).visits(), (std::vector<std::uint32_t>{18, 1, 1}));
+    // By hand, c = sqrt(2): the fourth iteration (N = 3, one visit each) takes the best mean, child 0;
+    // the fifth (N = 4, c sqrt(ln 4) = 1.665) child 1: child 0 scores 0.833 + 1.665 / sqrt(2) = 2.010,
+    // child 1 0.556 + 1.665 = 2.221, child 2 0.455 + 1.665 = 2.119.
+    EXPECT_EQ(one_level_search(4, std::sqrt(2.0)).visits(), (std::vector<std::uint32_t>{2, 1, 1}));
+    EXPECT_EQ(one_level_search(5, std::sqrt(2.0)).visits(), (std::vector<std::uint32_t>{2, 2, 1}));
+    // Longer searches split as UCB1 does, the best child most visited, exploration spreading the rest.
+    for (double c : {0.3, 1.0, std::sqrt(2.0)})
+        for (std::size_t n : {10u, 57u, 200u}) {
+            const auto v = one_level_search(n, c).visits();
+            EXPECT_EQ(v, ucb1_reference(n, c)) << "c " << c << " iterations " << n;
+            EXPECT_GT(v[0], v[1]);
+            EXPECT_GE(v[1], v[2]);
+        }
+    const auto wide = one_level_search(200, std::sqrt(2.0)).visits();
+    EXPECT_GT(wide[2], 10u);  // the worst child is still explored
 }
 
 TEST(Mcts, WideningLimitFormula) {
