@@ -37,12 +37,18 @@ ego_unet loaded(const unet_config& cfg) {
     return net;
 }
 
-TEST(UNetSparseEgo, SparseAndDensePathsAgreeOnARealProposal) {
-    const hype::scene sc = hype::io::read_commonroad(std::filesystem::path(HYPE_TEST_DATA_DIR) / "commonroad/USA_Lanker-1_1_T-1.xml");
+// The training sample (X, and E of the logged future) of the first planning case of the chosen ego of a
+// bundled scene; b keeps its rasters.
+void build_first_case(const char* file, hype::training_sample_builder& b) {
+    const hype::scene sc = hype::io::read_commonroad(std::filesystem::path(HYPE_TEST_DATA_DIR) / "commonroad" / file);
     const std::size_t ego = hype::choose_ego(sc);
     const hype::planning_case pc = hype::make_case(sc, ego, hype::planning_steps(sc, ego).front());
-    hype::training_sample_builder b;
     (void)b.build(pc, hype::logged_route(pc));
+}
+
+TEST(UNetSparseEgo, SparseAndDensePathsAgreeOnARealProposal) {
+    hype::training_sample_builder b;
+    build_first_case("USA_Lanker-1_1_T-1.xml", b);
     const float* x = b.inputs().data().data();
     const float* e = b.proposal_raster().data().data();
     std::size_t nonzero = 0;
@@ -76,11 +82,8 @@ TEST(UNetSparseEgo, SparseAndDensePathsAgreeOnARealProposal) {
 TEST(UNetTrackedRasters, PoolingOnlyTheWrittenCellsGivesTheSameBits) {
     // encode / decode / head_logits of hype::raster_tensor pool only the blocks its written cells touch;
     // the same network on the same floats through pointers pools everything.
-    const hype::scene sc = hype::io::read_commonroad(std::filesystem::path(HYPE_TEST_DATA_DIR) / "commonroad/USA_US101-4_1_T-1.xml");
-    const std::size_t ego = hype::choose_ego(sc);
-    const hype::planning_case pc = hype::make_case(sc, ego, hype::planning_steps(sc, ego).front());
     hype::training_sample_builder b;
-    (void)b.build(pc, hype::logged_route(pc));
+    build_first_case("USA_US101-4_1_T-1.xml", b);
     const hype::raster_tensor &x = b.inputs(), &e = b.proposal_raster();
     ASSERT_LT(e.written_columns(0, 0).second, 1);  // E's first row is empty: the tracking is exercised
     for (std::size_t f : {std::size_t{2}, std::size_t{4}}) {

@@ -10,6 +10,8 @@
 
 #include <hype/hype.hpp>
 
+#include "../support/replay.hpp"
+
 namespace {
 
 using hype::control;
@@ -326,14 +328,9 @@ TEST(Mcts, StepsPerLevelOfOneAndUnevenLevelsWork) {
         EXPECT_LT(r.cost, (spl == 30 ? 0.5 : 0.2) * r.nominal_cost) << "steps per level " << spl;
         // Its trajectory is what its controls produce through every level, the short last one included,
         // and its cost is the max of the step costs along it.
-        const auto replay = hype::simulate(s.bicycle, s.start, std::span<const control>(r.controls), s.cfg.dt);
+        hype_test::expect_replays(s.bicycle, r.states, r.controls, s.cfg.dt, "steps per level " + std::to_string(spl), 1e-12);
         double worst = 0.0;
-        for (std::size_t t = 1; t <= 30; ++t) {
-            ASSERT_NEAR(replay[t].x, r.states[t].x, 1e-12) << "steps per level " << spl << " step " << t;
-            ASSERT_NEAR(replay[t].y, r.states[t].y, 1e-12) << "steps per level " << spl << " step " << t;
-            ASSERT_NEAR(replay[t].heading, r.states[t].heading, 1e-12) << "steps per level " << spl << " step " << t;
-            worst = std::max(worst, cost.step_cost(r.states[t], t));
-        }
+        for (std::size_t t = 1; t <= 30; ++t) worst = std::max(worst, cost.step_cost(r.states[t], t));
         EXPECT_DOUBLE_EQ(worst, r.cost);
     }
 }

@@ -12,18 +12,19 @@
 
 namespace hype_test {
 
-/// The states (horizon + 1, states[0] the start) replayed from their controls with `bicycle`, to 1e-9 m
-/// and rad; `what` names the trajectory in a failure.
+/// The states (horizon + 1, states[0] the start) replayed from their controls with `bicycle`, to `tol`
+/// m, rad and m/s; `what` names the trajectory in a failure.
 inline void expect_replays(const hype::kinematic_bicycle& bicycle, const std::vector<hype::ego_state>& states,
-                           const std::vector<hype::control>& controls, double dt, const std::string& what) {
+                           const std::vector<hype::control>& controls, double dt, const std::string& what,
+                           double tol = 1e-9) {
     ASSERT_EQ(states.size(), controls.size() + 1) << what;
     const auto replay = hype::simulate(bicycle, states[0], std::span<const hype::control>(controls), dt);
     ASSERT_EQ(replay.size(), states.size()) << what;
     for (std::size_t t = 1; t < states.size(); ++t) {
-        ASSERT_NEAR(replay[t].x, states[t].x, 1e-9) << what << ", step " << t;
-        ASSERT_NEAR(replay[t].y, states[t].y, 1e-9) << what << ", step " << t;
-        ASSERT_NEAR(replay[t].heading, states[t].heading, 1e-9) << what << ", step " << t;
-        ASSERT_NEAR(replay[t].speed, states[t].speed, 1e-9) << what << ", step " << t;
+        ASSERT_NEAR(replay[t].x, states[t].x, tol) << what << ", step " << t;
+        ASSERT_NEAR(replay[t].y, states[t].y, tol) << what << ", step " << t;
+        ASSERT_NEAR(replay[t].heading, states[t].heading, tol) << what << ", step " << t;
+        ASSERT_NEAR(replay[t].speed, states[t].speed, tol) << what << ", step " << t;
     }
 }
 
