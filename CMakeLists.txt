@@ -17,6 +17,7 @@ option(HYPE_HEADER_CHECK "Compile every public header on its own (target hype_he
 option(HYPE_NATIVE "Compile hype's benchmarks for this machine's CPU (-march=native), e.g. to compare with PyTorch" OFF)
 set(HYPE_SANITIZE "" CACHE STRING "Sanitizers for hype's own targets, e.g. address,undefined")
 option(HYPE_FUZZ "Build the libFuzzer targets of tests/fuzz (needs Clang; docs/testing.md)" OFF)
+option(HYPE_PYTHON "Build the Python module hype when pybind11 and Python are found (docs/python.md)" ${PROJECT_IS_TOP_LEVEL})
 
 # Eigen 3.4 only when the parent project has not provided it.
 if(NOT TARGET Eigen3::Eigen)
@@ -66,6 +67,9 @@ if(HYPE_FUZZ)
 endif()
 if(HYPE_BUILD_TOOLS)
   add_subdirectory(tools)
+endif()
+if(HYPE_PYTHON)
+  add_subdirectory(python)
 endif()
 
 if(HYPE_INSTALL)

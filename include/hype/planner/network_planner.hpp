@@ -39,15 +39,20 @@ struct network_threads {
     unsigned occupancy = 1;
 };
 
-/// Checks that `cfg` can drive networks of these configurations; throws hype::invalid_argument naming
-/// the first mismatch.
-inline void check_network_config(const planner_config& cfg, const nn::proposal_net_config& pn, const nn::unet_config& un) {
+/// Checks that `cfg` can drive a proposal network of configuration `pn`; throws hype::invalid_argument
+/// naming the first mismatch.
+inline void check_proposal_net_config(const planner_config& cfg, const nn::proposal_net_config& pn) {
     if (cfg.proposals > pn.modes)
         throw invalid_argument("network planner: " + std::to_string(cfg.proposals) + " proposals asked, the proposal network has " +
                                std::to_string(pn.modes) + " modes");
     if (pn.future_steps < cfg.search.horizon)
         throw invalid_argument("network planner: the proposal network predicts " + std::to_string(pn.future_steps) +
                                " steps, the search horizon is " + std::to_string(cfg.search.horizon));
+}
+
+/// Checks that `cfg` can drive a U-Net of configuration `un`; throws hype::invalid_argument naming the
+/// first mismatch.
+inline void check_unet_config(const planner_config& cfg, const nn::unet_config& un) {
     if (!cfg.rasterize) throw invalid_argument("network planner: the U-Net needs the raster inputs (planner_config::rasterize)");
     if (static_cast<std::size_t>(cfg.layout.input_channels()) != un.in_channels)
         throw invalid_argument("network planner: the raster layout has " + std::to_string(cfg.layout.input_channels()) +
@@ -62,6 +67,13 @@ inline void check_network_config(const planner_config& cfg, const nn::proposal_n
     if (static_cast<std::size_t>(cfg.layout.grid.rows) % m != 0 || static_cast<std::size_t>(cfg.layout.grid.cols) % m != 0)
         throw invalid_argument("network planner: the grid is " + std::to_string(cfg.layout.grid.rows) + " x " +
                                std::to_string(cfg.layout.grid.cols) + "; the U-Net needs multiples of " + std::to_string(m));
+}
+
+/// Checks that `cfg` can drive networks of these configurations (check_proposal_net_config, then
+/// check_unet_config); throws hype::invalid_argument naming the first mismatch.
+inline void check_network_config(const planner_config& cfg, const nn::proposal_net_config& pn, const nn::unet_config& un) {
+    check_proposal_net_config(cfg, pn);
+    check_unet_config(cfg, un);
 }
 
 // It builds a unet_occupancy: the kernel dispatch's ABI namespace (hype/models/nn/simd_x86.hpp).

@@ -1,0 +1,61 @@
+# The Python module `hype` (docs/python.md): a package folder ${PROJECT_BINARY_DIR}/python/hype holding
+# the compiled extension _hype, __init__.py, the type stubs and py.typed. Import it from the build tree
+# with PYTHONPATH=<build>/python.
+#
+# Built with pybind11 through plain CMake (Debian 12: pybind11 2.10.3; the code also builds with 2.12+,
+# which NumPy 2 needs). The interpreter defaults to Debian's /usr/bin/python3, which owns Debian's numpy
+# and pytest (the first python3 on PATH may be another one); set Python_EXECUTABLE to choose another.
+
+if(NOT TARGET hype::io)
+  message(STATUS "hype: the Python module needs hype::io (pugixml); not built")
+  return()
+endif()
+if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python interpreter of the hype module")
+endif()
+find_package(Python 3.8 COMPONENTS Interpreter Development.Module)
+if(NOT Python_FOUND)
+  message(STATUS "hype: Python development files not found; the Python module is not built")
+  return()
+endif()
+find_package(pybind11 2.10 CONFIG QUIET)
+if(NOT pybind11_FOUND)
+  message(STATUS "hype: pybind11 not found (Debian: pybind11-dev); the Python module is not built")
+  return()
+endif()
+message(STATUS "hype: Python module for ${Python_EXECUTABLE} (pybind11 ${pybind11_VERSION})")
+
+set(HYPE_PYTHON_PACKAGE_DIR ${PROJECT_BINARY_DIR}/python/hype)
+pybind11_add_module(hype_python MODULE NO_EXTRAS src/module.cpp src/bind_scene.cpp src/bind_planner.cpp)
+set_target_properties(hype_python PROPERTIES OUTPUT_NAME _hype LIBRARY_OUTPUT_DIRECTORY ${HYPE_PYTHON_PACKAGE_DIR})
+target_link_libraries(hype_python PRIVATE hype::hype hype::io)
+target_compile_definitions(hype_python PRIVATE HYPE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models"
+                                               HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+hype_target_defaults(hype_python)
+
+# The pure-Python part of the package, copied next to the extension.
+set(hype_python_files __init__.py __init__.pyi py.typed)
+foreach(f IN LISTS hype_python_files)
+  configure_file(hype/${f} ${HYPE_PYTHON_PACKAGE_DIR}/${f} COPYONLY)
+endforeach()
+
+# The Python tests (tests/python, pytest by Debian's python3-pytest), run by ctest from the build tree.
+if(HYPE_BUILD_TESTS)
+  # The same planning cycle in C++ alone, for the bit-for-bit comparison and the overhead measurement.
+  add_executable(hype_plan_dump ${PROJECT_SOURCE_DIR}/tests/python/plan_dump.cpp)
+  target_link_libraries(hype_plan_dump PRIVATE hype::hype hype::io)
+  hype_target_defaults(hype_plan_dump)
+  execute_process(COMMAND ${Python_EXECUTABLE} -c "import pytest, numpy" RESULT_VARIABLE hype_no_pytest
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(hype_no_pytest)
+    message(STATUS "hype: ${Python_EXECUTABLE} has no pytest or numpy (Debian: python3-pytest, python3-numpy); "
+                   "the Python tests are not registered")
+  else()
+    add_test(NAME python.pytest
+      COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python
+              HYPE_PLAN_DUMP=$<TARGET_FILE:hype_plan_dump> HYPE_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data
+              HYPE_SHARED_DIR=${HYPE_SHARED_DIR} HYPE_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+              ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/tests/python
+      WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  endif()
+endif()
