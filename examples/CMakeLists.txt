@@ -74,6 +74,38 @@ if(TARGET hype::io)
             "-DEXPECT=${hype_demo_expect}" -DFILES=demo.svg "-DFILE_EXPECT=<svg;stroke=\"#d62728\";</svg>"
             -P ${PROJECT_SOURCE_DIR}/cmake/check_example.cmake)
   file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/learned)
+  # The bundled scene's planning problem as a CommonRoad solution file (KS, vehicle type 2, SM1): 31 states
+  # from its initial step, one per 0.1 s.
+  set(hype_demo_expect "planning problem 1215 at step 0" "plan: candidate [0-2] "
+      "wrote demo_solution\\.xml: 31 states, steps 0 to 30 \\(3\\.0 s at 0\\.10 s\\), benchmark id KS2:SM1:USA_Lanker-1_1_T-1:2018b")
+  add_test(NAME example.demo_solution
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_demo> -DDIR=${CMAKE_CURRENT_BINARY_DIR}/solution
+            "-DARGS=--solution;demo_solution.xml" "-DEXPECT=${hype_demo_expect}" -DFILES=demo_solution.xml
+            "-DFILE_EXPECT=<CommonRoadSolution benchmark_id=\"KS2:SM1:USA_Lanker-1_1_T-1:2018b\";<ksTrajectory planningProblem=\"1215\">;<time>30</time>;</CommonRoadSolution>"
+            -P ${PROJECT_SOURCE_DIR}/cmake/check_example.cmake)
+  set_tests_properties(example.demo_solution PROPERTIES FIXTURES_SETUP hype_demo_solution)
+  file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/solution)
+  # A scenario without a planning problem: one line naming the file, exit code 1, no file written.
+  add_test(NAME example.demo_solution_without_problem
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_demo> -DDIR=${CMAKE_CURRENT_BINARY_DIR}/solution
+            "-DARGS=--solution;no_problem.xml;${PROJECT_SOURCE_DIR}/tests/fuzz/corpus/commonroad/lankershim_trimmed.xml" -DRC=1
+            "-DERR=^hype_demo: [^\n]*lankershim_trimmed\.xml: the scenario has no planning problem[^\n]*\n$"
+            -P ${PROJECT_SOURCE_DIR}/cmake/check_fails.cmake)
+  # The written file against CommonRoad's solution schema, where the optional shared data (../shared) has
+  # it and xmllint (Debian: libxml2-utils) is installed.
+  if(NOT DEFINED HYPE_SHARED_DIR)
+    get_filename_component(HYPE_SHARED_DIR_DEFAULT ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
+    set(HYPE_SHARED_DIR ${HYPE_SHARED_DIR_DEFAULT} CACHE PATH "Optional shared data directory (../shared)")
+  endif()
+  set(hype_solution_schema ${HYPE_SHARED_DIR}/data/commonroad-schemas/CommonRoadSolution_schema.xsd)
+  find_program(HYPE_XMLLINT xmllint)
+  if(HYPE_XMLLINT AND EXISTS ${hype_solution_schema})
+    add_test(NAME example.demo_solution_schema
+      COMMAND ${HYPE_XMLLINT} --noout --schema ${hype_solution_schema} ${CMAKE_CURRENT_BINARY_DIR}/solution/demo_solution.xml)
+    set_tests_properties(example.demo_solution_schema PROPERTIES FIXTURES_REQUIRED hype_demo_solution)
+  else()
+    message(STATUS "hype: test example.demo_solution_schema skipped (needs xmllint and ${hype_solution_schema})")
+  endif()
   # Its command line: --help, an unknown option, a broken file (one line, exit code 1).
   add_test(NAME example.demo_cli
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_demo> -DNAME=hype_demo -DOUT=${CMAKE_CURRENT_BINARY_DIR}/demo_cli

@@ -11,20 +11,33 @@
 //        (default: the bundled USA_Lanker-1_1_T-1.xml, step 10, the agent choose_ego picks)
 // --learned plans with the trained reference networks of DIR (default: the shipped models/ngsim-realtime,
 // docs/training.md) instead of the rule-based plug-ins.
+//
+// hype_demo --solution FILE [--vehicle-type N] [scenario.xml] plans instead for the file's first planning
+// problem (an ego that is not among the recorded agents: its initial state, extrapolated at constant
+// velocity for the second of history the planner needs, hype/scene/problem.hpp) with the kinematic
+// bicycle and the box of CommonRoad vehicle type N (1 FORD_ESCORT, 2 BMW_320i (default), 3 VW_VANAGON),
+// and writes the plan as a CommonRoad solution file (KS model, cost function SM1;
+// hype/io/commonroad_solution.hpp).
+#include <chrono>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
 #include <limits>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
 #include <hype/eval/metrics.hpp>
 #include <hype/hype.hpp>
 #include <hype/io/commonroad.hpp>
+#include <hype/io/commonroad_solution.hpp>
 #include <hype/planner/methods.hpp>
 #include <hype/planner/network_planner.hpp>
 #include <hype/planner/planner.hpp>
+#include <hype/scene/problem.hpp>
 
 // One timed planning cycle with `planner`, its report and demo.svg.
 template <class Planner>
@@ -95,7 +108,31 @@ int report(Planner& planner, const hype::planner_config& cfg, const hype::scene&
     return 0;
 }
 
-constexpr const char* usage_line = "usage: hype_demo [--learned [DIR]] [SCENARIO.xml [STEP [EGO_ID]]]\n";
+// One planning cycle for the case of a planning problem, written as a CommonRoad solution file.
+template <class Planner>
+int solve(Planner& planner, const hype::planner_config& cfg, const hype::scene& sc, const hype::planning_case& pc,
+          const hype::route& rt, const hype::planning_problem& problem, int vehicle_type, const std::filesystem::path& out) {
+    const hype::plan_result res = planner.plan(pc, rt);
+    const auto& end = res.plan.states.back();
+    std::printf("plan: candidate %zu (%s), cost %.3f, ends at (%.1f, %.1f) m in the ego frame at %.1f m/s\n", res.best,
+                res.candidates[res.best].prop.label.c_str(), res.cost, end.x, end.y, end.speed);
+    const hype::io::solution_trajectory traj = hype::io::make_solution_trajectory(problem, res.plan, pc.ego_frame);
+    hype::io::solution_options options;
+    options.vehicle_type = vehicle_type;
+    options.computation_time = res.timings.total;
+    options.date = hype::io::commonroad_date(std::chrono::system_clock::now());
+    hype::io::write_commonroad_solution(out, sc.id, sc.format_version, std::span(&traj, 1), options, cfg.vehicle);
+    const int last = problem.initial.step + static_cast<int>(traj.states.size()) - 1;
+    std::printf("wrote %s: %zu states, steps %d to %d (%.1f s at %.2f s), benchmark id %s\n", out.string().c_str(),
+                traj.states.size(), problem.initial.step, last, sc.dt * static_cast<double>(last - problem.initial.step), sc.dt,
+                hype::io::commonroad_benchmark_id(sc.id, sc.format_version, options).c_str());
+    return 0;
+}
+
+constexpr const char* usage_line =
+    "usage: hype_demo [--learned [DIR]] [--solution FILE [--vehicle-type N]] [SCENARIO.xml [STEP [EGO_ID]]]\n"
+    "  --solution FILE     plan for the scenario's first planning problem and write it as a CommonRoad solution\n"
+    "  --vehicle-type N    with --solution: CommonRoad vehicle 1 FORD_ESCORT, 2 BMW_320i (default), 3 VW_VANAGON\n";
 
 // A bad command line: one line naming the problem, then the usage; exit code 2.
 [[noreturn]] void usage(const std::string& msg) {
@@ -119,9 +156,17 @@ long long integer_arg(const std::string& s, long long lo, long long hi, const ch
 int main(int argc, char** argv) try {
     std::vector<std::string> args;
     std::filesystem::path learned;
+    std::filesystem::path solution;
+    int vehicle_type = 0;  // 0: not given
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
-        if (a == "--learned") {
+        if (a == "--solution") {
+            if (i + 1 >= argc) usage("--solution needs a file name");
+            solution = argv[++i];
+        } else if (a == "--vehicle-type") {
+            if (i + 1 >= argc) usage("--vehicle-type needs a number");
+            vehicle_type = static_cast<int>(integer_arg(argv[++i], 1, 3, "vehicle type (1 FORD_ESCORT, 2 BMW_320i, 3 VW_VANAGON)"));
+        } else if (a == "--learned") {
             learned = HYPE_MODELS_DIR "/ngsim-realtime";
             if (i + 1 < argc && std::filesystem::is_directory(argv[i + 1])) learned = argv[++i];
         } else if (a == "--help" || a == "-h") {
@@ -136,9 +181,42 @@ int main(int argc, char** argv) try {
         }
     }
     if (args.size() > 3) usage("too many arguments");
+    if (vehicle_type != 0 && solution.empty()) usage("--vehicle-type needs --solution");
+    if (!solution.empty() && args.size() > 1) usage("--solution plans the scenario's first planning problem: no STEP or EGO_ID");
     const std::filesystem::path file =
         !args.empty() ? std::filesystem::path(args[0]) : std::filesystem::path(HYPE_DATA_DIR) / "commonroad/USA_Lanker-1_1_T-1.xml";
-    const hype::scene sc = hype::io::read_commonroad(file);
+    hype::scene sc = hype::io::read_commonroad(file);
+
+    if (!solution.empty()) {
+        // The file's first planning problem: its ego as an agent with an extrapolated history, the
+        // CommonRoad vehicle's bicycle and box, a route through its goal lanes (or straight on).
+        if (vehicle_type == 0) vehicle_type = 2;
+        if (sc.problems.empty())
+            throw hype::invalid_argument(file.string() + ": the scenario has no planning problem (--solution plans for one)");
+        hype::planner_config cfg;
+        cfg.vehicle = hype::io::commonroad_bicycle(vehicle_type);
+        if (std::abs(cfg.search.dt - sc.dt) > 1e-9)
+            throw hype::invalid_argument(file.string() + ": the scenario's time step " + std::to_string(sc.dt) +
+                                         " s is not the planner's " + std::to_string(cfg.search.dt) + " s");
+        const hype::io::commonroad_vehicle vehicle = hype::io::commonroad_vehicle_parameters(vehicle_type);
+        hype::problem_agent_options agent_options;
+        agent_options.length = vehicle.length;
+        agent_options.width = vehicle.width;
+        const hype::planning_case pc = hype::make_problem_case(sc, 0, agent_options);
+        const hype::planning_problem& problem = sc.problems.front();
+        const hype::route rt = hype::problem_route(sc, 0);
+        std::printf("hype demo: %s (%zu lanes, %zu agents), planning problem %lld at step %d: %.1f m/s, %zu other agents, "
+                    "route %.0f m, vehicle %d (%s)\n",
+                    sc.id.c_str(), sc.map.size(), sc.agents.size() - 1, static_cast<long long>(problem.id), problem.initial.step,
+                    problem.initial.speed, pc.others.size(), rt.length(), vehicle_type, vehicle.name);
+        if (learned.empty()) {
+            hype::hype_planner planner(cfg);
+            return solve(planner, cfg, sc, pc, rt, problem, vehicle_type, solution);
+        }
+        hype::network_planner planner = hype::make_network_planner(learned / hype::method_set::proposal_file,
+                                                                   learned / hype::method_set::unet_file, cfg);
+        return solve(planner, cfg, sc, pc, rt, problem, vehicle_type, solution);
+    }
     std::size_t ego = hype::choose_ego(sc);
     if (args.size() > 2) {
         const long long id = integer_arg(args[2], 0, std::numeric_limits<long long>::max(), "ego id");

@@ -51,8 +51,12 @@ if(HYPE_BUILD_TESTS)
     message(STATUS "hype: ${Python_EXECUTABLE} has no pytest or numpy (Debian: python3-pytest, python3-numpy); "
                    "the Python tests are not registered")
   else()
+    set(hype_demo_env)
+    if(TARGET hype_demo)
+      set(hype_demo_env HYPE_DEMO=$<TARGET_FILE:hype_demo>)  # the C++ twin of the solution writer
+    endif()
     add_test(NAME python.pytest
-      COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python
+      COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python ${hype_demo_env}
               HYPE_PLAN_DUMP=$<TARGET_FILE:hype_plan_dump> HYPE_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data
               HYPE_SHARED_DIR=${HYPE_SHARED_DIR} HYPE_SOURCE_DIR=${PROJECT_SOURCE_DIR}
               ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/tests/python

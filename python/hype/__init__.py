@@ -33,15 +33,18 @@ from ._hype import (  # noqa: F401
     Scene,
     SearchConfig,
     VehicleConfig,
+    commonroad_bicycle,
+    commonroad_solution_xml,
     default_models_dir,
     evaluate_open_loop,
     parse_commonroad,
     read_commonroad,
+    write_commonroad_solution,
 )
 
 __all__ = [
     "Agent", "Candidate", "Case", "CostConfig", "Footprint", "GridSpec", "InputLayout", "ParseError",
     "PlanningProblem", "PlanResult", "Planner", "PlannerConfig", "RolloutNoise", "Route", "Scene",
-    "SearchConfig", "VehicleConfig", "default_models_dir", "evaluate_open_loop", "parse_commonroad",
-    "read_commonroad",
+    "SearchConfig", "VehicleConfig", "commonroad_bicycle", "commonroad_solution_xml", "default_models_dir",
+    "evaluate_open_loop", "parse_commonroad", "read_commonroad", "write_commonroad_solution",
 ]

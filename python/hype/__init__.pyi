@@ -43,6 +43,9 @@ class Scene:
     lanes: int
     agents: List[Agent]
     problems: List[PlanningProblem]
+    format_version: str
+    def problem_case(self, problem: int = 0, vehicle_type: int = 2, history: int = 10, future: int = 30) -> Case:
+        """The case of planning problem `problem` on a copy of the scene with its vehicle added."""
     def agent_index(self, id: int) -> int: ...
     def ego_candidates(self) -> List[int]: ...
     def choose_ego(self) -> int: ...
@@ -71,6 +74,10 @@ class Case:
         """(H+1, 5): x, y, heading, speed, acceleration; frame 'world' or 'ego'."""
     def future(self, frame: str = "world") -> F64: ...
     def logged_route(self, min_length: float = 120.0) -> Route: ...
+    @property
+    def problem(self) -> Optional[int]:
+        """The planning problem's id for a case of Scene.problem_case, else None."""
+    def problem_route(self, min_length: float = 120.0) -> Route: ...
     def to_ego(self, xy: F64) -> F64: ...
 
 # --- configuration --------------------------------------------------------------------------------
@@ -214,3 +221,33 @@ class Planner:
         """(T, H, W) read-only view of candidate k's occupancy in the last plan (no copy)."""
 
 def evaluate_open_loop(case: Case, plan: Union[PlanResult, F64]) -> Dict[str, Any]: ...
+
+# --- CommonRoad solutions -------------------------------------------------------------------------
+
+def commonroad_bicycle(vehicle_type: int = 2, base: VehicleConfig = ..., max_steer_rate: float = 0.2) -> VehicleConfig:
+    """The bicycle whose plans are KS trajectories of CommonRoad vehicle type 1, 2 or 3 at its centre."""
+
+def commonroad_solution_xml(
+    case: Case,
+    plan: Union[PlanResult, F64],
+    vehicle: VehicleConfig,
+    *,
+    vehicle_type: int = 2,
+    cost_function: str = "SM1",
+    computation_time: Optional[float] = None,
+    date: Optional[str] = None,
+    processor_name: Optional[str] = None,
+) -> str: ...
+
+def write_commonroad_solution(
+    path: PathLike,
+    case: Case,
+    plan: Union[PlanResult, F64],
+    vehicle: VehicleConfig,
+    *,
+    vehicle_type: int = 2,
+    cost_function: str = "SM1",
+    computation_time: Optional[float] = None,
+    date: Optional[str] = None,
+    processor_name: Optional[str] = None,
+) -> None: ...

@@ -20,6 +20,7 @@
 
 #include <hype/cost/grid_cost.hpp>
 #include <hype/eval/metrics.hpp>
+#include <hype/io/commonroad_solution.hpp>
 #include <hype/models/concepts.hpp>
 #include <hype/models/constant_velocity.hpp>
 #include <hype/models/lane_following.hpp>
@@ -491,6 +492,31 @@ py::dict metrics_dict(const open_loop_metrics& m) {
     return d;
 }
 
+// The CommonRoad solution of a problem case's plan (a PlanResult or an (N, 7) ego-frame array): the
+// trajectory and options to write, then `emit(scenario id, version, trajectories, options)`.
+template <class Emit>
+auto solution(const py_case& c, const py::object& plan, int vehicle_type, const std::string& cost_function,
+              std::optional<double> computation_time, const std::optional<std::string>& date,
+              const std::optional<std::string>& processor, Emit emit) {
+    if (!c.problem) throw invalid_argument("CommonRoad solution: the case is not a planning problem's (Scene.problem_case)");
+    trajectory t;
+    if (py::isinstance<plan_result>(plan)) {
+        t = plan.cast<const plan_result&>().plan;
+    } else {
+        t.states = states_from_array(plan, true, "CommonRoad solution: plan");
+        t.dt = c.sc->dt;
+    }
+    const planning_problem& pp = c.sc->problems[*c.problem];
+    const io::solution_trajectory st = io::make_solution_trajectory(pp, t, c.c.ego_frame);
+    io::solution_options o;
+    o.vehicle_type = vehicle_type;
+    o.cost_function = cost_function;
+    o.computation_time = computation_time.value_or(-1.0);
+    o.date = date.value_or("");
+    o.processor_name = processor.value_or("");
+    return emit(c.sc->id, c.sc->format_version, std::span(&st, 1), o);
+}
+
 }  // namespace
 
 void bind_planner(py::module_& m) {
@@ -603,6 +629,43 @@ void bind_planner(py::module_& m) {
         "The open-loop metrics of a plan (a PlanResult, or an (N, 7) ego-frame array as PlanResult.plan) against the "
         "case's logged future: collisions with their classes, off-road share, progress, ADE, FDE.");
     m.attr("default_models_dir") = default_models_dir();
+
+    m.def(
+        "commonroad_bicycle",
+        [](int type, const kinematic_bicycle_config& base, double max_steer_rate) {
+            return io::commonroad_bicycle(type, base, max_steer_rate);
+        },
+        py::arg("vehicle_type") = 2, py::arg("base") = kinematic_bicycle_config{},
+        py::arg("max_steer_rate") = io::commonroad_held_steer_rate,
+        "The VehicleConfig whose plans are KS trajectories of CommonRoad vehicle type 1, 2 or 3 at its centre "
+        "(wheelbase a + b, reference point b ahead of the rear axle, the vehicle's limits; steering rate at most "
+        "max_steer_rate, 0.2 rad/s by default, which keeps hype's held steering within the checker's tolerances).");
+    m.def(
+        "commonroad_solution_xml",
+        [](const py_case& c, const py::object& plan, const kinematic_bicycle_config& vehicle, int vehicle_type,
+           const std::string& cost, std::optional<double> time, const std::optional<std::string>& date,
+           const std::optional<std::string>& processor) {
+            return solution(c, plan, vehicle_type, cost, time, date, processor, [&](const auto&... a) {
+                return io::commonroad_solution_xml(a..., vehicle);
+            });
+        },
+        py::arg("case"), py::arg("plan"), py::arg("vehicle"), py::kw_only(), py::arg("vehicle_type") = 2,
+        py::arg("cost_function") = "SM1", py::arg("computation_time") = py::none(), py::arg("date") = py::none(),
+        py::arg("processor_name") = py::none(),
+        "The CommonRoad solution document (ksTrajectory, positions at the vehicle centre, integer steps from the "
+        "problem's initial step) of a plan for a case of Scene.problem_case; `vehicle` is the VehicleConfig the plan "
+        "was made with (commonroad_bicycle(vehicle_type)).");
+    m.def(
+        "write_commonroad_solution",
+        [](const std::filesystem::path& file, const py_case& c, const py::object& plan, const kinematic_bicycle_config& vehicle,
+           int vehicle_type, const std::string& cost, std::optional<double> time, const std::optional<std::string>& date,
+           const std::optional<std::string>& processor) {
+            solution(c, plan, vehicle_type, cost, time, date, processor,
+                     [&](const auto&... a) { io::write_commonroad_solution(file, a..., vehicle); });
+        },
+        py::arg("path"), py::arg("case"), py::arg("plan"), py::arg("vehicle"), py::kw_only(), py::arg("vehicle_type") = 2,
+        py::arg("cost_function") = "SM1", py::arg("computation_time") = py::none(), py::arg("date") = py::none(),
+        py::arg("processor_name") = py::none(), "commonroad_solution_xml written to `path` (ValueError naming the file if it cannot be).");
 }
 
 }  // namespace hype::python

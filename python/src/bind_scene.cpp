@@ -12,7 +12,9 @@
 #include <vector>
 
 #include <hype/io/commonroad.hpp>
+#include <hype/io/commonroad_solution.hpp>
 #include <hype/scene/agent.hpp>
+#include <hype/scene/problem.hpp>
 #include <hype/scene/route.hpp>
 #include <hype/scene/scene.hpp>
 
@@ -94,6 +96,7 @@ void bind_scene(py::module_& m) {
             },
             "The road users, in file order (views that keep the scene alive).")
         .def_readonly("problems", &scene::problems, "The planning problems of the file.")
+        .def_readonly("format_version", &scene::format_version, "The file's CommonRoad version ('2018b' or '2020a').")
         .def("agent_index", &agent_index, py::arg("id"), "Index of the agent with this id (ValueError if none).")
         .def("ego_candidates", &ego_candidates, "Indices of the agents present for the whole scene.")
         .def("choose_ego", &choose_ego, "The default ego: the candidate that travels farthest (ValueError if none).")
@@ -107,12 +110,31 @@ void bind_scene(py::module_& m) {
         .def(
             "make_case",
             [](std::shared_ptr<scene> s, std::size_t ego, int step, int history, int future) {
-                py_case c{s, {}};
+                py_case c{s, {}, std::nullopt};
                 c.c = make_case(*c.sc, ego, step, history, future);
                 return c;
             },
             py::arg("ego"), py::arg("step"), py::arg("history") = 10, py::arg("future") = 30,
             "The planning case of agent index `ego` at `step` (ValueError if it is not present over the window).")
+        .def(
+            "problem_case",
+            [](const scene& s, std::size_t problem, int vehicle_type, int history, int future) {
+                // A copy of the scene with the problem's agent: agents of this scene (and their views) stay valid.
+                auto copy = std::make_shared<scene>(s);
+                problem_agent_options o;
+                const io::commonroad_vehicle v = io::commonroad_vehicle_parameters(vehicle_type);
+                o.length = v.length;
+                o.width = v.width;
+                o.history_steps = history;
+                o.future_steps = future;
+                py_case c{copy, {}, problem};
+                c.c = make_problem_case(*copy, problem, o);
+                return c;
+            },
+            py::arg("problem") = 0, py::arg("vehicle_type") = 2, py::arg("history") = 10, py::arg("future") = 30,
+            "The case of planning problem `problem` (an index into `problems`), on a copy of this scene with the "
+            "problem's vehicle added (the box of CommonRoad vehicle type `vehicle_type`), its history and future "
+            "extrapolated at constant velocity: the future is not a log, so open-loop metrics against it mean nothing.")
         .def("__repr__", [](const scene& s) {
             return "<hype.Scene " + s.id + ": " + std::to_string(s.map.size()) + " lanes, " + std::to_string(s.agents.size()) +
                    " agents, " + std::to_string(s.steps()) + " steps>";
@@ -173,6 +195,20 @@ void bind_scene(py::module_& m) {
         .def(
             "logged_route", [](const py_case& c, double min_length) { return logged_route(c.c, min_length); },
             py::arg("min_length") = 120.0, "The route through the lanes of the ego's logged track (as hype_evaluate plans).")
+        .def_property_readonly(
+            "problem", [](const py_case& c) -> py::object {
+                if (!c.problem) return py::none();
+                return py::cast(c.sc->problems[*c.problem].id);
+            },
+            "The planning problem's id for a case of Scene.problem_case, else None.")
+        .def(
+            "problem_route",
+            [](const py_case& c, double min_length) {
+                if (!c.problem) throw invalid_argument("problem_route: the case is not a planning problem's (Scene.problem_case)");
+                return problem_route(*c.sc, *c.problem, min_length);
+            },
+            py::arg("min_length") = 120.0,
+            "The route of the case's planning problem: through its goal lanes where reachable, else straight on.")
         .def(
             "to_ego",
             [](const py_case& c, const py::array_t<double, py::array::c_style | py::array::forcecast>& xy) {

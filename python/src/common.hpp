@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstddef>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,7 @@ namespace py = pybind11;
 struct py_case {
     std::shared_ptr<const scene> sc;
     planning_case c;
+    std::optional<std::size_t> problem;  ///< the planning problem (index into sc->problems) of Scene.problem_case
 };
 
 /// A read-only numpy view of `n` floats (or doubles) at `data`, shaped `shape`, that keeps `owner`

@@ -56,6 +56,19 @@ private:
     double c_ = 1.0, s_ = 0.0;
 };
 
+/// The states of `plan` (in `ego_frame`, e.g. a planner's plan in its case's ego frame) in the world
+/// frame: each pose through frame2::to_world (heading wrapped to (-pi, pi]); speed, acceleration and
+/// steering as they are (they do not depend on the frame). One state per state of the plan, same order.
+[[nodiscard]] inline std::vector<ego_state> world_states(const trajectory& plan, const frame2& ego_frame) {
+    std::vector<ego_state> out;
+    out.reserve(plan.states.size());
+    for (const ego_state& s : plan.states) {
+        const pose2 w = ego_frame.to_world(s.pose());
+        out.push_back({w.x, w.y, w.heading, s.speed, s.accel, s.steer});
+    }
+    return out;
+}
+
 /// Where a point projects onto a polyline.
 struct polyline_projection {
     std::size_t segment = 0;  ///< index of the segment [i, i+1]

@@ -5,8 +5,8 @@
 /// Part of the optional component hype::io (CMake target `hype::io`), which depends on pugixml.
 ///
 /// What is read:
-/// - the root `<commonRoad>`: `commonRoadVersion` ("2018b" or "2020a", anything else is an error),
-///   `benchmarkID` (scene.id) and `timeStepSize` (scene.dt, s);
+/// - the root `<commonRoad>`: `commonRoadVersion` ("2018b" or "2020a", anything else is an error;
+///   scene.format_version), `benchmarkID` (scene.id) and `timeStepSize` (scene.dt, s);
 /// - every `<lanelet>`: bounds, line markings of the bounds, predecessors, successors, left and right
 ///   neighbours with their driving direction, speed limit, lanelet type(s). The speed limit is the
 ///   lanelet's `<speedLimit>` (2018b, m/s) and/or the value of the speed-limit signs it references
@@ -428,6 +428,7 @@ struct pending_lane {
         fail(wroot, "unsupported commonRoadVersion " + detail::quote(version) + " (supported: 2018b, 2020a)");
 
     scene sc;
+    sc.format_version = std::string(version);
     const pugi::xml_attribute id_attr = root.attribute("benchmarkID");
     if (!id_attr) fail(wroot, "missing attribute benchmarkID");
     sc.id = std::string(detail::trim(id_attr.value()));

@@ -30,6 +30,9 @@ struct planning_problem {
 struct scene {
     std::string id;      ///< benchmark id
     std::string source;  ///< file the scene was read from, if any
+    /// The file format's version where the scene was read from a file: CommonRoad's commonRoadVersion
+    /// ("2018b" or "2020a"). Empty for scenes built in code (e.g. the synthetic town).
+    std::string format_version;
     double dt = 0.1;     ///< s per step
     lane_map map;
     std::vector<agent> agents;
