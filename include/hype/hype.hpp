@@ -35,6 +35,7 @@
 #include "hype/models/nn/unet.hpp"
 #include "hype/models/proposal_net_model.hpp"
 #include "hype/models/unet_occupancy.hpp"
+#include "hype/eval/closed_loop.hpp"
 #include "hype/eval/metrics.hpp"
 #include "hype/eval/prediction.hpp"
 #include "hype/planner/methods.hpp"
