@@ -64,17 +64,17 @@ if(HYPE_BUILD_TESTS)
   # The Python side of the training data (tools/train: the Dataset, the metrics against the C++ ones,
   # the split), when the interpreter has torch, numpy and pytest (Debian's /usr/bin/python3 with
   # python3-torch, python3-numpy, python3-pytest); otherwise not registered: the C++ tests never need it.
-  set(HYPE_PYTHON /usr/bin/python3 CACHE FILEPATH "Python interpreter with torch, numpy and pytest for the tools/train tests")
-  execute_process(COMMAND ${HYPE_PYTHON} -c "import torch, numpy, pytest" RESULT_VARIABLE hype_py_rc OUTPUT_QUIET ERROR_QUIET)
+  set(HYPE_TRAIN_PYTHON /usr/bin/python3 CACHE FILEPATH "Python interpreter with torch, numpy and pytest for the tools/train tests")
+  execute_process(COMMAND ${HYPE_TRAIN_PYTHON} -c "import torch, numpy, pytest" RESULT_VARIABLE hype_py_rc OUTPUT_QUIET ERROR_QUIET)
   if(hype_py_rc EQUAL 0)
     get_filename_component(hype_shared ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
     add_test(NAME python.train
       COMMAND ${CMAKE_COMMAND} -E env HYPE_EXPORT=$<TARGET_FILE:hype_export> HYPE_PREDICT=$<TARGET_FILE:hype_predict>
               HYPE_SHARED=${hype_shared} OMP_NUM_THREADS=1 PYTHONDONTWRITEBYTECODE=1
-              ${HYPE_PYTHON} -m pytest -q -p no:cacheprovider -rs ${CMAKE_CURRENT_SOURCE_DIR}/train)
+              ${HYPE_TRAIN_PYTHON} -m pytest -q -p no:cacheprovider -rs ${CMAKE_CURRENT_SOURCE_DIR}/train)
     # pytest's exit code 5: no test collected.
     set_tests_properties(python.train PROPERTIES SKIP_RETURN_CODE 5)
   else()
-    message(STATUS "hype: python.train not registered (${HYPE_PYTHON} lacks torch, numpy or pytest)")
+    message(STATUS "hype: python.train not registered (${HYPE_TRAIN_PYTHON} lacks torch, numpy or pytest)")
   endif()
 endif()
