@@ -20,7 +20,6 @@
 #include <limits>
 #include <numbers>
 #include <ostream>
-#include <regex>
 #include <span>
 #include <string>
 #include <string_view>
@@ -259,7 +258,23 @@ planned_problem plan_problem(const std::filesystem::path& file, int type) {
     return out;
 }
 
-const std::regex benchmark_id_pattern("^KS[123]:(JB1|SA1|WX1|SM1|SM2|SM3|MW1|TR1|TR2):[^:]+:(2018b|2020a)$");
+// The form ^KS[123]:(JB1|SA1|WX1|SM1|SM2|SM3|MW1|TR1|TR2):[^:]+:(2018b|2020a)$, checked by hand (GCC 12's
+// std::regex trips -Wmaybe-uninitialized in the sanitizer build).
+bool is_benchmark_id(const std::string& id) {
+    std::vector<std::string> parts;
+    std::size_t from = 0;
+    while (true) {
+        const std::size_t colon = id.find(':', from);
+        parts.push_back(id.substr(from, colon == std::string::npos ? std::string::npos : colon - from));
+        if (colon == std::string::npos) break;
+        from = colon + 1;
+    }
+    if (parts.size() != 4) return false;
+    const bool model = parts[0] == "KS1" || parts[0] == "KS2" || parts[0] == "KS3";
+    bool cost = false;
+    for (const char* c : {"JB1", "SA1", "WX1", "SM1", "SM2", "SM3", "MW1", "TR1", "TR2"}) cost = cost || parts[1] == c;
+    return model && cost && !parts[2].empty() && (parts[3] == "2018b" || parts[3] == "2020a");
+}
 
 // ---------------------------------------------------------------------------------------------------
 
@@ -351,7 +366,9 @@ TEST(CommonRoadSolution, WritesTheDocumentOfTheSchema) {
     const solution_doc d = parse(hype::io::commonroad_solution_xml("USA_Lanker-1_1_T-1", "2020a", both, opt, vehicle));
     EXPECT_EQ(d.root, "CommonRoadSolution");
     EXPECT_EQ(d.benchmark_id, "KS3:WX1:USA_Lanker-1_1_T-1:2020a");
-    EXPECT_TRUE(std::regex_match(d.benchmark_id, benchmark_id_pattern)) << d.benchmark_id;
+    EXPECT_TRUE(is_benchmark_id(d.benchmark_id)) << d.benchmark_id;
+    for (const char* bad : {"KS4:SM1:X:2020a", "KS2:SM1:X", "KS2:XX1:X:2020a", "KS2:SM1::2020a", "KS2:SM1:X:2019a", "KS2:SM1:X:Y:2020a"})
+        EXPECT_FALSE(is_benchmark_id(bad)) << bad;
     EXPECT_EQ(d.date, "2026-12-17T10:00:00");
     EXPECT_EQ(number(d.computation_time.c_str()), 0.012);
     EXPECT_EQ(d.processor_name, opt.processor_name);
@@ -580,7 +597,7 @@ TEST(CommonRoadSolution, ARealPlanIsKsFeasible) {
         ++files;
         const hype::planning_problem& pp = pl.sc.problems.front();
         const solution_doc d = parse(pl.xml);
-        EXPECT_TRUE(std::regex_match(d.benchmark_id, benchmark_id_pattern)) << d.benchmark_id;
+        EXPECT_TRUE(is_benchmark_id(d.benchmark_id)) << d.benchmark_id;
         EXPECT_EQ(d.benchmark_id, "KS2:SM1:" + pl.sc.id + ":" + pl.sc.format_version);
         ASSERT_EQ(d.trajectories.size(), 1u);
         EXPECT_EQ(d.trajectories[0].planning_problem, std::to_string(pp.id));
