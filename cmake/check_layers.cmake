@@ -16,6 +16,7 @@ set(hype_layer_eval 2)
 set(hype_layer_models 3)
 set(hype_layer_viz 3)
 set(hype_layer_planner 4)
+set(hype_layer_sim 5)
 
 if(NOT INCLUDE_DIR OR NOT IS_DIRECTORY ${INCLUDE_DIR}/hype)
   message(FATAL_ERROR "check_layers: INCLUDE_DIR must hold hype/ (got '${INCLUDE_DIR}')")

@@ -16,6 +16,10 @@ add_executable(hype_export export.cpp)
 target_link_libraries(hype_export PRIVATE hype::hype hype::io)
 target_compile_definitions(hype_export PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
 hype_target_defaults(hype_export)
+add_executable(hype_simulate simulate.cpp)
+target_link_libraries(hype_simulate PRIVATE hype::hype hype::io)
+target_compile_definitions(hype_simulate PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+hype_target_defaults(hype_simulate)
 if(HYPE_BUILD_TESTS)
   # Smoke test: a few cases of the bundled scenes, every method with the ablations, each planning every
   # case (hype_evaluate exits 1 when a plan fails; check_evaluate_smoke.cmake reads the CSVs).
@@ -48,9 +52,20 @@ if(HYPE_BUILD_TESTS)
             -DOUT=${CMAKE_CURRENT_BINARY_DIR}/evaluate_outputs -P ${CMAKE_CURRENT_SOURCE_DIR}/check_evaluate.cmake)
   # Every tool's command line: --help, an unknown option, a broken file beside a good one, --strict.
   set(hype_good ${PROJECT_SOURCE_DIR}/tests/data/commonroad/USA_Lanker-1_1_T-1.xml)
-  foreach(tool hype_evaluate hype_predict hype_export)
+  # hype_simulate on the bundled scenes (4 s long: 1 s of history, episodes of 2 to 3 s): every method
+  # drives every episode, one CSV row per episode and method.
+  file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/simulate)
+  add_test(NAME tool.simulate_smoke
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_simulate> -DDIR=${CMAKE_CURRENT_BINARY_DIR}/simulate
+            "-DARGS=${PROJECT_SOURCE_DIR}/tests/data/commonroad;--quiet;--history;1;--min-episode;2;--max-episode;3;--max-episodes;3;--csv;sim.csv"
+            "-DEXPECT=3 episodes .shard 0/1;USA_Lanker;overall;  log-replay +3 +0 ;  constant-velocity +3 +0 ;  idm-lane-following +3 +0 ;  hype +3 +0 "
+            -DFILES=sim.csv "-DFILE_EXPECT=^file,site,scene,ego,start_step,steps,method,mode,failed,score,at_fault_collision,;,log-replay,nr,0,;,hype,nr,0,"
+            -P ${PROJECT_SOURCE_DIR}/cmake/check_example.cmake)
+  foreach(tool hype_evaluate hype_predict hype_export hype_simulate)
     set(extra "--quiet")
-    if(tool STREQUAL "hype_evaluate")
+    if(tool STREQUAL "hype_simulate")
+      set(extra "--quiet;--history;1;--min-episode;2;--max-episodes;1;--methods;constant-velocity")
+    elseif(tool STREQUAL "hype_evaluate")
       set(extra "--quiet;--no-baselines;--max-cases;2")
     elseif(tool STREQUAL "hype_predict")
       set(extra "--quiet;--max-cases;2")

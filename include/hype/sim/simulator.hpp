@@ -1,0 +1,260 @@
+#pragma once
+/// \file
+/// The closed-loop simulation of an episode (issue 12): every 0.1 s the planner gets the ego's history
+/// and returns a trajectory, the two-stage controller (hype/sim/controller.hpp: LQR tracker + lagged
+/// kinematic bicycle, nuPlan's constants) moves the ego one step along it, and the traffic moves on.
+/// At the end the nuPlan-style metrics score the driven history (hype/eval/closed_loop.hpp).
+///
+/// Traffic: non-reactive (the log replays; the ego's logged vehicle is removed). The reactive mode (IDM
+/// agents) is not built yet.
+///
+/// The planner sees a planning case made from a copy of the scene whose ego track is its logged
+/// history up to the start followed by the simulated states, so its history is what the ego really
+/// did; the case has no logged future. The route of every step is the route through the expert's
+/// (the logged ego's) poses over the episode, as nuPlan gives its planners the mission's route.
+/// A planner that throws, or returns a plan that is short or not finite, ends the episode as failed
+/// (the reason is kept) and the caller goes on with the next.
+
+#include <chrono>
+#include <cmath>
+#include <cstddef>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include "hype/core/error.hpp"
+#include "hype/core/geometry.hpp"
+#include "hype/eval/closed_loop.hpp"
+#include "hype/planner/methods.hpp"
+#include "hype/scene/route.hpp"
+#include "hype/scene/scene.hpp"
+#include "hype/sim/controller.hpp"
+#include "hype/sim/episode.hpp"
+
+namespace hype::sim {
+
+/// How the other road users move.
+enum class traffic_mode { non_reactive, reactive };
+
+/// "nr" or "r" (nuPlan's CL-NR and CL-R).
+[[nodiscard]] inline const char* to_string(traffic_mode m) noexcept { return m == traffic_mode::reactive ? "r" : "nr"; }
+
+/// The simulation's settings.
+struct simulation_config {
+    episode_rule rule{};                    ///< which episodes, how long
+    int planner_history_steps = 10;         ///< history the planner's case holds (hype's planners read 1 s)
+    double route_min_length = 120.0;        ///< m: the expert route is extended straight on to at least this
+    two_stage_controller_config controller{};  ///< tracker and bicycle (nuPlan's constants)
+    closed_loop_config metrics{};           ///< the nuPlan-style metrics' constants
+    /// Wheelbase and rear axle from the ego's box (vehicle_geometry::scaled_for_box), not the Pacifica's.
+    bool scale_vehicle_to_ego = true;
+};
+
+/// One simulated episode.
+struct episode_result {
+    episode ep{};
+    std::int64_t ego_id = -1;
+    traffic_mode mode = traffic_mode::non_reactive;
+    std::string method;
+    bool failed = false;         ///< the planner threw or returned garbage; `error` says what and when
+    std::string error;
+    closed_loop_history history;  ///< what the ego did (steps start_step .. start_step + steps)
+    closed_loop_report report;    ///< its nuPlan-style metrics and score (empty when failed)
+    double planner_s = 0.0;       ///< wall-clock time in the planner, summed over the steps
+    double simulator_s = 0.0;     ///< wall-clock time of everything else (controller, traffic, bookkeeping)
+};
+
+/// The expert of an episode as a planner: it returns the logged ego's future (continued at the log's last
+/// speed and heading once the log ends, as nuPlan's logs continue past a scenario's end), so that the
+/// controller tracks the log. nuPlan's log-replay planner.
+class log_replay_method final : public planning_method {
+public:
+    /// `expert` is the ego's logged agent (outliving the method); `steps` the plan's length, `dt` its step.
+    explicit log_replay_method(const agent* expert = nullptr, std::size_t steps = 30, double dt = 0.1)
+        : expert_(expert), steps_(steps), dt_(dt) {}
+    void set_expert(const agent* expert) noexcept { expert_ = expert; }
+    [[nodiscard]] std::string name() const override { return "log-replay"; }
+    [[nodiscard]] method_output plan(const planning_case& c, const route&) override {
+        if (!expert_ || expert_->empty()) throw invalid_argument("log-replay: no expert track");
+        const auto t0 = std::chrono::steady_clock::now();
+        method_output out;
+        out.plan.dt = dt_;
+        const agent_state& last = expert_->track.back();
+        for (std::size_t k = 0; k <= steps_; ++k) {
+            const int step = c.step + static_cast<int>(k);
+            const agent_state* s = expert_->state_at(step);
+            pose2 w;
+            double v = 0.0;
+            if (s) {
+                w = s->pose();
+                v = s->speed;
+            } else if (step < expert_->first_step()) {
+                w = expert_->track.front().pose();
+            } else {  // past the log's end: on at its last speed and heading
+                const double d = std::max(0.0, last.speed) * dt_ * static_cast<double>(step - last.step);
+                w = {last.x + d * std::cos(last.heading), last.y + d * std::sin(last.heading), last.heading};
+                v = std::max(0.0, last.speed);
+            }
+            const pose2 q = c.ego_frame.to_local(w);
+            out.plan.states.push_back({q.x, q.y, q.heading, v, 0.0, 0.0});
+        }
+        out.timings.total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        return out;
+    }
+
+private:
+    const agent* expert_;
+    std::size_t steps_;
+    double dt_;
+};
+
+/// Runs episodes.
+class simulator {
+public:
+    explicit simulator(simulation_config cfg = {}) : cfg_(std::move(cfg)) { cfg_.rule.validate(); }
+
+    [[nodiscard]] const simulation_config& config() const noexcept { return cfg_; }
+
+    /// Simulates episode `ep` of scene `sc` with `method` (a log_replay_method is pointed at the episode's
+    /// expert). Throws hype::invalid_argument for an episode that does not fit the scene or an unsupported
+    /// mode; a failing planner is reported in the result, not thrown.
+    [[nodiscard]] episode_result run(const scene& sc, const episode& ep, planning_method& method,
+                                     traffic_mode mode = traffic_mode::non_reactive) {
+        using clock = std::chrono::steady_clock;
+        const auto t_start = clock::now();
+        if (mode != traffic_mode::non_reactive) throw invalid_argument("simulator: reactive traffic is not built yet");
+        if (ep.ego >= sc.agents.size()) throw invalid_argument("simulator: episode ego index out of range");
+        const agent& expert = sc.agents[ep.ego];
+        const int first = ep.start_step - cfg_.planner_history_steps;
+        if (ep.steps < 1 || !expert.present_at(first) || !expert.present_at(ep.start_step + ep.steps))
+            throw invalid_argument("simulator: agent " + std::to_string(expert.id) + " is not present over the episode's steps [" +
+                                   std::to_string(first) + ", " + std::to_string(ep.start_step + ep.steps) + "]");
+        if (std::abs(sc.dt - cfg_.controller.bicycle.dt) > 1e-9)
+            throw invalid_argument("simulator: the scene's time step " + std::to_string(sc.dt) + " s is not the controller's " +
+                                   std::to_string(cfg_.controller.bicycle.dt) + " s");
+        if (auto* replay = dynamic_cast<log_replay_method*>(&method)) replay->set_expert(&expert);
+
+        episode_result res;
+        res.ep = ep;
+        res.ego_id = expert.id;
+        res.mode = mode;
+        res.method = method.name();
+
+        // The simulated scene: the ego's track is its logged history up to the start, then what it does.
+        scene sim = sc;
+        agent& ego = sim.agents[ep.ego];
+        ego.track.erase(ego.track.begin() + (ep.start_step - ego.first_step() + 1), ego.track.end());
+
+        // The expert route over the episode.
+        std::vector<pose2> expert_poses;
+        for (int k = 0; k <= ep.steps; ++k) expert_poses.push_back(expert.state_at(ep.start_step + k)->pose());
+        const route rt = route_through(sc.map, expert_poses, cfg_.route_min_length);
+
+        const vehicle_geometry geo =
+            cfg_.scale_vehicle_to_ego ? vehicle_geometry::scaled_for_box(expert.length, expert.width) : vehicle_geometry::pacifica();
+        two_stage_controller_config cc = cfg_.controller;
+        cc.tracker.wheelbase = geo.wheelbase;
+        cc.bicycle.wheelbase = geo.wheelbase;
+        two_stage_controller controller(cc);
+        sim_ego_state state = initial_state(sim, ep, geo);
+
+        closed_loop_history& h = res.history;
+        h.dt = sc.dt;
+        h.ego_length = expert.length;
+        h.ego_width = expert.width;
+        auto record = [&](int step, const sim_ego_state& s) {
+            h.ego.push_back(s.centre(geo.rear_to_centre));
+            h.ego_speed.push_back(s.speed);
+            h.ego_accel.push_back(s.accel);
+            h.expert.push_back(expert.state_at(step)->pose());
+            std::vector<closed_loop_agent>& frame = h.traffic.emplace_back();
+            for (std::size_t i = 0; i < sc.agents.size(); ++i) {
+                if (i == ep.ego) continue;
+                const agent_state* a = sc.agents[i].state_at(step);
+                if (a) frame.push_back({sc.agents[i].id, sc.agents[i].cls, a->pose(), sc.agents[i].length, sc.agents[i].width, a->speed});
+            }
+        };
+        record(ep.start_step, state);
+
+        std::vector<pose2> reference;
+        double planner_s = 0.0;
+        for (int k = 0; k < ep.steps; ++k) {
+            const int step = ep.start_step + k;
+            const planning_case pc = make_case(sim, ep.ego, step, cfg_.planner_history_steps, 0);
+            method_output plan;
+            const auto t0 = clock::now();
+            try {
+                plan = method.plan(pc, rt);
+            } catch (const std::exception& e) {
+                planner_s += std::chrono::duration<double>(clock::now() - t0).count();
+                res.failed = true;
+                res.error = "step " + std::to_string(step) + ": " + e.what();
+                break;
+            }
+            planner_s += std::chrono::duration<double>(clock::now() - t0).count();
+            if (!usable(plan.plan)) {
+                res.failed = true;
+                res.error = "step " + std::to_string(step) + ": the plan has fewer than 2 states or a NaN or infinite state";
+                break;
+            }
+            // The plan's reference for the tracker: rear-axle poses in the world, one per plan step.
+            reference.clear();
+            for (const ego_state& s : plan.plan.states) {
+                const pose2 w = pc.ego_frame.to_world(s.pose());
+                reference.push_back({w.x - geo.rear_to_centre * std::cos(w.heading), w.y - geo.rear_to_centre * std::sin(w.heading), w.heading});
+            }
+            state = controller.step(state, reference_poses{reference, plan.plan.dt});
+            const pose2 c = state.centre(geo.rear_to_centre);
+            agent_state next;
+            next.step = step + 1;
+            next.x = c.x;
+            next.y = c.y;
+            next.heading = c.heading;
+            next.speed = state.speed;
+            next.accel = state.accel;
+            next.has_accel = true;
+            ego.track.push_back(next);
+            record(step + 1, state);
+        }
+        res.planner_s = planner_s;
+        if (!res.failed) res.report = closed_loop_score(h, sc.map, cfg_.metrics);
+        res.simulator_s = std::chrono::duration<double>(clock::now() - t_start).count() - planner_s;
+        return res;
+    }
+
+private:
+    static bool usable(const trajectory& t) {
+        if (t.states.size() < 2 || !(t.dt > 0.0) || !std::isfinite(t.dt)) return false;
+        for (const ego_state& s : t.states)
+            if (!s.is_finite()) return false;
+        return true;
+    }
+
+    // The controller's state at the start: the logged ego's pose moved to its rear axle, its speed and
+    // acceleration (from the last two speeds when the file has none), and the steering of the curvature of
+    // its last second (atan(L kappa)).
+    sim_ego_state initial_state(const scene& sc, const episode& ep, const vehicle_geometry& geo) const {
+        const agent& a = sc.agents[ep.ego];
+        const agent_state& now = *a.state_at(ep.start_step);
+        sim_ego_state s;
+        s.x = now.x - geo.rear_to_centre * std::cos(now.heading);
+        s.y = now.y - geo.rear_to_centre * std::sin(now.heading);
+        s.heading = now.heading;
+        s.speed = std::max(0.0, now.speed);
+        const agent_state* prev = a.state_at(ep.start_step - 1);
+        s.accel = now.has_accel ? now.accel : (prev ? (now.speed - prev->speed) / sc.dt : 0.0);
+        const agent_state* back = a.state_at(ep.start_step - std::min(10, cfg_.planner_history_steps));
+        double dist = 0.0;
+        for (int k = back ? back->step : ep.start_step; k < ep.start_step; ++k) {
+            const agent_state& p = *a.state_at(k);
+            const agent_state& q = *a.state_at(k + 1);
+            dist += std::hypot(q.x - p.x, q.y - p.y);
+        }
+        if (back && dist > 1.0) s.steer = std::atan(geo.wheelbase * wrap_angle(now.heading - back->heading) / dist);
+        return s;
+    }
+
+    simulation_config cfg_;
+};
+
+}  // namespace hype::sim
