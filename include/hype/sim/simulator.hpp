@@ -15,11 +15,14 @@
 /// A planner that throws, or returns a plan that is short or not finite, ends the episode as failed
 /// (the reason is kept) and the caller goes on with the next.
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <exception>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "hype/core/error.hpp"
