@@ -163,15 +163,9 @@ void apply_set(hype::planner_config& cfg, const std::string& kv) {
     if (eq == std::string::npos) usage(("--set takes KEY=VALUE, not " + kv).c_str());
     const std::string key = kv.substr(0, eq), value = kv.substr(eq + 1);
     auto number = [&](const std::string& v) {
-        std::size_t used = 0;
-        double x = 0.0;
-        try {
-            x = std::stod(v, &used);
-        } catch (const std::exception&) {
-            used = 0;
-        }
-        if (v.empty() || used != v.size() || !std::isfinite(x)) usage(("--set " + key + ": bad number '" + v + "'").c_str());
-        return x;
+        const std::optional<double> x = hype_tools::parse_number(v);
+        if (!x) usage(("--set " + key + ": bad number '" + v + "'").c_str());
+        return *x;
     };
     auto list = [&]() {
         std::vector<double> out;

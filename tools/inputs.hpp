@@ -1,6 +1,7 @@
 // The command-line tools' inputs: files and folders of CommonRoad files.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdio>
 #include <cstdlib>
@@ -8,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -54,6 +56,20 @@ inline std::vector<std::filesystem::path> files_of(const std::vector<std::filesy
         }
     }
     return out;
+}
+
+/// The whole of `v` as a finite decimal number, or nothing (empty, trailing characters, NaN, infinite,
+/// out of range).
+inline std::optional<double> parse_number(const std::string& v) {
+    std::size_t used = 0;
+    double x = 0.0;
+    try {
+        x = std::stod(v, &used);
+    } catch (const std::exception&) {
+        return std::nullopt;
+    }
+    if (v.empty() || used != v.size() || !std::isfinite(x)) return std::nullopt;
+    return x;
 }
 
 /// The site of a file: its name up to the first '-' (USA_US101-3_3_T-1.xml -> USA_US101).

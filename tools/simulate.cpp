@@ -15,6 +15,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -50,16 +51,9 @@ struct options {
 };
 
 double seconds_arg(const std::string& v, const char* what) {
-    std::size_t used = 0;
-    double x = 0.0;
-    try {
-        x = std::stod(v, &used);
-    } catch (const std::exception&) {
-        used = 0;
-    }
-    if (v.empty() || used != v.size() || !std::isfinite(x) || x <= 0.0 || x > 3600.0)
-        usage(std::string("bad value '") + v + "' for " + what);
-    return x;
+    const std::optional<double> x = hype_tools::parse_number(v);
+    if (!x || *x <= 0.0 || *x > 3600.0) usage(std::string("bad value '") + v + "' for " + what);
+    return *x;
 }
 
 options parse(int argc, char** argv) {

@@ -205,6 +205,16 @@ struct any_proposals {
 struct any_occupancy {
     std::function<void(const occupancy_context&)> encode_fn;  // empty: nothing shared by the proposals
     std::function<void(const occupancy_context&, const proposal&, const raster_tensor*, occupancy_volume&)> decode_fn;
+    /// A split C++ model (SplitOccupancyModel) behind the two functions, shared by them.
+    template <SplitOccupancyModel M>
+    [[nodiscard]] static any_occupancy of(std::shared_ptr<M> model) {
+        any_occupancy o;
+        o.encode_fn = [model](const occupancy_context& ctx) { model->encode(ctx); };
+        o.decode_fn = [model](const occupancy_context& ctx, const proposal& p, const raster_tensor* e, occupancy_volume& out) {
+            model->decode(ctx, p, e, out);
+        };
+        return o;
+    }
     void encode(const occupancy_context& ctx) {
         if (encode_fn) encode_fn(ctx);
     }
@@ -390,20 +400,12 @@ public:
         if (py::isinstance<py::str>(occupancy)) {
             const std::string name = py::str(occupancy);
             if (name == "constant-velocity") {
-                auto model = std::make_shared<constant_velocity_occupancy>();
-                om.encode_fn = [model](const occupancy_context& ctx) { model->encode(ctx); };
-                om.decode_fn = [model](const occupancy_context& ctx, const proposal& p, const raster_tensor* e, occupancy_volume& out) {
-                    model->decode(ctx, p, e, out);
-                };
+                om = any_occupancy::of(std::make_shared<constant_velocity_occupancy>());
             } else if (name == "learned") {
                 const nn::safetensors_file uf = nn::safetensors_file::read(dir / method_set::unet_file);
                 const nn::unet_config ucfg = nn::unet_config::from_metadata(uf);
                 check_unet_config(cfg, ucfg);
-                auto model = std::make_shared<unet_occupancy>(ucfg, uf, 1u);
-                om.encode_fn = [model](const occupancy_context& ctx) { model->encode(ctx); };
-                om.decode_fn = [model](const occupancy_context& ctx, const proposal& p, const raster_tensor* e, occupancy_volume& out) {
-                    model->decode(ctx, p, e, out);
-                };
+                om = any_occupancy::of(std::make_shared<unet_occupancy>(ucfg, uf, 1u));
             } else {
                 throw invalid_argument("Planner: occupancy must be 'constant-velocity', 'learned' or a callable, got '" + name + "'");
             }
