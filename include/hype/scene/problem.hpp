@@ -234,13 +234,7 @@ struct problem_agent_options {
     }
     if (seq.empty()) return straight_route(map, m->lane, along_from(m->lane) + extra);
     const double need = along_from(seq.front()) + extra;
-    route r = route::along(map, seq);
-    if (r.length() < need) {
-        const route tail = straight_route(map, seq.back(), need - r.length() + map[seq.back()].length());
-        for (std::size_t k = 1; k < tail.lanes.size(); ++k) seq.push_back(tail.lanes[k]);
-        r = route::along(map, std::move(seq));
-    }
-    return r;
+    return route_at_least(map, std::move(seq), {}, need);
 }
 
 }  // namespace hype

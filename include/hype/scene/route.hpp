@@ -118,6 +118,19 @@ struct route {
     return route::along(map, std::move(seq));
 }
 
+/// route::along(map, seq, change_points) (seq not empty), continued by straight_route from its last lane
+/// until it is at least `min_length` meters long, or as long as the map allows.
+[[nodiscard]] inline route route_at_least(const lane_map& map, std::vector<std::size_t> seq, std::span<const vec2> change_points,
+                                          double min_length) {
+    route r = route::along(map, seq, change_points);
+    if (r.length() < min_length) {
+        const route tail = straight_route(map, seq.back(), min_length - r.length() + map[seq.back()].length());
+        for (std::size_t k = 1; k < tail.lanes.size(); ++k) seq.push_back(tail.lanes[k]);
+        r = route::along(map, std::move(seq), change_points);
+    }
+    return r;
+}
+
 /// The route a recorded trajectory drives: the lanes its positions are on, in order (via lane_of with
 /// the positions' headings), completed by straight_route to at least `min_length`. A lane change (to a
 /// neighbour of the current lane) happens where the first position matched to the new lane is (see
@@ -144,13 +157,7 @@ struct route {
         }
     }
     if (seq.empty()) return {};
-    route r = route::along(map, seq, change_points);
-    if (r.length() < min_length) {
-        const route tail = straight_route(map, seq.back(), min_length - r.length() + map[seq.back()].length());
-        for (std::size_t k = 1; k < tail.lanes.size(); ++k) seq.push_back(tail.lanes[k]);
-        r = route::along(map, std::move(seq), change_points);
-    }
-    return r;
+    return route_at_least(map, std::move(seq), change_points, min_length);
 }
 
 /// The route of a planning case for evaluation: the lanes its ego's logged history and future drive
