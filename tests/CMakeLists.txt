@@ -7,7 +7,12 @@ set(HYPE_TEST_DATA_DIR ${PROJECT_SOURCE_DIR}/tests/data)
 get_filename_component(HYPE_SHARED_DIR_DEFAULT ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
 set(HYPE_SHARED_DIR ${HYPE_SHARED_DIR_DEFAULT} CACHE PATH "Optional shared data directory (../shared)")
 
-# One test executable per module folder tests/<module>/, made of its *_test.cpp files.
+# One test executable per module folder tests/<module>/, made of its *_test.cpp files. By default they
+# are compiled as one translation unit per module (a unity build): the files of a module instantiate the
+# same planner and network templates, which a unity build compiles once (the test build takes well under
+# half the time). Test files therefore keep their file-local helpers in distinct names (or in
+# tests/support). -DHYPE_UNITY_TESTS=OFF compiles each file alone.
+option(HYPE_UNITY_TESTS "Compile each test module as one translation unit" ON)
 file(GLOB hype_test_modules LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(module IN LISTS hype_test_modules)
   if(NOT IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${module})
@@ -31,6 +36,17 @@ foreach(module IN LISTS hype_test_modules)
     HYPE_TEST_DATA_DIR="${HYPE_TEST_DATA_DIR}" HYPE_SHARED_DIR="${HYPE_SHARED_DIR}"
     HYPE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
   hype_target_defaults(${target})
+  if(HYPE_UNITY_TESTS)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+    # A file that defines a configuration macro before its includes (tests/nn/no_dispatch_test.cpp:
+    # HYPE_NN_NO_DISPATCH) must stay a translation unit of its own.
+    foreach(src IN LISTS sources)
+      file(STRINGS ${src} defines_config REGEX "^#define HYPE_NN_NO_DISPATCH")
+      if(defines_config)
+        set_source_files_properties(${src} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+      endif()
+    endforeach()
+  endif()
   gtest_discover_tests(${target} TEST_PREFIX "${module}." DISCOVERY_TIMEOUT 60)
 endforeach()
 

@@ -17,7 +17,7 @@ using hype::pose2;
 constexpr double inf = std::numeric_limits<double>::infinity();
 
 // Two lanes along +x (x in [-100, 300]): lane 1 y in [-1.75, 1.75], lane 2 y in [1.75, 5.25], limit 15 m/s.
-const hype::lane_map& road() {
+const hype::lane_map& two_lane_map() {
     static const hype::lane_map m = hype_test::straight_road(2, 15.0).map;
     return m;
 }
@@ -115,7 +115,7 @@ TEST(ClosedLoopSavgol, RejectsBadArguments) {
 TEST(ClosedLoopHistory, MalformedHistoriesThrowNamingTheInput) {
     const auto expect_throw = [](hype::closed_loop_history h, const std::string& what) {
         try {
-            (void)hype::speed_limit_compliance(h, road());
+            (void)hype::speed_limit_compliance(h, two_lane_map());
             ADD_FAILURE() << "no throw for " << what;
         } catch (const hype::invalid_argument& e) {
             EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
@@ -145,7 +145,7 @@ TEST(ClosedLoopHistory, MalformedHistoriesThrowNamingTheInput) {
 TEST(ClosedLoopCollisions, FrontRearAndLateralClassesAndFault) {
     auto front = drive(5, 10.0);
     add_everywhere(front, car(7, 3.5, 0.0, 5.0));
-    auto r = hype::no_ego_at_fault_collisions(front, road());
+    auto r = hype::no_ego_at_fault_collisions(front, two_lane_map());
     ASSERT_EQ(r.collisions.size(), 1u);  // one track, counted once at its first contact
     EXPECT_EQ(r.collisions[0].step, 0u);
     EXPECT_EQ(r.collisions[0].agent, 7);
@@ -155,7 +155,7 @@ TEST(ClosedLoopCollisions, FrontRearAndLateralClassesAndFault) {
 
     auto rear = drive(5, 10.0);
     add_everywhere(rear, car(8, -3.5, 0.0, 12.0));
-    r = hype::no_ego_at_fault_collisions(rear, road());
+    r = hype::no_ego_at_fault_collisions(rear, two_lane_map());
     ASSERT_EQ(r.collisions.size(), 1u);
     EXPECT_EQ(r.collisions[0].type, hype::collision_type::active_rear);
     EXPECT_FALSE(r.collisions[0].at_fault);
@@ -164,7 +164,7 @@ TEST(ClosedLoopCollisions, FrontRearAndLateralClassesAndFault) {
     // Alongside, clear of the front edge: lateral; not at fault within one lane.
     auto side = drive(5, 10.0);
     add_everywhere(side, car(9, -0.5, 1.9, 10.0, 0.0, 2.0, 2.0));
-    r = hype::no_ego_at_fault_collisions(side, road());
+    r = hype::no_ego_at_fault_collisions(side, two_lane_map());
     ASSERT_EQ(r.collisions.size(), 1u);
     EXPECT_EQ(r.collisions[0].type, hype::collision_type::active_lateral);
     EXPECT_FALSE(r.collisions[0].at_fault);
@@ -173,7 +173,7 @@ TEST(ClosedLoopCollisions, FrontRearAndLateralClassesAndFault) {
     // The same while the ego straddles lanes 1 and 2 (a lane change): at fault.
     auto change = drive(5, 10.0, 1.0);
     add_everywhere(change, car(9, -0.5, 2.9, 10.0, 0.0, 2.0, 2.0));
-    r = hype::no_ego_at_fault_collisions(change, road());
+    r = hype::no_ego_at_fault_collisions(change, two_lane_map());
     ASSERT_EQ(r.collisions.size(), 1u);
     EXPECT_EQ(r.collisions[0].type, hype::collision_type::active_lateral);
     EXPECT_TRUE(r.collisions[0].at_fault);
@@ -182,7 +182,7 @@ TEST(ClosedLoopCollisions, FrontRearAndLateralClassesAndFault) {
     // A stopped car ahead: stopped track, at fault.
     auto parked = drive(3, 10.0);
     parked.traffic[2].push_back(car(4, 2.0 + 3.9, 0.0, 0.0));  // ego at x = 2: 0.1 m overlap
-    r = hype::no_ego_at_fault_collisions(parked, road());
+    r = hype::no_ego_at_fault_collisions(parked, two_lane_map());
     ASSERT_EQ(r.collisions.size(), 1u);
     EXPECT_EQ(r.collisions[0].step, 2u);
     EXPECT_EQ(r.collisions[0].type, hype::collision_type::stopped_track);
@@ -193,17 +193,17 @@ TEST(ClosedLoopCollisions, ThresholdsPerCategory) {
     const auto obj = [](std::int64_t id, double y, hype::agent_class c) { return car(id, 3.5, y, 1.0, 0.0, 4.0, 1.0, c); };
     auto one = drive(3, 10.0);
     add_everywhere(one, obj(1, 0.0, hype::agent_class::other));
-    auto r = hype::no_ego_at_fault_collisions(one, road());
+    auto r = hype::no_ego_at_fault_collisions(one, two_lane_map());
     EXPECT_EQ(r.at_fault[static_cast<std::size_t>(hype::collision_category::object)], 1);
     EXPECT_DOUBLE_EQ(r.score, 0.5);  // 1 - 1 / (1 + 1)
 
     auto two = one;
     add_everywhere(two, obj(2, 0.5, hype::agent_class::other));
-    EXPECT_DOUBLE_EQ(hype::no_ego_at_fault_collisions(two, road()).score, 0.0);
+    EXPECT_DOUBLE_EQ(hype::no_ego_at_fault_collisions(two, two_lane_map()).score, 0.0);
 
     auto vru = drive(3, 10.0);
     add_everywhere(vru, obj(3, 0.0, hype::agent_class::pedestrian));
-    r = hype::no_ego_at_fault_collisions(vru, road());
+    r = hype::no_ego_at_fault_collisions(vru, two_lane_map());
     EXPECT_EQ(r.at_fault[static_cast<std::size_t>(hype::collision_category::vru)], 1);
     EXPECT_DOUBLE_EQ(r.score, 0.0);
 
@@ -219,8 +219,8 @@ TEST(ClosedLoopCollisions, ThresholdsPerCategory) {
 hype::ttc_result ttc_with_gap(double gap) {
     auto h = drive(5, 10.0);
     add_everywhere(h, car(5, 4.0 + gap, 0.0, 5.0));
-    const auto c = hype::no_ego_at_fault_collisions(h, road());
-    return hype::time_to_collision_within_bound(h, road(), c);
+    const auto c = hype::no_ego_at_fault_collisions(h, two_lane_map());
+    return hype::time_to_collision_within_bound(h, two_lane_map(), c);
 }
 
 TEST(ClosedLoopTtc, ClosingCarAheadAroundTheBound) {
@@ -244,7 +244,7 @@ TEST(ClosedLoopTtc, LateralTrackCountsOnlyWhenTheEgoStraddlesLanes) {
     for (const double y0 : {0.0, 1.75}) {
         auto h = drive(3, 1.0, y0);
         add_everywhere(h, car(6, 3.45, y0 + 4.5, 5.0, -std::numbers::pi / 2));
-        const auto r = hype::time_to_collision_within_bound(h, road(), hype::no_ego_at_fault_collisions(h, road()));
+        const auto r = hype::time_to_collision_within_bound(h, two_lane_map(), hype::no_ego_at_fault_collisions(h, two_lane_map()));
         if (y0 == 0.0) {
             EXPECT_EQ(r.min_ttc, inf);
             EXPECT_EQ(r.score, 1.0);
@@ -260,23 +260,23 @@ TEST(ClosedLoopTtc, StoppedEgoSkippedAndCollidedTracksExcluded) {
     for (const double v : {0.004, 0.006}) {
         auto h = drive(1, v);
         h.traffic[0].push_back(car(3, 5.0, 0.0, 5.0, std::numbers::pi));
-        const auto r = hype::time_to_collision_within_bound(h, road(), hype::no_ego_at_fault_collisions(h, road()));
+        const auto r = hype::time_to_collision_within_bound(h, two_lane_map(), hype::no_ego_at_fault_collisions(h, two_lane_map()));
         if (v < 5e-3) EXPECT_EQ(r.min_ttc, inf);
         else EXPECT_NEAR(r.min_ttc, 0.2, 1e-9);
     }
     // A stopped-ego collision (not at fault) at step 0: the track is excluded from then on.
     auto h = drive(3, 0.01);
     add_everywhere(h, car(4, 3.9, 0.0, 0.01));
-    const auto c = hype::no_ego_at_fault_collisions(h, road());
+    const auto c = hype::no_ego_at_fault_collisions(h, two_lane_map());
     ASSERT_EQ(c.collisions.size(), 1u);
     EXPECT_EQ(c.collisions[0].type, hype::collision_type::stopped_ego);
-    const auto r = hype::time_to_collision_within_bound(h, road(), c);
+    const auto r = hype::time_to_collision_within_bound(h, two_lane_map(), c);
     EXPECT_EQ(r.min_ttc, inf);
     EXPECT_EQ(r.score, 1.0);
     // An at-fault collision gives TTC 0 at its step.
     auto f = drive(3, 10.0);
     f.traffic[1].push_back(car(5, 1.0 + 3.9, 0.0, 5.0));
-    const auto rf = hype::time_to_collision_within_bound(f, road(), hype::no_ego_at_fault_collisions(f, road()));
+    const auto rf = hype::time_to_collision_within_bound(f, two_lane_map(), hype::no_ego_at_fault_collisions(f, two_lane_map()));
     EXPECT_EQ(rf.min_ttc, 0.0);
     EXPECT_EQ(rf.min_step, 1u);
 }
@@ -288,7 +288,7 @@ TEST(ClosedLoopProgress, RatioAgainstTheExpert) {
     const auto with_ego_speed = [](double v) {
         auto h = drive(21, v);
         h.expert = drive(21, 10.0).ego;  // 20 m along lane 1
-        return hype::ego_progress_along_expert_route(h, road());
+        return hype::ego_progress_along_expert_route(h, two_lane_map());
     };
     auto r = with_ego_speed(5.0);
     EXPECT_TRUE(r.route_found);
@@ -301,7 +301,7 @@ TEST(ClosedLoopProgress, RatioAgainstTheExpert) {
     EXPECT_EQ(with_ego_speed(20.0).ratio, 1.0);                  // capped
     auto off = drive(21, 0.0);
     off.expert = drive(21, 10.0, 100.0).ego;  // the expert on no lane: no route, ratio 1
-    r = hype::ego_progress_along_expert_route(off, road());
+    r = hype::ego_progress_along_expert_route(off, two_lane_map());
     EXPECT_FALSE(r.route_found);
     EXPECT_EQ(r.ratio, 1.0);
 }
@@ -320,18 +320,18 @@ TEST(ClosedLoopProgress, MakingProgressAtTwentyPercent) {
 TEST(ClosedLoopDrivableArea, CornerTwentyVersusFortyCentimetresOut) {
     // The road's right edge is y = -1.75; the ego is 2 m wide.
     auto near = drive(5, 10.0, -0.95);  // corners at y = -1.95: 0.2 m out
-    auto r = hype::drivable_area_compliance(near, road());
+    auto r = hype::drivable_area_compliance(near, two_lane_map());
     EXPECT_EQ(r.score, 1.0);
     EXPECT_EQ(r.outside_steps, 5u);
     EXPECT_NEAR(r.max_distance, 0.2, 1e-9);
     auto far = drive(5, 10.0, -0.95);
     far.ego[3].y = -1.15;  // corners at y = -2.15: 0.4 m out, at step 3
-    r = hype::drivable_area_compliance(far, road());
+    r = hype::drivable_area_compliance(far, two_lane_map());
     EXPECT_EQ(r.score, 0.0);
     EXPECT_EQ(r.far_steps, 1u);
     EXPECT_EQ(r.first_far_step, 3);
     EXPECT_NEAR(r.max_distance, 0.4, 1e-9);
-    EXPECT_EQ(hype::drivable_area_compliance(drive(5, 10.0), road()).outside_steps, 0u);
+    EXPECT_EQ(hype::drivable_area_compliance(drive(5, 10.0), two_lane_map()).outside_steps, 0u);
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -340,18 +340,18 @@ TEST(ClosedLoopDrivableArea, CornerTwentyVersusFortyCentimetresOut) {
 TEST(ClosedLoopDrivingDirection, ReversingWindowSums) {
     // Backwards at 5.8 m/s: -0.58 m per sample; sample 0 contributes 0; windows hold 11 samples.
     auto h = drive(12, -5.8);
-    auto r = hype::driving_direction_compliance(h, road());
+    auto r = hype::driving_direction_compliance(h, two_lane_map());
     EXPECT_EQ(r.window, 10u);
     EXPECT_NEAR(r.worst_backwards, 11 * 0.58, 1e-9);  // window [1, 11]
     EXPECT_EQ(r.worst_step, 11u);
     EXPECT_EQ(r.score, 0.0);
-    r = hype::driving_direction_compliance(drive(11, -5.8), road());
+    r = hype::driving_direction_compliance(drive(11, -5.8), two_lane_map());
     EXPECT_NEAR(r.worst_backwards, 10 * 0.58, 1e-9);  // window [0, 10]
     EXPECT_EQ(r.score, 0.5);
-    r = hype::driving_direction_compliance(drive(30, -1.5), road());
+    r = hype::driving_direction_compliance(drive(30, -1.5), two_lane_map());
     EXPECT_NEAR(r.worst_backwards, 11 * 0.15, 1e-9);
     EXPECT_EQ(r.score, 1.0);
-    r = hype::driving_direction_compliance(drive(30, 10.0), road());
+    r = hype::driving_direction_compliance(drive(30, 10.0), two_lane_map());
     EXPECT_EQ(r.worst_backwards, 0.0);
     EXPECT_EQ(r.score, 1.0);
 }
@@ -360,7 +360,7 @@ TEST(ClosedLoopDrivingDirection, FirstTwoSamplesInANewLaneContributeNothing) {
     // Reversing, in lane 1 for samples 0..5 and lane 2 for 6..11: contributions 1..5 and 8..11.
     auto h = drive(12, -5.8);
     for (std::size_t i = 6; i < 12; ++i) h.ego[i].y = 3.5;
-    const auto r = hype::driving_direction_compliance(h, road());
+    const auto r = hype::driving_direction_compliance(h, two_lane_map());
     EXPECT_NEAR(r.worst_backwards, 9 * 0.58, 1e-9);
     EXPECT_EQ(r.score, 0.5);
 }
@@ -370,15 +370,15 @@ TEST(ClosedLoopDrivingDirection, FirstTwoSamplesInANewLaneContributeNothing) {
 
 TEST(ClosedLoopSpeedLimit, OverspeedOfKnownSize) {
     auto h = drive(11, 15.0);  // T = 1 s, limit 15 m/s
-    EXPECT_EQ(hype::speed_limit_compliance(h, road()).score, 1.0);
+    EXPECT_EQ(hype::speed_limit_compliance(h, two_lane_map()).score, 1.0);
     for (std::size_t i = 0; i < 5; ++i) h.ego_speed[i] = 17.0;  // 2 m/s over for 5 samples: 1.0 m
-    const auto r = hype::speed_limit_compliance(h, road());
+    const auto r = hype::speed_limit_compliance(h, two_lane_map());
     EXPECT_EQ(r.violation_steps, 5u);
     EXPECT_NEAR(r.violation, 1.0, 1e-12);
     EXPECT_NEAR(r.max_overspeed, 2.0, 1e-12);
     EXPECT_NEAR(r.score, 1.0 - 1.0 / (2.23 * 1.0), 1e-12);
     auto off = drive(11, 30.0, 100.0);  // on no lane: no limit
-    EXPECT_EQ(hype::speed_limit_compliance(off, road()).score, 1.0);
+    EXPECT_EQ(hype::speed_limit_compliance(off, two_lane_map()).score, 1.0);
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -457,10 +457,10 @@ TEST(ClosedLoopScore, FormulaOnChosenValues) {
 
 TEST(ClosedLoopScore, CleanDriveScoresOneAndACrashZero) {
     auto h = drive(40, 10.0);
-    auto r = hype::closed_loop_score(h, road());
+    auto r = hype::closed_loop_score(h, two_lane_map());
     EXPECT_DOUBLE_EQ(r.score, 1.0);
     add_everywhere(h, car(7, 3.5, 0.0, 5.0));
-    r = hype::closed_loop_score(h, road());
+    r = hype::closed_loop_score(h, two_lane_map());
     EXPECT_EQ(r.collisions.score, 0.0);
     EXPECT_EQ(r.ttc.min_ttc, 0.0);
     EXPECT_EQ(r.score, 0.0);

@@ -40,7 +40,7 @@ namespace {
 
 using ::testing::HasSubstr;
 
-const std::filesystem::path data_dir = std::filesystem::path(HYPE_TEST_DATA_DIR) / "commonroad";
+const std::filesystem::path solution_data_dir = std::filesystem::path(HYPE_TEST_DATA_DIR) / "commonroad";
 
 // ---------------------------------------------------------------------------------------------------
 // Reading a solution document back.
@@ -592,7 +592,7 @@ TEST(CommonRoadSolution, ARealPlanIsKsFeasible) {
     // The first planning problem of every bundled scene, planned by hype with the bicycle of vehicle type 2.
     const auto p = hype::io::commonroad_vehicle_parameters(2);
     std::size_t files = 0;
-    for (const auto& file : hype::io::list_commonroad_files(data_dir)) {
+    for (const auto& file : hype::io::list_commonroad_files(solution_data_dir)) {
         const planned_problem pl = plan_problem(file, 2);
         ++files;
         const hype::planning_problem& pp = pl.sc.problems.front();
@@ -774,7 +774,7 @@ TEST(ProblemAgent, RouteThroughTheGoalLanesOrStraightOn) {
     EXPECT_THROW((void)hype::problem_route(sc, 3), hype::invalid_argument);
 
     // The bundled scenes: the route starts at the initial position (it lies on the route's first lane).
-    for (const auto& file : hype::io::list_commonroad_files(data_dir)) {
+    for (const auto& file : hype::io::list_commonroad_files(solution_data_dir)) {
         const hype::scene real = hype::io::read_commonroad(file);
         ASSERT_FALSE(real.problems.empty()) << file;
         const hype::route r = hype::problem_route(real, 0);
@@ -791,8 +791,8 @@ TEST(ProblemAgent, RouteThroughTheGoalLanesOrStraightOn) {
 }
 
 TEST(ProblemAgent, TheReaderRecordsTheFormatVersion) {
-    EXPECT_EQ(hype::io::read_commonroad(data_dir / "USA_Lanker-1_1_T-1.xml").format_version, "2018b");
-    EXPECT_EQ(hype::io::read_commonroad(data_dir / "USA_Peach-4_8_T-1.xml").format_version, "2020a");
+    EXPECT_EQ(hype::io::read_commonroad(solution_data_dir / "USA_Lanker-1_1_T-1.xml").format_version, "2018b");
+    EXPECT_EQ(hype::io::read_commonroad(solution_data_dir / "USA_Peach-4_8_T-1.xml").format_version, "2020a");
     EXPECT_EQ(hype::scene{}.format_version, "");
 }
 

@@ -14,12 +14,12 @@
 
 namespace {
 
-std::filesystem::path data(const std::string& name) { return std::filesystem::path(HYPE_TEST_DATA_DIR) / "nn" / name; }
+std::filesystem::path alloc_data(const std::string& name) { return std::filesystem::path(HYPE_TEST_DATA_DIR) / "nn" / name; }
 
 TEST(NnAllocation, UNetEncodeAndDecodeAllocateNothingOnceWarm) {
     for (const char* name : {"depth4", "f4"}) {
-        const auto weights = hype::nn::safetensors_file::read(data(std::string("unet_") + name + ".safetensors"));
-        const auto io = hype::nn::safetensors_file::read(data(std::string("unet_") + name + "_io.safetensors"));
+        const auto weights = hype::nn::safetensors_file::read(alloc_data(std::string("unet_") + name + ".safetensors"));
+        const auto io = hype::nn::safetensors_file::read(alloc_data(std::string("unet_") + name + "_io.safetensors"));
         const hype::nn::tensor x = io.get("x"), e0 = io.get("e0"), e1 = io.get("e1");
         const std::size_t H = x.dim(1), W = x.dim(2);
         for (unsigned threads : {1u, 2u}) {
@@ -43,8 +43,8 @@ TEST(NnAllocation, UNetEncodeAndDecodeAllocateNothingOnceWarm) {
 }
 
 TEST(NnAllocation, UNetOccupancyAllocatesNothingOnceWarm) {
-    const auto weights = hype::nn::safetensors_file::read(data("unet_f4.safetensors"));
-    const auto io = hype::nn::safetensors_file::read(data("unet_f4_io.safetensors"));
+    const auto weights = hype::nn::safetensors_file::read(alloc_data("unet_f4.safetensors"));
+    const auto io = hype::nn::safetensors_file::read(alloc_data("unet_f4_io.safetensors"));
     const hype::nn::tensor x = io.get("x"), e = io.get("e0");
     hype::grid_spec g;
     g.rows = static_cast<int>(x.dim(1));

@@ -23,7 +23,7 @@ using hype::nn::tensor;
 // The networks' interfaces name the pool hype::nn::thread_pool: the same class as hype::thread_pool.
 static_assert(std::is_same_v<hype::nn::thread_pool, hype::thread_pool>);
 
-const safetensors_file& fixtures() {
+const safetensors_file& layer_fixtures() {
     static const safetensors_file f =
         safetensors_file::read(std::filesystem::path(HYPE_TEST_DATA_DIR) / "nn/layers.safetensors");
     return f;
@@ -43,7 +43,7 @@ std::vector<bool> mask_of(const tensor& t) {
 }
 
 TEST(NnLayers, LinearLayerNormAndMlpMatchPyTorch) {
-    const auto& f = fixtures();
+    const auto& f = layer_fixtures();
     hype::nn::linear lin(7, 5);
     lin.load(f, "linear.");
     tensor y;
@@ -64,7 +64,7 @@ TEST(NnLayers, LinearLayerNormAndMlpMatchPyTorch) {
 }
 
 TEST(NnLayers, MultiheadAttentionMatchesPyTorchWithAndWithoutMasks) {
-    const auto& f = fixtures();
+    const auto& f = layer_fixtures();
     hype::nn::multihead_attention mha(8, 2);
     mha.load(f, "mha.");
     const tensor q = f.get("mha.q"), k = f.get("mha.k"), v = f.get("mha.v");
@@ -86,7 +86,7 @@ TEST(NnLayers, MultiheadAttentionMatchesPyTorchWithAndWithoutMasks) {
 }
 
 TEST(NnLayers, ConvolutionsPoolingAndActivationsMatchPyTorch) {
-    const auto& f = fixtures();
+    const auto& f = layer_fixtures();
     struct spec {
         const char* name;
         std::size_t in, out, k, s, p;

@@ -33,16 +33,16 @@ using hype::nn::proposal_net_output;
 using hype::nn::safetensors_file;
 using hype::nn::tensor;
 
-std::filesystem::path data(const std::string& name) { return std::filesystem::path(HYPE_TEST_DATA_DIR) / "nn" / name; }
+std::filesystem::path net_data(const std::string& name) { return std::filesystem::path(HYPE_TEST_DATA_DIR) / "nn" / name; }
 
 const safetensors_file& weights(bool route) {
-    static const safetensors_file a = safetensors_file::read(data("proposal_route.safetensors"));
-    static const safetensors_file b = safetensors_file::read(data("proposal_noroute.safetensors"));
+    static const safetensors_file a = safetensors_file::read(net_data("proposal_route.safetensors"));
+    static const safetensors_file b = safetensors_file::read(net_data("proposal_noroute.safetensors"));
     return route ? a : b;
 }
 const safetensors_file& io(bool route) {
-    static const safetensors_file a = safetensors_file::read(data("proposal_route_io.safetensors"));
-    static const safetensors_file b = safetensors_file::read(data("proposal_noroute_io.safetensors"));
+    static const safetensors_file a = safetensors_file::read(net_data("proposal_route_io.safetensors"));
+    static const safetensors_file b = safetensors_file::read(net_data("proposal_noroute_io.safetensors"));
     return route ? a : b;
 }
 
@@ -274,7 +274,7 @@ TEST(NnProposalNet, ConfigurationIsValidated) {
     m["heads"] = "5";
     EXPECT_THROW((void)proposal_net_config::from_metadata(m), hype::invalid_argument);
     // from_file reads the configuration from the metadata.
-    proposal_net net = proposal_net::from_file(data("proposal_noroute.safetensors"));
+    proposal_net net = proposal_net::from_file(net_data("proposal_noroute.safetensors"));
     EXPECT_FALSE(net.config().route_embedding);
     EXPECT_EQ(net.config().heads, 4u);
 }

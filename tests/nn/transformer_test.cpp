@@ -16,7 +16,7 @@ using hype::nn::safetensors_file;
 using hype::nn::tensor;
 using hype::nn::transformer_encoder_layer;
 
-const safetensors_file& fixtures() {
+const safetensors_file& transformer_fixtures() {
     static const safetensors_file f =
         safetensors_file::read(std::filesystem::path(HYPE_TEST_DATA_DIR) / "nn/transformer_layers.safetensors");
     return f;
@@ -35,7 +35,7 @@ struct case_data {
 };
 
 case_data load(const char* name, bool norm_first, hype::nn::activation act) {
-    const auto& f = fixtures();
+    const auto& f = transformer_fixtures();
     case_data c{transformer_encoder_layer(12, 3, 20, norm_first, act), f.get(std::string(name) + ".x"),
                 f.get(std::string(name) + ".y"), f.get(std::string(name) + ".y_none"), nullptr};
     c.layer.load(f, std::string(name) + ".");

@@ -23,7 +23,7 @@ using hype::nn::safetensors_file;
 using hype::nn::tensor;
 using hype::nn::unet_config;
 
-std::filesystem::path data(const std::string& name) { return std::filesystem::path(HYPE_TEST_DATA_DIR) / "nn" / name; }
+std::filesystem::path unet_data(const std::string& name) { return std::filesystem::path(HYPE_TEST_DATA_DIR) / "nn" / name; }
 
 struct fixture {
     std::string name;
@@ -45,7 +45,7 @@ unet_config make_config(std::size_t in, std::size_t ego, std::size_t out, std::v
     return c;
 }
 
-const std::vector<fixture>& fixtures() {
+const std::vector<fixture>& unet_fixtures() {
     static const std::vector<fixture> all = [] {
         std::vector<fixture> v;
         const std::map<std::string, unet_config> configs{
@@ -55,8 +55,8 @@ const std::vector<fixture>& fixtures() {
             {"f4", make_config(5, 3, 4, {4, 8, 16}, true, 4)},
         };
         for (const auto& [name, cfg] : configs) {
-            fixture f{name, cfg, safetensors_file::read(data("unet_" + name + ".safetensors")),
-                      safetensors_file::read(data("unet_" + name + "_io.safetensors")), {}, {}, {}, {}, {}, 0, 0};
+            fixture f{name, cfg, safetensors_file::read(unet_data("unet_" + name + ".safetensors")),
+                      safetensors_file::read(unet_data("unet_" + name + "_io.safetensors")), {}, {}, {}, {}, {}, 0, 0};
             f.x = f.io.get("x");
             f.e0 = f.io.get("e0");
             f.e1 = f.io.get("e1");
@@ -87,11 +87,11 @@ bool identical(const tensor& a, const tensor& b) {
 }
 
 TEST(UNet, ConfigurationsComeFromTheMetadata) {
-    for (const fixture& f : fixtures()) EXPECT_EQ(unet_config::from_metadata(f.weights), f.cfg) << f.name;
+    for (const fixture& f : unet_fixtures()) EXPECT_EQ(unet_config::from_metadata(f.weights), f.cfg) << f.name;
 }
 
 TEST(UNet, EncodeOnceDecodeTwiceMatchesPyTorch) {
-    for (const fixture& f : fixtures()) {
+    for (const fixture& f : unet_fixtures()) {
         ego_unet net(f.cfg);
         net.load(f.weights);
         net.encode(f.x.data(), f.H, f.W);
@@ -112,7 +112,7 @@ TEST(UNet, EncodeOnceDecodeTwiceMatchesPyTorch) {
 }
 
 TEST(UNet, SplitDecodesEqualFullForwards) {
-    for (const fixture& f : fixtures()) {
+    for (const fixture& f : unet_fixtures()) {
         ego_unet net(f.cfg);
         net.load(f.weights);
         tensor a0, a1, b0, b1;
@@ -132,7 +132,7 @@ TEST(UNet, SplitDecodesEqualFullForwards) {
 
 TEST(UNet, ThreadsGiveTheSameBits) {
     hype::thread_pool pool(3);
-    for (const fixture& f : fixtures()) {
+    for (const fixture& f : unet_fixtures()) {
         ego_unet one(f.cfg), many(f.cfg);
         one.load(f.weights);
         many.load(f.weights);
@@ -148,7 +148,7 @@ TEST(UNet, EverySimdKernelMatchesPyTorch) {
     using hype::nn::conv_simd;
     for (conv_simd s : {conv_simd::portable, conv_simd::avx2, conv_simd::avx512}) {
         if (!hype::nn::conv_simd_supported(s)) continue;
-        for (const fixture& f : fixtures()) {
+        for (const fixture& f : unet_fixtures()) {
             ego_unet net(f.cfg);
             net.load(f.weights);
             net.set_simd(s);
@@ -179,7 +179,7 @@ hype::raster_tensor raster_of(const tensor& t, const hype::grid_spec& g) {
 }
 
 const fixture& find(const std::string& name) {
-    for (const fixture& f : fixtures())
+    for (const fixture& f : unet_fixtures())
         if (f.name == name) return f;
     throw std::runtime_error("no fixture " + name);
 }

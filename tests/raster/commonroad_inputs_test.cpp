@@ -37,7 +37,7 @@ std::size_t count(const raster_tensor& t, int k) {
     return n;
 }
 
-bool all_zero(const raster_tensor& t) {
+bool all_zero_tensor(const raster_tensor& t) {
     return std::all_of(t.data().begin(), t.data().end(), [](float v) { return v == 0.0f; });
 }
 
@@ -273,12 +273,12 @@ TEST(RealScene, RebuildingIsIdenticalAndClearZeroesEverything) {
     hype::build_input(rc->c, L, x);
     EXPECT_TRUE(std::equal(x.data().begin(), x.data().end(), rc->x.data().begin()));
     // Fill, clear, all zero.
-    EXPECT_FALSE(all_zero(x));
-    EXPECT_FALSE(all_zero(e));
+    EXPECT_FALSE(all_zero_tensor(x));
+    EXPECT_FALSE(all_zero_tensor(e));
     x.clear();
     e.clear();
-    EXPECT_TRUE(all_zero(x));
-    EXPECT_TRUE(all_zero(e));
+    EXPECT_TRUE(all_zero_tensor(x));
+    EXPECT_TRUE(all_zero_tensor(e));
     EXPECT_EQ(x.tracked_cells(), 0u);
 }
 

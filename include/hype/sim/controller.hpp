@@ -280,7 +280,7 @@ struct tracker_diagnostics {
     bool stopping = false;            ///< whether the stopping P controller answered
 };
 
-namespace detail {
+namespace controller_detail {
 
 /// Solves H x = b in place (H: n x n row-major, symmetric positive definite; only its lower triangle is
 /// read, and it is overwritten by its Cholesky factor; b becomes x). False if H is not positive definite.
@@ -321,7 +321,7 @@ inline bool cholesky_solve_in_place(double* h, double* b, std::size_t n) noexcep
     return v[i] + w * (v[i + 1] - v[i]);
 }
 
-}  // namespace detail
+}  // namespace controller_detail
 
 /// nuPlan's LQR tracker (see the file comment): from the ego's state and a reference trajectory, the
 /// acceleration and steering-rate command. Holds preallocated storage for the profile fits: `command`
@@ -350,7 +350,7 @@ public:
         const int n_steps = c_.tracking_horizon;
         const double horizon_t = static_cast<double>(n_steps) * dt;
         const std::span<const double> vel(vel_.data(), m_), kap(kappa_.data(), m_);
-        const double v_ref = detail::interp_profile(vel, ref.dt, horizon_t);
+        const double v_ref = controller_detail::interp_profile(vel, ref.dt, horizon_t);
         const tracking_errors e = errors(s, ref);
         last_ = {v_ref, e, false};
         const double v0 = s.speed;
@@ -369,7 +369,7 @@ public:
         const Eigen::Vector3d b_in(0.0, 0.0, dt);
         for (int k = 0; k < n_steps; ++k) {
             const double v = v0 + static_cast<double>(k) * dt * accel;
-            const double kappa = detail::interp_profile(kap, ref.dt, static_cast<double>(k) * dt);
+            const double kappa = controller_detail::interp_profile(kap, ref.dt, static_cast<double>(k) * dt);
             Eigen::Matrix3d a_k = Eigen::Matrix3d::Identity();
             a_k(0, 1) = v * dt;
             a_k(1, 2) = v * dt / c_.wheelbase;
@@ -467,7 +467,7 @@ private:
             h_[q * m + q] += c_.jerk_penalty;
             h_[q * m + p] -= c_.jerk_penalty;
         }
-        if (!detail::cholesky_solve_in_place(h_.data(), b_.data(), m))
+        if (!controller_detail::cholesky_solve_in_place(h_.data(), b_.data(), m))
             throw invalid_argument("lqr_tracker: the speed fit of the reference is singular");
         vel_[0] = b_[0];
         for (std::size_t i = 1; i < m; ++i) vel_[i] = vel_[i - 1] + dt * b_[i];
@@ -485,7 +485,7 @@ private:
             for (std::size_t k = 0; k <= j; ++k) h_[j * m + k] = f(j) * f(k) * w_[j];
         h_[0] += c_.initial_curvature_penalty;
         for (std::size_t j = 1; j < m; ++j) h_[j * m + j] += c_.curvature_rate_penalty;
-        if (!detail::cholesky_solve_in_place(h_.data(), b_.data(), m))
+        if (!controller_detail::cholesky_solve_in_place(h_.data(), b_.data(), m))
             throw invalid_argument("lqr_tracker: the curvature fit of the reference is singular");
         kappa_[0] = b_[0];
         for (std::size_t i = 1; i < m; ++i) kappa_[i] = kappa_[i - 1] + dt * b_[i];
