@@ -151,7 +151,6 @@ TEST(Simulator, AFailingPlannerFailsItsEpisodeAndSaysWhen) {
     hype::sim::episode bad = ep;
     bad.steps = 100000;
     EXPECT_THROW((void)sim.run(sc, bad, nan), hype::invalid_argument);
-    EXPECT_THROW((void)sim.run(sc, ep, nan, hype::sim::traffic_mode::reactive), hype::invalid_argument);
 }
 
 TEST(Simulator, EpisodesAreDeterministicAndHypeDrivesThem) {

@@ -5,8 +5,8 @@
 /// kinematic bicycle, nuPlan's constants) moves the ego one step along it, and the traffic moves on.
 /// At the end the nuPlan-style metrics score the driven history (hype/eval/closed_loop.hpp).
 ///
-/// Traffic: non-reactive (the log replays; the ego's logged vehicle is removed). The reactive mode (IDM
-/// agents) is not built yet.
+/// Traffic: non-reactive (the log replays; the ego's logged vehicle is removed) or reactive (the vehicles
+/// present at the start are IDM agents on lanes, hype/sim/traffic.hpp; the others replay).
 ///
 /// The planner sees a planning case made from a copy of the scene whose ego track is its logged
 /// history up to the start followed by the simulated states, so its history is what the ego really
@@ -33,6 +33,7 @@
 #include "hype/scene/scene.hpp"
 #include "hype/sim/controller.hpp"
 #include "hype/sim/episode.hpp"
+#include "hype/sim/traffic.hpp"
 
 namespace hype::sim {
 
@@ -48,9 +49,12 @@ struct simulation_config {
     int planner_history_steps = 10;         ///< history the planner's case holds (hype's planners read 1 s)
     double route_min_length = 120.0;        ///< m: the expert route is extended straight on to at least this
     two_stage_controller_config controller{};  ///< tracker and bicycle (nuPlan's constants)
+    idm_traffic_config traffic{};           ///< the IDM agents of the reactive mode (nuPlan's constants)
     closed_loop_config metrics{};           ///< the nuPlan-style metrics' constants
     /// Wheelbase and rear axle from the ego's box (vehicle_geometry::scaled_for_box), not the Pacifica's.
     bool scale_vehicle_to_ego = true;
+    /// Keep every step's plan (episode_result::plans), for pictures and animations.
+    bool record_plans = false;
 };
 
 /// One simulated episode.
@@ -65,6 +69,9 @@ struct episode_result {
     closed_loop_report report;    ///< its nuPlan-style metrics and score (empty when failed)
     double planner_s = 0.0;       ///< wall-clock time in the planner, summed over the steps
     double simulator_s = 0.0;     ///< wall-clock time of everything else (controller, traffic, bookkeeping)
+    /// With simulation_config::record_plans: the plan of each simulated step (plans[k] was planned at step
+    /// ep.start_step + k), its states' box centre poses in the world frame; else empty.
+    std::vector<std::vector<pose2>> plans;
 };
 
 /// The expert of an episode as a planner: it returns the logged ego's future (continued at the log's last
@@ -114,18 +121,17 @@ private:
 /// Runs episodes.
 class simulator {
 public:
-    explicit simulator(simulation_config cfg = {}) : cfg_(std::move(cfg)) { cfg_.rule.validate(); }
+    explicit simulator(simulation_config cfg = {}) : cfg_(std::move(cfg)), traffic_(cfg_.traffic) { cfg_.rule.validate(); }
 
     [[nodiscard]] const simulation_config& config() const noexcept { return cfg_; }
 
     /// Simulates episode `ep` of scene `sc` with `method` (a log_replay_method is pointed at the episode's
-    /// expert). Throws hype::invalid_argument for an episode that does not fit the scene or an unsupported
-    /// mode; a failing planner is reported in the result, not thrown.
+    /// expert) in traffic `mode`. Throws hype::invalid_argument for an episode that does not fit the scene;
+    /// a failing planner is reported in the result, not thrown.
     [[nodiscard]] episode_result run(const scene& sc, const episode& ep, planning_method& method,
                                      traffic_mode mode = traffic_mode::non_reactive) {
         using clock = std::chrono::steady_clock;
         const auto t_start = clock::now();
-        if (mode != traffic_mode::non_reactive) throw invalid_argument("simulator: reactive traffic is not built yet");
         if (ep.ego >= sc.agents.size()) throw invalid_argument("simulator: episode ego index out of range");
         const agent& expert = sc.agents[ep.ego];
         const int first = ep.start_step - cfg_.planner_history_steps;
@@ -171,12 +177,18 @@ public:
             h.ego_accel.push_back(s.accel);
             h.expert.push_back(expert.state_at(step)->pose());
             std::vector<closed_loop_agent>& frame = h.traffic.emplace_back();
-            for (std::size_t i = 0; i < sc.agents.size(); ++i) {
+            for (std::size_t i = 0; i < sim.agents.size(); ++i) {
                 if (i == ep.ego) continue;
-                const agent_state* a = sc.agents[i].state_at(step);
-                if (a) frame.push_back({sc.agents[i].id, sc.agents[i].cls, a->pose(), sc.agents[i].length, sc.agents[i].width, a->speed});
+                const agent& o = sim.agents[i];
+                const agent_state* a = o.state_at(step);
+                if (a) frame.push_back({o.id, o.cls, a->pose(), o.length, o.width, a->speed});
             }
         };
+        const bool reactive = mode == traffic_mode::reactive;
+        auto ego_for_traffic = [&](const sim_ego_state& s) {
+            return traffic_ego{s.centre(geo.rear_to_centre), expert.length, expert.width, s.speed};
+        };
+        if (reactive) traffic_.reset(sim, ep.ego, ep.start_step, ego_for_traffic(state));
         record(ep.start_step, state);
 
         std::vector<pose2> reference;
@@ -202,21 +214,16 @@ public:
             }
             // The plan's reference for the tracker: rear-axle poses in the world, one per plan step.
             reference.clear();
+            if (cfg_.record_plans) res.plans.emplace_back();
             for (const ego_state& s : plan.plan.states) {
                 const pose2 w = pc.ego_frame.to_world(s.pose());
+                if (cfg_.record_plans) res.plans.back().push_back(w);
                 reference.push_back({w.x - geo.rear_to_centre * std::cos(w.heading), w.y - geo.rear_to_centre * std::sin(w.heading), w.heading});
             }
+            if (reactive) traffic_.step(sim, step, ego_for_traffic(state));  // sees the ego at `step`, as nuPlan's
             state = controller.step(state, reference_poses{reference, plan.plan.dt});
             const pose2 c = state.centre(geo.rear_to_centre);
-            agent_state next;
-            next.step = step + 1;
-            next.x = c.x;
-            next.y = c.y;
-            next.heading = c.heading;
-            next.speed = state.speed;
-            next.accel = state.accel;
-            next.has_accel = true;
-            ego.track.push_back(next);
+            ego.track.push_back({step + 1, c.x, c.y, c.heading, state.speed, state.accel, true});
             record(step + 1, state);
         }
         res.planner_s = planner_s;
@@ -258,6 +265,7 @@ private:
     }
 
     simulation_config cfg_;
+    idm_traffic traffic_;
 };
 
 }  // namespace hype::sim
