@@ -61,6 +61,24 @@ if(HYPE_BUILD_TESTS)
             "-DEXPECT=3 episodes .shard 0/1;USA_Lanker;overall;  log-replay +3 +0 ;  constant-velocity +3 +0 ;  idm-lane-following +3 +0 ;  hype +3 +0 "
             -DFILES=sim.csv "-DFILE_EXPECT=^file,site,scene,ego,start_step,steps,method,mode,failed,score,at_fault_collision,;,log-replay,nr,0,;,hype,nr,0,"
             -P ${PROJECT_SOURCE_DIR}/cmake/check_example.cmake)
+  # hype_simulate --animate / --still: the second episode of the bundled Lankershim file driven by hype
+  # (the first method), as an animated SVG and a still of step 10 (check_animate.cmake).
+  add_test(NAME tool.simulate_animate
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_simulate> -DDIR=${CMAKE_CURRENT_BINARY_DIR}/simulate_animate
+            "-DARGS=${hype_good};--quiet;--history;1;--min-episode;2;--max-episode;3;--max-episodes;2;--methods;hype,constant-velocity;--animate;episode.svg;--animate-episode;1;--still;still.svg;--still-step;10"
+            -DANIMATION=episode.svg -DSTILL=still.svg -P ${CMAKE_CURRENT_SOURCE_DIR}/check_animate.cmake)
+  # A sweep on one machine with GNU parallel (tools/sweep/parallel_sweep.sh, docs/closed-loop.md): three
+  # shards merged hold the rows of one unsharded run.
+  find_program(HYPE_GNU_PARALLEL parallel)
+  if(HYPE_GNU_PARALLEL)
+    add_test(NAME tool.sweep_parallel
+      COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_simulate> -DSWEEP=${CMAKE_CURRENT_SOURCE_DIR}/sweep/parallel_sweep.sh
+              -DDIR=${CMAKE_CURRENT_BINARY_DIR}/sweep
+              "-DARGS=${PROJECT_SOURCE_DIR}/tests/data/commonroad;--history;1;--min-episode;2;--max-episode;3;--max-episodes;7;--methods;constant-velocity,idm-lane-following,hype;--reactive;--non-reactive"
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/check_sweep.cmake)
+  else()
+    message(STATUS "hype: tool.sweep_parallel skipped (GNU parallel not found: apt-get install parallel)")
+  endif()
   foreach(tool hype_evaluate hype_predict hype_export hype_simulate)
     set(extra "--quiet")
     if(tool STREQUAL "hype_simulate")

@@ -3,7 +3,9 @@
 //
 // Every logged vehicle with 2 s of history and at least 5 s after it is an ego (episode_rule); its log
 // is the expert. Each step (0.1 s) the planner plans from the ego's simulated history, the two-stage
-// controller (LQR tracker + lagged bicycle) moves the ego, the traffic replays its log (non-reactive).
+// controller (LQR tracker + lagged bicycle) moves the ego, and the traffic replays its log (--non-reactive,
+// the default) or, with --reactive, the vehicles present at the start follow lanes by IDM (nuPlan's IDM
+// agents) and the others replay. Both flags run both modes.
 // Prints per method the mean score, the at-fault collision rate and each metric, per site and overall,
 // and writes a row per episode and method (--csv / --jsonl).
 #include <algorithm>
@@ -23,16 +25,19 @@
 #include <hype/io/commonroad.hpp>
 #include <hype/planner/methods.hpp>
 #include <hype/sim/episode.hpp>
+#include <hype/sim/pdm_closed.hpp>
 #include <hype/sim/simulator.hpp>
+#include <hype/sim/animation.hpp>
 
 #include "inputs.hpp"
 
 namespace {
 
 constexpr const char* usage_line =
-    "usage: hype_simulate [DIR_OR_FILE ...] [--methods M,M,...] [--non-reactive] [--shard I/N] [--max-episodes N] "
+    "usage: hype_simulate [DIR_OR_FILE ...] [--methods M,M,...] [--non-reactive] [--reactive] [--shard I/N] [--max-episodes N] "
     "[--history S] [--min-episode S] [--max-episode S] [--csv FILE] [--jsonl FILE] [--strict] [--quiet]\n"
-    "  methods: log-replay, constant-velocity, idm-lane-following, proposal-only, hype, hype-paper "
+    "  [--animate FILE.svg] [--animate-episode N] [--still FILE.svg] [--still-step K]\n"
+    "  methods: log-replay, constant-velocity, idm-lane-following, proposal-only, hype, hype-paper, pdm-closed "
     "(default: log-replay,constant-velocity,idm-lane-following,hype)\n";
 
 [[noreturn]] void usage(const std::string& msg) {
@@ -48,6 +53,9 @@ struct options {
     double history_s = 2.0, min_episode_s = 5.0, max_episode_s = 15.0;
     std::string csv, jsonl;
     bool strict = false, quiet = false;
+    std::string animate, still;  // --animate / --still: pictures of episode animate_episode, the first method
+    long long animate_episode = 0, still_step = -1;  // still_step -1: the episode's middle step
+    bool non_reactive = false, reactive = false;  // neither given: non-reactive only
 };
 
 double seconds_arg(const std::string& v, const char* what) {
@@ -77,9 +85,9 @@ options parse(int argc, char** argv) {
                 from = comma + 1;
             }
         } else if (a == "--non-reactive") {
-            // the only traffic mode built so far (the default)
+            o.non_reactive = true;
         } else if (a == "--reactive") {
-            usage("--reactive: reactive (IDM) traffic is not built yet");
+            o.reactive = true;
         } else if (a == "--shard") {
             const std::string v = need(i);
             const auto slash = v.find('/');
@@ -107,18 +115,33 @@ options parse(int argc, char** argv) {
         else if (a == "--jsonl") o.jsonl = need(i);
         else if (a == "--strict") o.strict = true;
         else if (a == "--quiet") o.quiet = true;
+        else if (a == "--animate") o.animate = need(i);
+        else if (a == "--still") o.still = need(i);
+        else if (a == "--animate-episode" || a == "--still-step") {
+            const std::string v = need(i);
+            const std::optional<double> x = hype_tools::parse_number(v);
+            if (!x || *x < 0.0 || *x > 1e8 || *x != std::floor(*x)) usage("bad value '" + v + "' for " + a);
+            (a == "--still-step" ? o.still_step : o.animate_episode) = static_cast<long long>(*x);
+        }
         else if (a == "--help" || a == "-h") {
             std::printf("hype_simulate: closed-loop simulation of planners on CommonRoad files, nuPlan-style scores "
                         "(docs/closed-loop.md)\n%s"
                         "A file that cannot be read is reported and skipped (exit code 1; --strict: stop at it); so is an\n"
-                        "episode whose planner fails (counted as failed in the tables).\n",
+                        "episode whose planner fails (counted as failed in the tables).\n"
+                        "--animate FILE.svg writes an animation (SVG, plays in a browser) of episode N (--animate-episode,\n"
+                        "default 0: the first episode run) driven by the first of --methods; --still FILE.svg the same\n"
+                        "picture frozen at step K of it (--still-step, default the middle step).\n",
                         usage_line);
             std::exit(0);
         } else if (!a.empty() && a[0] == '-') usage("unknown option " + a);
         else o.inputs.emplace_back(a);
     }
     if (o.min_episode_s > o.max_episode_s) usage("--min-episode must not exceed --max-episode");
+    if ((o.animate_episode != 0 || o.still_step >= 0) && o.animate.empty() && o.still.empty())
+        usage("--animate-episode and --still-step need --animate or --still");
+    if (o.still_step >= 0 && o.still.empty()) usage("--still-step needs --still");
     if (o.inputs.empty()) o.inputs.emplace_back(std::filesystem::path(HYPE_DATA_DIR) / "commonroad");
+    if (!o.reactive) o.non_reactive = true;
     return o;
 }
 
@@ -130,12 +153,39 @@ std::unique_ptr<hype::planning_method> make_method(const std::string& name, cons
         return std::make_unique<proposal_only_method<>>(lane_following_proposals(idm_lane_following_config()), 1, "idm-lane-following");
     if (name == "proposal-only") return std::make_unique<proposal_only_method<>>(lane_following_proposals{}, cfg.proposals);
     if (name == "hype") return std::make_unique<planner_method<hype_planner>>("hype", hype_planner(cfg));
+    if (name == "pdm-closed") return std::make_unique<sim::pdm_closed_method>();
     if (name == "hype-paper") {
         planner_config p = planner_config::paper();
         p.seed = cfg.seed;
         return std::make_unique<planner_method<hype_planner>>("hype-paper", hype_planner(p));
     }
     usage("unknown method " + name);
+}
+
+// --animate / --still: the pictures of one episode (hype/sim/animation.hpp).
+void write_pictures(const options& o, const hype::scene& sc, const hype::sim::episode_result& r) {
+    hype::sim::animation_options ao;
+    ao.scene = sc.id;
+    auto save = [](const std::string& path, const auto& write) {
+        std::ofstream f(path);
+        if (!f) throw hype::invalid_argument("cannot write " + path);
+        write(f);
+        if (!f) throw hype::invalid_argument("cannot write " + path);
+    };
+    const long long n = static_cast<long long>(r.history.ego.size());
+    if (!o.animate.empty()) {
+        save(o.animate, [&](std::ostream& f) { hype::sim::write_episode_animation(f, sc.map, r, ao); });
+        std::printf("hype_simulate: animation of %s ego %lld (%s, %lld steps) written to %s\n", sc.id.c_str(),
+                    static_cast<long long>(r.ego_id), r.method.c_str(), n, o.animate.c_str());
+    }
+    if (!o.still.empty()) {
+        const long long k = o.still_step >= 0 ? o.still_step : (n - 1) / 2;
+        if (k >= n)
+            throw hype::invalid_argument("--still-step " + std::to_string(k) + ": the episode has steps 0 to " + std::to_string(n - 1));
+        save(o.still, [&](std::ostream& f) { hype::sim::write_episode_still(f, sc.map, r, static_cast<int>(k), ao); });
+        std::printf("hype_simulate: still of %s ego %lld (%s) at step %lld written to %s\n", sc.id.c_str(),
+                    static_cast<long long>(r.ego_id), r.method.c_str(), k, o.still.c_str());
+    }
 }
 
 // Per method and site: the reports and the failures.
@@ -213,6 +263,7 @@ int main(int argc, char** argv) try {
     sc_cfg.rule.min_steps = static_cast<int>(std::lround(o.min_episode_s / dt));
     sc_cfg.rule.max_steps = static_cast<int>(std::lround(o.max_episode_s / dt));
     sc_cfg.planner_history_steps = std::min(sc_cfg.planner_history_steps, sc_cfg.rule.history_steps);
+    sc_cfg.record_plans = !o.animate.empty() || !o.still.empty();  // the plans only for the pictures
     hype::sim::simulator sim(sc_cfg);
 
     // The episodes of every file first (for the shard, the progress bar and the length table).
@@ -244,18 +295,28 @@ int main(int argc, char** argv) try {
         }
     }
     if (o.max_episodes > 0 && jobs.size() > o.max_episodes) jobs.resize(o.max_episodes);
+    const bool pictures = !o.animate.empty() || !o.still.empty();
+    bool pictured = false;
+    if (pictures && static_cast<std::size_t>(o.animate_episode) >= jobs.size()) {
+        std::fprintf(stderr, "hype_simulate: --animate-episode %lld: only %zu episode(s) to run\n", o.animate_episode, jobs.size());
+        return 2;
+    }
 
     // How many episodes of which length (whole seconds).
     std::map<int, std::size_t> lengths;
     for (const job& j : jobs) ++lengths[j.ep.steps / 10];
     std::printf("hype_simulate: %zu files, %zu episodes (shard %zu/%zu; %.1f s of history, %.1f to %.1f s of episode), "
-                "non-reactive traffic\n  episodes by length:",
-                files.size() - skipped, jobs.size(), o.shard, o.shards, o.history_s, o.min_episode_s, o.max_episode_s);
+                "%s traffic\n  episodes by length:",
+                files.size() - skipped, jobs.size(), o.shard, o.shards, o.history_s, o.min_episode_s, o.max_episode_s,
+                o.non_reactive && o.reactive ? "non-reactive and reactive" : (o.reactive ? "reactive" : "non-reactive"));
     for (const auto& [s, n] : lengths) std::printf(" %d-%d s: %zu;", s, s + 1, n);
     std::printf("\n");
 
-    std::map<std::string, std::map<std::string, tally>> by_site;  // site -> method -> tally
-    std::map<std::string, tally> overall;
+    std::vector<hype::sim::traffic_mode> modes;
+    if (o.non_reactive) modes.push_back(hype::sim::traffic_mode::non_reactive);
+    if (o.reactive) modes.push_back(hype::sim::traffic_mode::reactive);
+    std::map<std::string, std::map<std::string, std::map<std::string, tally>>> by_site;  // mode -> site -> method -> tally
+    std::map<std::string, std::map<std::string, tally>> overall;                        // mode -> method -> tally
     std::vector<std::string> order;
     for (const auto& m : methods) order.push_back(m->name());
     std::size_t failed_total = 0;
@@ -264,9 +325,15 @@ int main(int argc, char** argv) try {
         const hype::scene& sc = scenes[jb.file];
         const std::string site = hype_tools::site_of(files[jb.file]);
         if (!o.quiet) hype_tools::progress_bar(j, jobs.size(), sc.id + " ego " + std::to_string(sc.agents[jb.ep.ego].id));
-        for (auto& m : methods) {
-            const hype::sim::episode_result r = sim.run(sc, jb.ep, *m);
-            for (tally* t : {&by_site[site][r.method], &overall[r.method]}) {
+        for (auto& m : methods)
+          for (const hype::sim::traffic_mode mode : modes) {
+            const hype::sim::episode_result r = sim.run(sc, jb.ep, *m, mode);
+            if (pictures && !pictured && j == static_cast<std::size_t>(o.animate_episode) && m == methods.front()) {
+                write_pictures(o, sc, r);  // the first mode of the first method
+                pictured = true;
+            }
+            const std::string md = hype::sim::to_string(mode);
+            for (tally* t : {&by_site[md][site][r.method], &overall[md][r.method]}) {
                 if (r.failed)
                     ++t->failed;
                 else
@@ -310,8 +377,11 @@ int main(int argc, char** argv) try {
                 "at-fault collision;\nmultipliers (means): coll, drive (drivable area), prog> (making progress), dir (driving "
                 "direction); weighted (means): progr\n(progress along the expert route), ttc, speed (speed limit), comf "
                 "(comfort); plan ms / sim ms: per step, planner and the rest\n");
-    for (const auto& [site, m] : by_site) print_table(site, m, order);
-    print_table("overall", overall, order);
+    for (const auto& [md, sites] : by_site) {
+        const std::string prefix = md == "r" ? "CL-R (reactive), " : "CL-NR (non-reactive), ";
+        for (const auto& [site, m] : sites) print_table(prefix + site, m, order);
+        print_table(prefix + "overall", overall[md], order);
+    }
     if (csv) std::fclose(csv);
     hype_tools::report_skipped("hype_simulate", skipped, files.size());
     if (failed_total > 0) std::fprintf(stderr, "hype_simulate: %zu episode(s) failed\n", failed_total);
