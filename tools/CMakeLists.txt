@@ -18,7 +18,8 @@ target_compile_definitions(hype_export PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_D
 hype_target_defaults(hype_export)
 add_executable(hype_simulate simulate.cpp)
 target_link_libraries(hype_simulate PRIVATE hype::hype hype::io)
-target_compile_definitions(hype_simulate PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+target_compile_definitions(hype_simulate PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
+  HYPE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 hype_target_defaults(hype_simulate)
 if(HYPE_BUILD_TESTS)
   # Smoke test: a few cases of the bundled scenes, every method with the ablations, each planning every
@@ -68,13 +69,14 @@ if(HYPE_BUILD_TESTS)
             "-DARGS=${hype_good};--quiet;--history;1;--min-episode;2;--max-episode;3;--max-episodes;2;--methods;hype,constant-velocity;--animate;episode.svg;--animate-episode;1;--still;still.svg;--still-step;10"
             -DANIMATION=episode.svg -DSTILL=still.svg -P ${CMAKE_CURRENT_SOURCE_DIR}/check_animate.cmake)
   # A sweep on one machine with GNU parallel (tools/sweep/parallel_sweep.sh, docs/closed-loop.md): three
-  # shards merged hold the rows of one unsharded run.
+  # shards merged hold the rows of one unsharded run (the 5 episodes of a bundled Peachtree file; no
+  # --max-episodes, which caps each shard).
   find_program(HYPE_GNU_PARALLEL parallel)
   if(HYPE_GNU_PARALLEL)
     add_test(NAME tool.sweep_parallel
       COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_simulate> -DSWEEP=${CMAKE_CURRENT_SOURCE_DIR}/sweep/parallel_sweep.sh
               -DDIR=${CMAKE_CURRENT_BINARY_DIR}/sweep
-              "-DARGS=${PROJECT_SOURCE_DIR}/tests/data/commonroad;--history;1;--min-episode;2;--max-episode;3;--max-episodes;7;--methods;constant-velocity,idm-lane-following,hype;--reactive;--non-reactive"
+              "-DARGS=${PROJECT_SOURCE_DIR}/tests/data/commonroad/USA_Peach-4_8_T-1.xml;--history;1;--min-episode;2;--max-episode;3;--methods;constant-velocity,idm-lane-following,hype;--reactive;--non-reactive"
               -P ${CMAKE_CURRENT_SOURCE_DIR}/check_sweep.cmake)
   else()
     message(STATUS "hype: tool.sweep_parallel skipped (GNU parallel not found: apt-get install parallel)")

@@ -37,7 +37,8 @@ constexpr const char* usage_line =
     "usage: hype_simulate [DIR_OR_FILE ...] [--methods M,M,...] [--non-reactive] [--reactive] [--shard I/N] [--max-episodes N] "
     "[--history S] [--min-episode S] [--max-episode S] [--csv FILE] [--jsonl FILE] [--strict] [--quiet]\n"
     "  [--animate FILE.svg] [--animate-episode N] [--still FILE.svg] [--still-step K]\n"
-    "  methods: log-replay, constant-velocity, idm-lane-following, proposal-only, hype, hype-paper, pdm-closed "
+    "  methods: log-replay, constant-velocity, idm-lane-following, proposal-only, hype, hype-paper, pdm-closed,\n"
+    "  hype-learned, proposal-only-learned (the shipped networks) "
     "(default: log-replay,constant-velocity,idm-lane-following,hype)\n";
 
 [[noreturn]] void usage(const std::string& msg) {
@@ -127,7 +128,7 @@ options parse(int argc, char** argv) {
             std::printf("hype_simulate: closed-loop simulation of planners on CommonRoad files, nuPlan-style scores "
                         "(docs/closed-loop.md)\n%s"
                         "A file that cannot be read is reported and skipped (exit code 1; --strict: stop at it); so is an\n"
-                        "episode whose planner fails (counted as failed in the tables).\n"
+                        "episode whose planner fails (counted as failed in the tables). --max-episodes caps this shard's episodes.\n"
                         "--animate FILE.svg writes an animation (SVG, plays in a browser) of episode N (--animate-episode,\n"
                         "default 0: the first episode run) driven by the first of --methods; --still FILE.svg the same\n"
                         "picture frozen at step K of it (--still-step, default the middle step).\n",
@@ -158,6 +159,14 @@ std::unique_ptr<hype::planning_method> make_method(const std::string& name, cons
         planner_config p = planner_config::paper();
         p.seed = cfg.seed;
         return std::make_unique<planner_method<hype_planner>>("hype-paper", hype_planner(p));
+    }
+    if (name == "hype-learned" || name == "proposal-only-learned") {
+        // The shipped trained networks (models/ngsim-realtime, docs/networks.md).
+        const std::filesystem::path dir = std::filesystem::path(HYPE_MODELS_DIR) / "ngsim-realtime";
+        method_set ls = method_set::learned(cfg, dir);
+        for (auto& m : ls.methods)
+            if (m->name() == name) return std::move(m);
+        usage(name + ": no trained weights in " + dir.string());
     }
     usage("unknown method " + name);
 }
