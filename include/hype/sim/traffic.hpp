@@ -12,9 +12,9 @@
 /// - **Route.** Before each step the path is extended while the path left ahead of the agent is shorter
 ///   than `minimum_path_length` + target speed x headway: the last lane's successor whose centerline has
 ///   the lowest |curvature| at its start is appended. There are no lane changes.
-/// - **Target speed.** The speed limit of the path's last lane where it has one, else `target_velocity`
-///   (with `target_from_log`, the default, else the larger of `target_velocity` and the agent's logged
-///   speed at the start: see the deviations).
+/// - **Target speed.** The speed limit of the path's last lane where it has one; else `target_velocity`,
+///   or with `target_from_log` (the default) the larger of `target_velocity` and the agent's logged speed
+///   at the start (see the deviations).
 /// - **Leader.** The obstacles whose footprint intersects the path ahead of the agent buffered by half its
 ///   width (flat ends): the ego's box, the other IDM agents' projected footprints (their box joined to
 ///   their path from half a length behind the centre to half a length plus speed x headway ahead of it),
