@@ -132,21 +132,6 @@ namespace animation_detail {
     return s;
 }
 
-/// Text with XML's special characters escaped.
-[[nodiscard]] inline std::string xml_escape(std::string_view s) {
-    std::string o;
-    for (char ch : s) {
-        switch (ch) {
-            case '<': o += "&lt;"; break;
-            case '>': o += "&gt;"; break;
-            case '&': o += "&amp;"; break;
-            case '"': o += "&quot;"; break;
-            default: o += static_cast<unsigned char>(ch) < 0x20 ? ' ' : ch;
-        }
-    }
-    return o;
-}
-
 /// One traffic vehicle over the episode: the frames it is in and its pose at each.
 struct animation_track {
     agent_class cls = agent_class::car;
@@ -291,7 +276,7 @@ private:
     void header() {
         s_ << "<svg xmlns=\"http://www.w3.org/2000/svg\" xmlns:xlink=\"http://www.w3.org/1999/xlink\" width=\"" << lay_.width_px
            << "\" height=\"" << lay_.height_px << "\" viewBox=\"0 0 " << lay_.width_px << " " << lay_.height_px << "\">\n";
-        s_ << "<title>" << xml_escape(caption()) << "</title>\n";
+        s_ << "<title>" << viz::xml_escape(caption()) << "</title>\n";
         // The box shapes (metres, heading along +x, a tick from the centre to the front).
         std::vector<std::pair<double, double>> sizes{{h_.ego_length, h_.ego_width}};
         for (const auto& [id, t] : tracks_)
@@ -495,7 +480,7 @@ private:
         const double font = std::clamp((w - 16.0) / (0.6 * static_cast<double>(std::max<std::size_t>(1, caption().size()))), 7.0, 13.0);
         s_ << "<g id=\"caption\" font-family=\"sans-serif\" font-size=\"" << anim_num(font, 1) << "\">"
            << "<rect x=\"0\" y=\"0\" width=\"" << anim_num(w) << "\" height=\"40\" fill=\"#ffffff\" opacity=\"0.8\"/>"
-           << "<text x=\"8\" y=\"16\" fill=\"#000000\">" << xml_escape(caption()) << "</text></g>\n";
+           << "<text x=\"8\" y=\"16\" fill=\"#000000\">" << viz::xml_escape(caption()) << "</text></g>\n";
         s_ << "<g id=\"clock\" font-family=\"sans-serif\" font-size=\"13\" font-weight=\"bold\" fill=\"#000000\" "
               "transform=\"translate(8,34)\">\n";
         if (animated()) {

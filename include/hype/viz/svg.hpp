@@ -15,6 +15,7 @@
 #include <span>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "hype/core/concepts.hpp"
@@ -27,6 +28,22 @@
 #include "hype/viz/png.hpp"
 
 namespace hype::viz {
+
+/// Text with XML's special characters escaped; control characters (which XML 1.0 mostly forbids)
+/// become spaces.
+[[nodiscard]] inline std::string xml_escape(std::string_view s) {
+    std::string o;
+    for (char ch : s) {
+        switch (ch) {
+            case '<': o += "&lt;"; break;
+            case '>': o += "&gt;"; break;
+            case '&': o += "&amp;"; break;
+            case '"': o += "&quot;"; break;
+            default: o += static_cast<unsigned char>(ch) < 0x20 ? ' ' : ch;
+        }
+    }
+    return o;
+}
 
 /// Style of a shape: SVG color strings ("#rrggbb", "none", ...), stroke width in pixels, opacity.
 struct style {
@@ -61,7 +78,7 @@ public:
     }
     void text(const vec2& at, const std::string& content, double size_px = 12.0, const std::string& color = "#000000") {
         body_ << "<text x=\"" << px(at.x()) << "\" y=\"" << py(at.y()) << "\" font-family=\"sans-serif\" font-size=\""
-              << size_px << "\" fill=\"" << color << "\">" << escape(content) << "</text>\n";
+              << size_px << "\" fill=\"" << color << "\">" << xml_escape(content) << "</text>\n";
     }
     /// An RGBA image covering the metric rectangle `where` (row 0 of the image at the top, i.e. at where.max.y).
     void image(std::span<const std::uint8_t> rgba, int w, int h, const aabb& where, double opacity = 1.0) {
@@ -108,19 +125,6 @@ private:
         if (s.opacity < 1.0) body_ << " opacity=\"" << s.opacity << "\"";
         if (!s.dash.empty()) body_ << " stroke-dasharray=\"" << s.dash << "\"";
         body_ << " stroke-linejoin=\"round\"";
-    }
-    static std::string escape(const std::string& s) {
-        std::string o;
-        for (char ch : s) {
-            switch (ch) {
-                case '<': o += "&lt;"; break;
-                case '>': o += "&gt;"; break;
-                case '&': o += "&amp;"; break;
-                case '"': o += "&quot;"; break;
-                default: o += ch;
-            }
-        }
-        return o;
     }
 
     aabb view_;
