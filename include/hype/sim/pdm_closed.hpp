@@ -129,6 +129,7 @@
 #include "hype/scene/route.hpp"
 #include "hype/scene/scene.hpp"
 #include "hype/sim/controller.hpp"
+#include "hype/sim/traffic.hpp"
 
 namespace hype::sim {
 
@@ -457,17 +458,6 @@ private:
     double m = 0.0;
     for (double x : v) m = std::max(m, std::abs(x));
     return m;
-}
-
-/// Distance between two oriented boxes (0 when they meet): for disjoint convex polygons it is attained
-/// at a vertex of one of them, so the least polygon_distance of a corner to the other box.
-[[nodiscard]] inline double box_box_distance(const pose2& a, double la, double wa, const pose2& b, double lb, double wb) noexcept {
-    if (boxes_intersect(a, la, wa, b, lb, wb)) return 0.0;
-    const auto ca = box_corners(a, la, wa), cb = box_corners(b, lb, wb);
-    double d = std::numeric_limits<double>::infinity();
-    for (const vec2& p : ca) d = std::min(d, hype::detail::polygon_distance(cb, p));
-    for (const vec2& p : cb) d = std::min(d, hype::detail::polygon_distance(ca, p));
-    return d;
 }
 
 }  // namespace pdm_detail
@@ -989,12 +979,13 @@ private:
                     const pose2& rear = poses_[at - 1];
                     const pose2 ego{rear.x + geo_.rear_to_centre * std::cos(rear.heading),
                                     rear.y + geo_.rear_to_centre * std::sin(rear.heading), rear.heading};
+                    const sim::rect ego_box = sim::rect::of(ego, geo_.length, geo_.width);
                     double best = std::numeric_limits<double>::infinity();
                     std::ptrdiff_t lead = -1;
                     for (const auto& [i, s] : candidates_) {
                         if (!(s > x)) continue;
                         const object& o = objects_[i];
-                        const double d = pdm_detail::box_box_distance(ego, geo_.length, geo_.width, at_index(o, t), o.length, o.width);
+                        const double d = sim::rect_distance(ego_box, sim::rect::of(at_index(o, t), o.length, o.width));
                         if (d < best) {
                             best = d;
                             lead = static_cast<std::ptrdiff_t>(i);
