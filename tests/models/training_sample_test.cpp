@@ -182,6 +182,8 @@ TEST(TrainingSample, EqualsWhatThePlannerAndTheProposalNetworkBuildForTheSameCas
                     for (std::size_t q = 0; q < 4 && m < in.lane_segments; ++q) ASSERT_EQ(s.lanes[4 * m + q], in.lanes[4 * m + q]) << where;
                 }
                 EXPECT_EQ(s.route, in.route) << where;
+                // The velocity prior's input is the stored speed times the step (tools/train/train_proposal.py).
+                EXPECT_FLOAT_EQ(in.ego_step, s.ego_speed * static_cast<float>(cfg.vector.dt)) << where;
                 // The target: the logged future in the ego frame.
                 for (int t = 0; t < F; ++t) {
                     const hype::pose2 q = c.ego_frame.to_local(c.future[static_cast<std::size_t>(t)].pose());

@@ -203,6 +203,54 @@ TEST(NnProposalNet, UnobservedStepsAndPaddingAreIgnored) {
     expect_matches(out, true, "a");
 }
 
+// The velocity prior (hype's extension) adds the ego's step (its speed times the step duration) to every
+// displacement's x: the same weights with and without it differ by (t ego_step, 0) at future step t, and
+// the logits not at all; without the prior the step is ignored.
+TEST(NnProposalNet, VelocityPriorAddsTheEgosConstantVelocity) {
+    const safetensors_file& f = weights(true);
+    const proposal_net_config plain_cfg = proposal_net_config::from_metadata(f.metadata(), f.name());
+    ASSERT_FALSE(plain_cfg.velocity_prior);
+    const std::size_t F = plain_cfg.future_steps, K = plain_cfg.modes;
+    proposal_net plain(plain_cfg);
+    plain.load(f);
+    proposal_net_config prior_cfg = plain_cfg;
+    prior_cfg.velocity_prior = true;
+    proposal_net prior(prior_cfg);
+    prior.load(f);
+    proposal_net_input in = input_of(true, "a", plain_cfg);
+    proposal_net_output base, ignored, out;
+    plain.forward(in, base);
+    for (const float step : {0.0f, 0.8f, 2.5f}) {
+        in.ego_step = step;
+        plain.forward(in, ignored);
+        EXPECT_EQ(ignored.positions, base.positions) << step;
+        prior.forward(in, out);
+        ASSERT_EQ(out.positions.size(), K * F * 2);
+        EXPECT_EQ(out.logits, base.logits) << step;
+        double worst_x = 0.0, worst_y = 0.0;
+        for (std::size_t k = 0; k < K; ++k)
+            for (std::size_t t = 0; t < F; ++t) {
+                const std::size_t i = (k * F + t) * 2;
+                worst_x = std::max(worst_x, std::abs(static_cast<double>(out.positions[i] - base.positions[i]) - static_cast<double>(t + 1) * step));
+                worst_y = std::max(worst_y, static_cast<double>(std::abs(out.positions[i + 1] - base.positions[i + 1])));
+            }
+        EXPECT_LE(worst_x, 1e-4) << step;
+        EXPECT_EQ(worst_y, 0.0) << step;
+    }
+    in.ego_step = std::numeric_limits<float>::quiet_NaN();
+    EXPECT_THROW(prior.forward(in, out), hype::invalid_argument);
+    EXPECT_NO_THROW(plain.forward(in, out));  // not read without the prior
+    // The metadata key is optional (older files), read back when present, and checked.
+    auto meta = f.metadata();
+    EXPECT_EQ(meta.count("velocity_prior"), 0u);
+    EXPECT_EQ(plain_cfg.metadata().count("velocity_prior"), 0u);
+    EXPECT_TRUE(proposal_net_config::from_metadata(prior_cfg.metadata()).velocity_prior);
+    meta["velocity_prior"] = "false";
+    EXPECT_FALSE(proposal_net_config::from_metadata(meta).velocity_prior);
+    meta["velocity_prior"] = "1";
+    EXPECT_THROW((void)proposal_net_config::from_metadata(meta), hype::parse_error);
+}
+
 TEST(NnProposalNet, WeightFileErrorsNameTheTensor) {
     const auto good = tensors_of(weights(true));
     EXPECT_EQ(load_error(good, true), "");

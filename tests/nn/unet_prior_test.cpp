@@ -167,8 +167,42 @@ TEST(PriorUNet, OccupancyIsTheCellwiseCombinationAndPoolsToTheCoarseOutput) {
             for (std::size_t i = 0; i < pooled.size(); ++i)
                 worst_coarse = std::max(worst_coarse, static_cast<double>(std::abs(pooled[i] - coarse.data()[i])));
             EXPECT_LT(worst_coarse, 2e-6) << conditioned << " " << threads;
+            // Raise only: the head's logit floored at 0, so never below the full correction nor the
+            // clamped prior, and above the full one where the head would have lowered the prior.
+            model.set_prior_correction(hype::prior_correction::raise_only);
+            hype::occupancy_volume raised;
+            model.predict(ctx, logged, &b.proposal_raster(), raised);
+            double worst_raised = 0.0;
+            std::size_t below = 0, lowered = 0;
+            for (std::size_t t = 1; t <= 30; ++t)
+                for (std::size_t r = 0; r < H; ++r)
+                    for (std::size_t c = 0; c < W; ++c) {
+                        const int ri = static_cast<int>(r), ci = static_cast<int>(c);
+                        const double p = std::clamp(prior.at(t, ri, ci), ego_unet::prior_eps, 1.0f - ego_unet::prior_eps);
+                        const double head = logits.data()[((t - 1) * h + r / f) * w + c / f];
+                        const double z = std::max(head, 0.0) + std::log(p / (1.0 - p));
+                        const float got = raised.at(t, ri, ci);
+                        worst_raised = std::max(worst_raised, std::abs(1.0 / (1.0 + std::exp(-z)) - got));
+                        below += got < out.at(t, ri, ci) || got < p - 1e-6;
+                        lowered += head < -0.1 && prior.at(t, ri, ci) > 0.1f;
+                    }
+            EXPECT_LT(worst_raised, 2e-6) << conditioned << " " << threads;
+            EXPECT_EQ(below, 0u) << conditioned << " " << threads;
+            EXPECT_GT(lowered, 100u);  // the random head lowers the prior somewhere: raise only is not a no-op here
         }
     }
+}
+
+TEST(PriorUNet, RaiseOnlyNeedsAPriorNetwork) {
+    unet_config plain = prior_config(true);
+    plain.prior = false;
+    hype::unet_occupancy model(saved(plain, "plain_raise.safetensors"));
+    EXPECT_THROW(model.set_prior_correction(hype::prior_correction::raise_only), hype::invalid_argument);
+    EXPECT_NO_THROW(model.set_prior_correction(hype::prior_correction::full));
+    hype::unet_occupancy with_prior(saved(prior_config(true), "prior_raise.safetensors"));
+    EXPECT_EQ(with_prior.correction(), hype::prior_correction::full);
+    with_prior.set_prior_correction(hype::prior_correction::raise_only);
+    EXPECT_EQ(with_prior.correction(), hype::prior_correction::raise_only);
 }
 
 TEST(PriorUNet, TheOccupancyModelNeedsTheCase) {

@@ -63,6 +63,7 @@ TEST(LearnedModels, ProposalNetworksMatchPyTorch) {
         const auto& cfg = net.config();
         EXPECT_EQ(cfg.embed, 64u);
         EXPECT_EQ(cfg.modes, 3u);
+        EXPECT_TRUE(cfg.velocity_prior);  // the shipped networks predict residuals on constant velocity
         for (int i = 0; i < 2; ++i) {
             const std::string p = stem + "." + std::to_string(i) + ".";
             const auto pos = parity().get(p + "pos"), heading = parity().get(p + "heading"), valid = parity().get(p + "valid");
@@ -74,6 +75,7 @@ TEST(LearnedModels, ProposalNetworksMatchPyTorch) {
             for (std::size_t k = 0; k < valid.size(); ++k) in.valid[k] = valid.values()[k] != 0.0f;
             std::copy(lanes.values().begin(), lanes.values().end(), in.lanes.begin());
             if (cfg.route_embedding) std::copy(route.values().begin(), route.values().end(), in.route.begin());
+            in.ego_step = parity().get(p + "ego_step").values()[0];
             hype::nn::proposal_net_output out;
             net.forward(in, out);
             EXPECT_LT(worst(out.positions, parity().get(p + "traj").values()), 1e-4) << p;

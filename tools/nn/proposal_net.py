@@ -13,6 +13,8 @@ Inputs (one batch of B scenes, padded to N agents and M lane segments; float32 u
     lane_valid  [B, M]          bool: the segment exists (padding otherwise)
     route       [B, L, 3]       route waypoints (x, y, theta) in the ego's own frame (agent 0's frame:
                                 origin at its current position, +x along its current heading)
+    ego_step    [B]             with velocity_prior only: the ego's current speed times the step
+                                duration (m per step; hype: its logged speed x 0.1 s)
 Outputs:
     traj        [B, K, F, 2]    K trajectories of F future positions in agent 0's frame; the decoder
                                 predicts per-step displacements and traj is their cumulative sum
@@ -44,6 +46,9 @@ Architecture (E = embed, H = heads, f = ffn_multiplier):
      in which agent i attends to norm_m(h_j) + edge_ij; agent 0 starts from F'_ego; g = global_norm(h_0);
   6. decoder: G = mode_proj(g) viewed as [K, E]; z_k = [F'_ego, G_k]; traj_head(z_k) (MLP 2E -> E -> 2F)
      gives F displacements (x, y), cumulated into positions; score_head(z_k) (MLP 2E -> E -> 1) the logit.
+     With velocity_prior (hype's extension, not the paper's) every displacement's x gains ego_step: a
+     zero head predicts constant velocity along the ego's current heading (+x of its frame), and the
+     network learns the deviations from it.
 
 A cross-attention block (CrossBlock) is pre-norm: x += MHA(norm_q(x), m, m) with the masked keys
 ignored, then x += ffn(norm_ff(x)), ffn = Linear(E, f E), ReLU, Linear(f E, E). A query whose keys are
@@ -71,11 +76,15 @@ class ProposalNetConfig:
     route_waypoints: int = 20    # L
     route_embedding: bool = True
     ffn_multiplier: int = 4
+    velocity_prior: bool = False  # displacements as residuals on the ego's constant velocity (hype's extension)
 
     def metadata(self) -> dict:
-        """The configuration as safetensors metadata (strings), read back by proposal_net_config."""
+        """The configuration as safetensors metadata (strings), read back by proposal_net_config;
+        velocity_prior only when on (files from before it have no such key, and read as off)."""
         out = {}
         for k, v in asdict(self).items():
+            if k == "velocity_prior" and not v:
+                continue
             out[k] = ("true" if v else "false") if isinstance(v, bool) else repr(v) if isinstance(v, float) else str(v)
         return out
 
@@ -164,8 +173,10 @@ class ProposalNet(nn.Module):
         self.traj_head = mlp(2 * E, E, 2 * cfg.future_steps)
         self.score_head = mlp(2 * E, E, 1)
 
-    def forward(self, pos, heading, valid, lanes, lane_valid, route):
+    def forward(self, pos, heading, valid, lanes, lane_valid, route, ego_step=None):
         cfg = self.cfg
+        if cfg.velocity_prior and ego_step is None:
+            raise ValueError("a network with the velocity prior needs ego_step [B]")
         B, N, T1, _ = pos.shape
         T, E, M = T1 - 1, cfg.embed, lanes.shape[1]
         assert T == cfg.history_steps, "pos must hold history_steps + 1 positions per agent"
@@ -226,7 +237,10 @@ class ProposalNet(nn.Module):
         # 6. multimodal decoder.
         K, F = cfg.modes, cfg.future_steps
         z = torch.cat((ego[:, None].expand(B, K, E), self.mode_proj(g).view(B, K, E)), dim=-1)
-        traj = self.traj_head(z).view(B, K, F, 2).cumsum(dim=2)
+        disp = self.traj_head(z).view(B, K, F, 2)
+        if cfg.velocity_prior:
+            disp = disp + torch.stack((ego_step, torch.zeros_like(ego_step)), dim=-1)[:, None, None]
+        traj = disp.cumsum(dim=2)
         logits = self.score_head(z)[..., 0]
         return traj, logits
 

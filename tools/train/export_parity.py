@@ -5,7 +5,8 @@ samples, for the C++ test that loads the shipped weights (tests/planner/learned_
 
 Proposal networks (proposal-realtime*.safetensors): the first two samples of the shards, cut to the
 agents and lanes the file was trained with ("max_agents", "max_lane_segments"): <stem>.pos, .heading,
-.valid, .lanes, .route (inputs; every lane given is real) and <stem>.traj, .logits (outputs).
+.valid, .lanes, .route, .ego_step (inputs; every lane given is real; the ego's step read by a network
+with the velocity prior only) and <stem>.traj, .logits (outputs).
 U-Nets (unet-realtime*.safetensors): the central 32 x 32 cells of the same samples' pooled X and E
 (the network at downsample 1, the function it computes on the pooled rasters): <stem>.x, .e and <stem>.y,
 the probabilities (decode_coarse); a prior U-Net (metadata "prior") also <stem>.prior, its input P (the
@@ -27,6 +28,7 @@ from unet import EgoUNet  # noqa: E402
 import safetensors_io  # noqa: E402
 
 CROP = 32
+STEP_SECONDS = 0.1  # the velocity prior's step (train_proposal.py --step-seconds)
 
 
 def proposal_config(meta: dict) -> ProposalNetConfig:
@@ -63,10 +65,10 @@ def main() -> int:
                 keep = int(valid.any(dim=1).sum())
                 lanes = it["lanes"][:m][it["lane_valid"][:m]]
                 inp = {"pos": it["agent_positions"][:keep], "heading": it["agent_headings"][:keep], "valid": valid[:keep],
-                       "lanes": lanes, "route": it["route"]}
+                       "lanes": lanes, "route": it["route"], "ego_step": (it["ego_speed"] * STEP_SECONDS).reshape(1)}
                 with torch.no_grad():
                     traj, logits = net(inp["pos"][None], inp["heading"][None], inp["valid"][None], lanes[None],
-                                       torch.ones(1, lanes.shape[0], dtype=torch.bool), inp["route"][None])
+                                       torch.ones(1, lanes.shape[0], dtype=torch.bool), inp["route"][None], inp["ego_step"])
                 for k, v in inp.items():
                     out[f"{stem}.{i}.{k}"] = v.float() if v.dtype == torch.bool else v
                 out[f"{stem}.{i}.traj"], out[f"{stem}.{i}.logits"] = traj[0], logits[0]

@@ -68,9 +68,13 @@ def test_prior_unet_smoke_training_loads_in_cpp(hype_export, bundled_scenes, tmp
 
 
 def test_proposal_smoke_training_loads_in_cpp(data, tmp_path, hype_predict, bundled_scenes):
-    train("train_proposal.py", data, tmp_path, "--epochs", "1", "--max-steps", "2", "--batch", "4")
+    # The shipped recipe's decoder: residuals on the ego's constant velocity.
+    train("train_proposal.py", data, tmp_path, "--epochs", "1", "--max-steps", "2", "--batch", "4", "--velocity-prior")
     w = tmp_path / "proposal-realtime.safetensors"
     assert w.exists()
+    sys.path.insert(0, HERE)
+    from hype_data import read_safetensors
+    assert read_safetensors(str(w))[1]["velocity_prior"] == "true"
     run = subprocess.run([hype_predict, bundled_scenes, "--max-cases", "1", "--quiet", "--proposal-weights", str(w)],
                          capture_output=True, text=True)
     assert run.returncode == 0 and "proposal-net" in run.stdout, run.stderr

@@ -49,6 +49,9 @@ def parse() -> argparse.Namespace:
     ap.add_argument("--temporal-layers", type=int, default=2)
     ap.add_argument("--global-layers", type=int, default=1)
     ap.add_argument("--modes", type=int, default=3)
+    ap.add_argument("--velocity-prior", action="store_true",
+                    help="predict residuals on the ego's constant velocity (its logged speed; hype's extension)")
+    ap.add_argument("--step-seconds", type=float, default=0.1, help="duration of one step (the velocity prior's)")
     ap.add_argument("--agents", type=int, default=24, help="nearest agents kept, the ego included")
     ap.add_argument("--lanes", type=int, default=60, help="nearest lane segments kept")
     ap.add_argument("--epochs", type=int, default=14)
@@ -63,7 +66,7 @@ def parse() -> argparse.Namespace:
     return ap.parse_args()
 
 
-def collate(items: list[dict], agents: int, lanes: int) -> dict:
+def collate(items: list[dict], agents: int, lanes: int, step_seconds: float = 0.1) -> dict:
     """Stacks samples, keeping the nearest `agents` and `lanes`, cut to the batch's largest counts."""
     valid = torch.stack([it["agent_valid"][:agents] for it in items])
     n = max(1, int(valid.any(dim=2).sum(dim=1).max()))
@@ -77,6 +80,7 @@ def collate(items: list[dict], agents: int, lanes: int) -> dict:
         "lane_valid": lv[:, :m],
         "route": torch.stack([it["route"] for it in items]),
         "future": torch.stack([it["ego_future"][:, :2] for it in items]),
+        "ego_step": torch.stack([it["ego_speed"] for it in items]) * step_seconds,
     }
 
 
@@ -92,12 +96,12 @@ def wta_loss(traj: torch.Tensor, logits: torch.Tensor, y: torch.Tensor) -> torch
 
 
 @torch.no_grad()
-def validate(net: ProposalNet, val: ShardDataset, agents: int, lanes: int, batch: int) -> dict:
+def validate(net: ProposalNet, val: ShardDataset, agents: int, lanes: int, batch: int, step_seconds: float) -> dict:
     net.eval()
     props, scores, truth = [], [], []
     for b0 in range(0, len(val), batch):
-        bt = collate([val[i] for i in range(b0, min(len(val), b0 + batch))], agents, lanes)
-        traj, logits = net(bt["pos"], bt["heading"], bt["valid"], bt["lanes"], bt["lane_valid"], bt["route"])
+        bt = collate([val[i] for i in range(b0, min(len(val), b0 + batch))], agents, lanes, step_seconds)
+        traj, logits = net(bt["pos"], bt["heading"], bt["valid"], bt["lanes"], bt["lane_valid"], bt["route"], bt["ego_step"])
         props.append(traj.numpy())
         scores.append(torch.softmax(logits, dim=1).numpy())
         truth.append(bt["future"].numpy())
@@ -124,21 +128,23 @@ def main() -> int:
     cfg = ProposalNetConfig(embed=a.embed, heads=a.heads, temporal_layers=a.temporal_layers, global_layers=a.global_layers,
                             modes=a.modes, history_steps=int(meta["proposal_history_steps"]),
                             future_steps=int(meta["proposal_future_steps"]), radius=float(meta["proposal_radius"]),
-                            route_waypoints=int(meta["proposal_route_waypoints"]), route_embedding=not a.no_route)
+                            route_waypoints=int(meta["proposal_route_waypoints"]), route_embedding=not a.no_route,
+                            velocity_prior=a.velocity_prior)
     name = a.name or "proposal-realtime" + ("-noroute" if a.no_route else "")
     net = ProposalNet(cfg)
     model = d.wrap(net)
-    run = Run(a, d, model, net, name, float("inf"), g, train, collate_fn=lambda items: collate(items, a.agents, a.lanes))
+    run = Run(a, d, model, net, name, float("inf"), g, train, collate_fn=lambda items: collate(items, a.agents, a.lanes, a.step_seconds))
     kbest = 3 if a.modes >= 3 else 1
     for epoch, steps in run.epochs():
         def loss_of(bt):
             traj, logits = model(bt["pos"].to(d.device), bt["heading"].to(d.device), bt["valid"].to(d.device),
-                                 bt["lanes"].to(d.device), bt["lane_valid"].to(d.device), bt["route"].to(d.device))
+                                 bt["lanes"].to(d.device), bt["lane_valid"].to(d.device), bt["route"].to(d.device),
+                                 bt["ego_step"].to(d.device))
             return wta_loss(traj, logits, bt["future"].to(d.device))
 
         train_loss = run.train_epoch(epoch, steps, loss_of)
         if d.main:
-            m = validate(net, val, a.agents, a.lanes, 64)
+            m = validate(net, val, a.agents, a.lanes, 64, a.step_seconds)
             print(f"epoch {epoch + 1}: loss {train_loss:.4f}, val minADE_{kbest} {m[f'min_ade_{kbest}']:.3f} minFDE_{kbest} "
                   f"{m[f'min_fde_{kbest}']:.3f} MR {m[f'miss_rate_{kbest}']:.3f} top-1 FDE {m['top1_fde']:.3f}", flush=True)
             if m[f"min_fde_{kbest}"] < run.best:

@@ -73,8 +73,9 @@ struct proposal_net_model_config {
 /// the same steps; the lane centerline segments of the map whose start point lies within the network's
 /// radius of the ego (pieces of at most lane_segment_length), nearest first, at most max_lane_segments;
 /// and L route waypoints every route_spacing meters along r from the ego's projection onto it (clamped
-/// at its end; a straight line along the ego's heading if r is empty). Unobserved positions and
-/// headings are 0. Reuses its buffers: no allocation once it has seen its largest scene.
+/// at its end; a straight line along the ego's heading if r is empty); ego_step is the ego's current
+/// speed times dt (the velocity prior's input). Unobserved positions and headings are 0. Reuses its
+/// buffers: no allocation once it has seen its largest scene.
 class proposal_net_input_builder {
 public:
     proposal_net_input_builder() = default;
@@ -134,6 +135,7 @@ public:
         // The ego: its logged history, newest last.
         const std::size_t nh = std::min(c.history.size(), T1);
         for (std::size_t k = 0; k < nh; ++k) put_state(in, T1, 0, T1 - nh + k, fr, c.history[c.history.size() - nh + k]);
+        in.ego_step = static_cast<float>(c.current().speed * p_.dt);
         for (std::size_t n = 0; n < others_.size(); ++n) {
             const agent& a = sc.agents[others_[n].index];
             for (std::size_t t = 0; t < T1; ++t) {

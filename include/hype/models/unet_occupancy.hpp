@@ -28,6 +28,12 @@ namespace hype {
 // It holds an nn::ego_unet: the kernel dispatch's ABI namespace (hype/models/nn/simd_x86.hpp).
 inline namespace HYPE_NN_KERNELS_ABI {
 
+/// How a prior network's correction may change its prior (unet_occupancy::set_prior_correction).
+enum class prior_correction {
+    full,        ///< sigmoid(head + logit(prior)): raise or lower, the function the network was trained as
+    raise_only,  ///< sigmoid(max(head, 0) + logit(prior)): never below the (clamped) prior
+};
+
 /// The ego-conditioned U-Net as hype's occupancy model (a SplitOccupancyModel): encode() reads the
 /// raster inputs X of the context (ctx.inputs, built by the planner when planner_config::rasterize is
 /// on) once per cycle; decode() reads the proposal's raster E and writes the network's probabilities
@@ -39,7 +45,11 @@ inline namespace HYPE_NN_KERNELS_ABI {
 /// A prior network (nn::unet_config::prior) also runs hype's constant-velocity occupancy
 /// (hype::unet_prior_config(config().conditioned), the model hype_export --prior stored for training) and
 /// writes sigmoid(head + logit(clamp(prior))) per grid cell: the network's coarse correction on the
-/// prior's own resolution. It then needs ctx.scene_case (encode) as that model does.
+/// prior's own resolution. It then needs ctx.scene_case (encode) as that model does. With
+/// set_prior_correction(prior_correction::raise_only) the head's logit is floored at 0 first
+/// (sigmoid(max(head, 0) + logit(clamp(prior)))): the network may add probability to the prior, never
+/// take it away, so that a learned correction cannot hide a vehicle the prior sees (hype's option; the
+/// network is trained with the full correction).
 ///
 /// Errors (hype::invalid_argument): X or E missing (rasterize off), with a channel count other than the
 /// network's, or on another grid than ctx.grid; a grid whose size is not a multiple of
@@ -64,6 +74,15 @@ public:
     [[nodiscard]] const nn::unet_config& config() const noexcept { return net_.config(); }
     [[nodiscard]] nn::ego_unet& network() noexcept { return net_; }
     [[nodiscard]] unsigned threads() const noexcept { return pool_ ? pool_->size() : 1; }
+
+    /// How the correction combines with the prior (prior networks only: another network has no prior,
+    /// and asking it for raise_only throws hype::invalid_argument).
+    void set_prior_correction(prior_correction c) {
+        if (c != prior_correction::full && !prior_model_)
+            throw invalid_argument("unet_occupancy: raise_only needs a prior network (nn::unet_config::prior)");
+        correction_ = c;
+    }
+    [[nodiscard]] prior_correction correction() const noexcept { return correction_; }
 
     /// Proposal-independent part: the encoder on X = ctx.inputs.
     void encode(const occupancy_context& ctx) {
@@ -99,7 +118,8 @@ public:
             const auto n = static_cast<Eigen::Index>(logits.size());
             constexpr float lim = nn::ego_unet::max_head_logit, eps = nn::ego_unet::prior_eps, o = eps / (1.0f - eps);
             Eigen::Map<Eigen::ArrayXf> odds(odds_.data(), n), empty(empty_.data(), n);
-            odds = Eigen::Map<const Eigen::ArrayXf>(logits.data(), n).max(-lim).min(lim).exp();
+            const float floor = correction_ == prior_correction::raise_only ? 0.0f : -lim;
+            odds = Eigen::Map<const Eigen::ArrayXf>(logits.data(), n).max(floor).min(lim).exp();
             empty = (odds * o) / (1.0f + odds * o);
             pr = &empty_;
         } else {
@@ -159,6 +179,7 @@ private:
     nn::ego_unet net_;
     std::unique_ptr<thread_pool> pool_;
     std::optional<constant_velocity_occupancy> prior_model_;  // with a prior network only
+    prior_correction correction_ = prior_correction::full;
     occupancy_volume prior_;
     nn::tensor odds_, empty_;
     grid_spec grid_{};

@@ -257,16 +257,20 @@ struct method_set {
     /// and the two halves alone: "hype-learned-proposals" (with constant-velocity occupancy) and
     /// "hype-learned-occupancy" (with lane-following proposals); with the U-Nets that correct the
     /// constant-velocity prior (nn::unet_config::prior), the same as "hype-learned-prior",
-    /// "hype-learned-prior-M1" and "hype-learned-prior-occupancy". Throws hype::parse_error for a file
-    /// that is there but unreadable, and hype::invalid_argument when `cfg` does not fit the networks.
+    /// "hype-learned-prior-M1" and "hype-learned-prior-occupancy", and with that correction raising the
+    /// prior only (prior_correction::raise_only) "hype-learned-raise" and "hype-learned-raise-occupancy".
+    /// Throws hype::parse_error for a file that is there but unreadable, and hype::invalid_argument when
+    /// `cfg` does not fit the networks.
     static method_set learned(const planner_config& cfg, const std::filesystem::path& dir) {
         method_set s;
         auto has = [&](const char* f) { return std::filesystem::exists(dir / f); };
         proposal_net_model_config pc;
         pc.dt = cfg.search.dt;
-        auto hype_with = [&](const std::string& name, const char* proposals, const char* unet) {
-            s.methods.push_back(std::make_unique<planner_method<network_planner>>(
-                name, make_network_planner(dir / proposals, dir / unet, cfg, pc)));
+        auto hype_with = [&](const std::string& name, const char* proposals, const char* unet,
+                             prior_correction correction = prior_correction::full) {
+            network_planner p = make_network_planner(dir / proposals, dir / unet, cfg, pc);
+            p.occupancy_model().set_prior_correction(correction);
+            s.methods.push_back(std::make_unique<planner_method<network_planner>>(name, std::move(p)));
         };
         if (has(proposal_file) && has(unet_file)) hype_with("hype-learned", proposal_file, unet_file);
         if (has(proposal_file))
@@ -279,15 +283,20 @@ struct method_set {
             s.methods.push_back(std::make_unique<planner_method<P>>(
                 "hype-learned-proposals", P(cfg, make_proposal_net_model(dir / proposal_file, pc), constant_velocity_occupancy{})));
         }
-        auto occupancy_with = [&](const std::string& name, const char* unet) {
+        auto occupancy_with = [&](const std::string& name, const char* unet, prior_correction correction = prior_correction::full) {
             using P = planner<lane_following_proposals, unet_occupancy, fast_grid_cost>;
-            s.methods.push_back(std::make_unique<planner_method<P>>(name, P(cfg, lane_following_proposals{}, unet_occupancy(dir / unet))));
+            unet_occupancy u(dir / unet);
+            u.set_prior_correction(correction);
+            s.methods.push_back(std::make_unique<planner_method<P>>(name, P(cfg, lane_following_proposals{}, std::move(u))));
         };
         if (has(unet_file)) occupancy_with("hype-learned-occupancy", unet_file);
         if (has(proposal_file) && has(unet_prior_file)) hype_with("hype-learned-prior", proposal_file, unet_prior_file);
         if (has(proposal_file) && has(unet_prior_unconditioned_file))
             hype_with("hype-learned-prior-M1", proposal_file, unet_prior_unconditioned_file);
         if (has(unet_prior_file)) occupancy_with("hype-learned-prior-occupancy", unet_prior_file);
+        if (has(proposal_file) && has(unet_prior_file))
+            hype_with("hype-learned-raise", proposal_file, unet_prior_file, prior_correction::raise_only);
+        if (has(unet_prior_file)) occupancy_with("hype-learned-raise-occupancy", unet_prior_file, prior_correction::raise_only);
         return s;
     }
 };

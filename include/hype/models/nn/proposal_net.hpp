@@ -32,6 +32,9 @@
 ///   6. decoder: G = mode_proj(g) as [K, E]; z_k = [F'_ego, G_k]; traj_head(z_k) (2E -> E -> 2F) gives F
 ///      displacements (x, y) whose cumulative sums are the positions; score_head(z_k) (2E -> E -> 1) the
 ///      mode logit.
+///      With velocity_prior (hype's extension) each displacement's x gains in.ego_step, the ego's speed
+///      times the step duration: a zero head predicts constant velocity along the ego's heading, and the
+///      network learns the deviations from it.
 /// A cross-attention block is pre-norm: x += MHA(norm_q(x), m, m), then x += ffn(norm_ff(x)) with
 /// ffn = Linear(E, f E), ReLU, Linear(f E, E) ("ffn.0", "ffn.2"); a query without keys gets no message.
 ///
@@ -393,6 +396,8 @@ private:
         if (cfg_.route_embedding)
             for (float v : in.route)
                 if (!std::isfinite(v)) throw invalid_argument("proposal_net: a route waypoint is NaN or infinite");
+        if (cfg_.velocity_prior && !std::isfinite(in.ego_step))
+            throw invalid_argument("proposal_net: the ego's step (the velocity prior's input) is NaN or infinite");
 
         in_ = &in;
         n_ = N;
@@ -649,10 +654,11 @@ private:
         out.positions.resize(K * F * 2);
         out.logits.resize(K);
         out.scores.resize(K);
+        const float v = cfg_.velocity_prior ? in_->ego_step : 0.0f;
         for (std::size_t k = 0; k < K; ++k) {
             float x = 0.0f, y = 0.0f;
             for (std::size_t t = 0; t < F; ++t) {
-                x += traj_[k * 2 * F + 2 * t];
+                x += traj_[k * 2 * F + 2 * t] + v;
                 y += traj_[k * 2 * F + 2 * t + 1];
                 out.positions[(k * F + t) * 2] = x;
                 out.positions[(k * F + t) * 2 + 1] = y;

@@ -29,6 +29,10 @@ struct proposal_net_config {
     std::size_t route_waypoints = 20; ///< L route waypoints
     bool route_embedding = true;      ///< false: the paper's M0 ablation (F'_ego = F_ego)
     std::size_t ffn_multiplier = 4;   ///< feed-forward width, in multiples of E
+    /// hype's extension, not the paper's: the decoder's displacements are residuals on the ego's
+    /// constant velocity, proposal_net_input::ego_step along its heading (proposal_net.hpp, step 6).
+    /// Weight files without the metadata key have it off.
+    bool velocity_prior = false;
 
     /// Throws hype::invalid_argument naming the first bad field.
     void validate() const {
@@ -81,16 +85,22 @@ struct proposal_net_config {
             c.route_embedding = s == "true";
         }
         c.ffn_multiplier = size("ffn_multiplier");
+        if (const auto it = meta.find("velocity_prior"); it != meta.end()) {  // optional: older files lack it
+            if (it->second != "true" && it->second != "false")
+                throw parse_error(file + ": metadata 'velocity_prior' is '" + it->second + "', not true or false");
+            c.velocity_prior = it->second == "true";
+        }
         c.validate();
         return c;
     }
 
     /// The configuration as safetensors metadata, the inverse of from_metadata (the keys and formats of
-    /// tools/nn/proposal_net.py's ProposalNetConfig.metadata(); the radius in its shortest exact form).
+    /// tools/nn/proposal_net.py's ProposalNetConfig.metadata(); the radius in its shortest exact form;
+    /// velocity_prior only when on, as files from before it have no such key).
     [[nodiscard]] std::map<std::string, std::string> metadata() const {
         char buf[64];
         const auto r = std::to_chars(buf, buf + sizeof buf, radius);
-        return {{"embed", std::to_string(embed)},
+        std::map<std::string, std::string> m{{"embed", std::to_string(embed)},
                 {"heads", std::to_string(heads)},
                 {"history_steps", std::to_string(history_steps)},
                 {"future_steps", std::to_string(future_steps)},
@@ -101,6 +111,8 @@ struct proposal_net_config {
                 {"route_waypoints", std::to_string(route_waypoints)},
                 {"route_embedding", route_embedding ? "true" : "false"},
                 {"ffn_multiplier", std::to_string(ffn_multiplier)}};
+        if (velocity_prior) m.emplace("velocity_prior", "true");
+        return m;
     }
 };
 
@@ -114,6 +126,7 @@ struct proposal_net_input {
     std::size_t lane_segments = 0;     ///< M >= 0
     std::vector<float> lanes;          ///< [M, 4]: centerline segments (x0, y0, x1, y1), driving direction
     std::vector<float> route;          ///< [L, 3]: waypoints (x, y, heading) in agent 0's frame (ignored without the route embedding)
+    float ego_step = 0.0f;             ///< m: the ego's current speed times the step duration (read by the velocity prior only)
 
     /// Sizes every array for `n` agents and `m` segments (values unspecified, validity cleared).
     void resize(const proposal_net_config& c, std::size_t n, std::size_t m) {
