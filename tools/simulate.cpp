@@ -163,9 +163,8 @@ std::unique_ptr<hype::planning_method> make_method(const std::string& name, cons
     if (name == "hype-learned" || name == "proposal-only-learned") {
         // The shipped trained networks (models/ngsim-realtime, docs/networks.md).
         const std::filesystem::path dir = std::filesystem::path(HYPE_MODELS_DIR) / "ngsim-realtime";
-        method_set ls = method_set::learned(cfg, dir);
-        for (auto& m : ls.methods)
-            if (m->name() == name) return std::move(m);
+        method_set ls = method_set::learned(cfg, dir, name);  // that network pair alone
+        if (!ls.methods.empty()) return std::move(ls.methods.front());
         usage(name + ": no trained weights in " + dir.string());
     }
     usage("unknown method " + name);

@@ -44,6 +44,21 @@ TEST(LearnedModels, TheShippedFilesAreThere) {
         EXPECT_TRUE(std::filesystem::exists(models / f)) << f;
 }
 
+// method_set::learned builds every method whose files are there, or the one named alone.
+TEST(LearnedModels, TheMethodSetBuildsAllOrTheOneNamed) {
+    const hype::planner_config cfg;
+    const hype::method_set all = hype::method_set::learned(cfg, models);
+    std::vector<std::string> names;
+    for (const auto& m : all.methods) names.push_back(m->name());
+    EXPECT_EQ(names.size(), 11u);  // every file is shipped
+    for (const std::string& name : names) {
+        const hype::method_set one = hype::method_set::learned(cfg, models, name);
+        ASSERT_EQ(one.methods.size(), 1u) << name;
+        EXPECT_EQ(one.methods.front()->name(), name);
+    }
+    EXPECT_TRUE(hype::method_set::learned(cfg, models, "hype-learned-nothing").methods.empty());
+}
+
 TEST(LearnedModels, TheProposalModelUsesTheLimitsItWasTrainedWith) {
     const hype::proposal_net_model m = hype::make_proposal_net_model(models / hype::method_set::proposal_file);
     EXPECT_EQ(m.config().max_agents, 24u);

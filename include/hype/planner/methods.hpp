@@ -20,6 +20,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -259,31 +260,35 @@ struct method_set {
     /// constant-velocity prior (nn::unet_config::prior), the same as "hype-learned-prior",
     /// "hype-learned-prior-M1" and "hype-learned-prior-occupancy", and with that correction raising the
     /// prior only (prior_correction::raise_only) "hype-learned-raise" and "hype-learned-raise-occupancy".
-    /// Throws hype::parse_error for a file that is there but unreadable, and hype::invalid_argument when
-    /// `cfg` does not fit the networks.
-    static method_set learned(const planner_config& cfg, const std::filesystem::path& dir) {
+    /// A non-empty `only` builds the method of that name alone (none when its files are missing), so a
+    /// caller that wants one does not load every network. Throws hype::parse_error for a file that is
+    /// there but unreadable, and hype::invalid_argument when `cfg` does not fit the networks.
+    static method_set learned(const planner_config& cfg, const std::filesystem::path& dir, std::string_view only = {}) {
         method_set s;
+        auto want = [&](std::string_view name) { return only.empty() || name == only; };
         auto has = [&](const char* f) { return std::filesystem::exists(dir / f); };
         proposal_net_model_config pc;
         pc.dt = cfg.search.dt;
         auto hype_with = [&](const std::string& name, const char* proposals, const char* unet,
                              prior_correction correction = prior_correction::full) {
+            if (!want(name)) return;
             network_planner p = make_network_planner(dir / proposals, dir / unet, cfg, pc);
             p.occupancy_model().set_prior_correction(correction);
             s.methods.push_back(std::make_unique<planner_method<network_planner>>(name, std::move(p)));
         };
         if (has(proposal_file) && has(unet_file)) hype_with("hype-learned", proposal_file, unet_file);
-        if (has(proposal_file))
+        if (has(proposal_file) && want("proposal-only-learned"))
             s.methods.push_back(std::make_unique<proposal_only_method<proposal_net_model>>(
                 make_proposal_net_model(dir / proposal_file, pc), cfg.proposals, "proposal-only-learned"));
         if (has(proposal_noroute_file) && has(unet_file)) hype_with("hype-learned-M0", proposal_noroute_file, unet_file);
         if (has(proposal_file) && has(unet_unconditioned_file)) hype_with("hype-learned-M1", proposal_file, unet_unconditioned_file);
-        if (has(proposal_file)) {
+        if (has(proposal_file) && want("hype-learned-proposals")) {
             using P = planner<proposal_net_model, constant_velocity_occupancy, fast_grid_cost>;
             s.methods.push_back(std::make_unique<planner_method<P>>(
                 "hype-learned-proposals", P(cfg, make_proposal_net_model(dir / proposal_file, pc), constant_velocity_occupancy{})));
         }
         auto occupancy_with = [&](const std::string& name, const char* unet, prior_correction correction = prior_correction::full) {
+            if (!want(name)) return;
             using P = planner<lane_following_proposals, unet_occupancy, fast_grid_cost>;
             unet_occupancy u(dir / unet);
             u.set_prior_correction(correction);
