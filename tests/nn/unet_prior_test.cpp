@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include <hype/core/rng.hpp>
 #include <hype/models/constant_velocity.hpp>
 #include <hype/models/nn/unet.hpp>
 #include <hype/models/training_sample.hpp>
@@ -203,6 +204,80 @@ TEST(PriorUNet, RaiseOnlyNeedsAPriorNetwork) {
     EXPECT_EQ(with_prior.correction(), hype::prior_correction::full);
     with_prior.set_prior_correction(hype::prior_correction::raise_only);
     EXPECT_EQ(with_prior.correction(), hype::prior_correction::raise_only);
+}
+
+TEST(PriorUNet, ARaiseOnlyNetworkSaysSoInItsMetadata) {
+    unet_config cfg = prior_config(true);
+    EXPECT_EQ(cfg.metadata().count("prior_correction"), 0u);  // absent for the full correction
+    cfg.raise_only = true;
+    EXPECT_EQ(cfg.metadata().at("prior_correction"), "raise_only");
+    EXPECT_EQ(unet_config::from_metadata(safetensors_file::read(saved(cfg, "raise_meta.safetensors"))), cfg);
+    const auto params = hype::nn::random_unet_parameters(cfg, 7);
+    std::map<std::string, const tensor*> refs;
+    for (const auto& [k, v] : params) refs.emplace(k, &v);
+    auto read_with = [&](const std::string& key, const std::string& value) {
+        std::map<std::string, std::string> md = cfg.metadata();
+        md[key] = value;
+        const std::filesystem::path p = std::filesystem::path(testing::TempDir()) / "raise_md.safetensors";
+        hype::nn::write_safetensors(p, refs, md);
+        return unet_config::from_metadata(safetensors_file::read(p));
+    };
+    EXPECT_FALSE(read_with("prior_correction", "full").raise_only);
+    try {
+        (void)read_with("prior_correction", "lower_only");
+        FAIL() << "no error";
+    } catch (const hype::parse_error& e) {
+        EXPECT_NE(std::string(e.what()).find("'prior_correction'"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("lower_only"), std::string::npos) << e.what();
+    }
+    // Raising only is a prior network's: without one it is an invalid configuration.
+    unet_config plain = cfg;
+    plain.prior = false;
+    EXPECT_THROW(plain.validate(), hype::invalid_argument);
+    EXPECT_THROW((void)ego_unet(plain), hype::invalid_argument);
+    std::map<std::string, std::string> md = cfg.metadata();
+    md.erase("prior");
+    const std::filesystem::path p = std::filesystem::path(testing::TempDir()) / "raise_noprior.safetensors";
+    hype::nn::write_safetensors(p, refs, md);
+    EXPECT_THROW((void)unet_config::from_metadata(safetensors_file::read(p)), hype::parse_error);
+}
+
+TEST(PriorUNet, ARaiseOnlyNetworkFloorsItsHeadAndPlansSo) {
+    // The same weights as a full and as a raise-only network: the coarse decode of the second is
+    // sigmoid(max(head, 0) + logit(clamp(max_pool(P)))), and unet_occupancy starts raising only.
+    unet_config full = prior_config(true), raise = full;
+    raise.raise_only = true;
+    const auto params = hype::nn::random_unet_parameters(full, 11);
+    hype::nn::save_unet(std::filesystem::path(testing::TempDir()) / "raise_full.safetensors", full, params);
+    hype::nn::save_unet(std::filesystem::path(testing::TempDir()) / "raise_raise.safetensors", raise, params);
+    const safetensors_file ff = safetensors_file::read(std::filesystem::path(testing::TempDir()) / "raise_full.safetensors");
+    const safetensors_file fr = safetensors_file::read(std::filesystem::path(testing::TempDir()) / "raise_raise.safetensors");
+    const std::size_t H = 64, W = 64, f = 4, n = (H / f) * (W / f);
+    std::vector<float> x(full.in_channels * H * W), e(full.ego_channels * H * W), prior(full.out_channels * H * W);
+    hype::rng gen(3);
+    for (float& v : x) v = gen.uniform() < 0.1 ? 1.0f : 0.0f;
+    for (float& v : e) v = gen.uniform() < 0.05 ? 1.0f : 0.0f;
+    for (float& v : prior) v = static_cast<float>(gen.uniform());
+    ego_unet a(full), b(raise);
+    a.load(ff);
+    b.load(fr);
+    a.encode(x.data(), H, W);
+    b.encode(x.data(), H, W);
+    const tensor head = a.head_logits(e.data());
+    std::vector<float> pooled(full.out_channels * n);
+    hype::nn::max_pool2d(prior.data(), full.out_channels, H, W, f, pooled.data());
+    const tensor& y = b.decode(e.data(), prior.data());
+    ASSERT_EQ(y.size(), pooled.size());
+    std::size_t negative = 0;
+    for (std::size_t i = 0; i < y.size(); ++i) {
+        const double p = std::clamp(pooled[i], ego_unet::prior_eps, 1.0f - ego_unet::prior_eps);
+        const double z = std::max(static_cast<double>(head.data()[i]), 0.0) + std::log(p / (1.0 - p));
+        ASSERT_NEAR(y.data()[i], 1.0 / (1.0 + std::exp(-z)), 2e-6) << i;
+        negative += head.data()[i] < -0.1f;
+    }
+    EXPECT_GT(negative, y.size() / 10);  // the floor was exercised
+    EXPECT_EQ(hype::unet_occupancy(fr).correction(), hype::prior_correction::raise_only);
+    EXPECT_EQ(hype::unet_occupancy(ff).correction(), hype::prior_correction::full);
 }
 
 TEST(PriorUNet, TheOccupancyModelNeedsTheCase) {

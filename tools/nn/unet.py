@@ -36,6 +36,9 @@ head predicts the log odds ratio of the occupancy to the prior's:
     Y       = sigmoid(up(head(G_0)) + logit(clamp(P, PRIOR_EPS, 1 - PRIOR_EPS)))
 with up the nearest upsampling by f, and no more parameters. At the grid's resolution the prior keeps
 its own detail; max-pooling Y by f gives Y' exactly, since the sigmoid and the logit are increasing.
+raise_only=True (with prior=True; metadata prior_correction = raise_only, hype::prior_correction) floors
+head(G_0) at 0 in both formulas: the network may add probability to the prior, never take it away, and is
+trained that way (hype's planner can also floor a network trained without it, at planning time only).
 """
 from __future__ import annotations
 
@@ -62,14 +65,17 @@ class DoubleConv(nn.Sequential):
 class EgoUNet(nn.Module):
     def __init__(self, in_channels: int = 26, ego_channels: int = 30, out_channels: int = 30,
                  widths: tuple[int, ...] = (16, 32, 64, 128), conditioned: bool = True, downsample: int = 1,
-                 prior: bool = False):
+                 prior: bool = False, raise_only: bool = False):
         super().__init__()
+        if raise_only and not prior:
+            raise ValueError("EgoUNet: raise_only needs prior=True")
         if len(widths) < 2:
             raise ValueError("EgoUNet: needs at least two levels")
         if downsample not in (1, 2, 4):
             raise ValueError("EgoUNet: downsample must be 1, 2 or 4")
         self.in_channels, self.ego_channels, self.out_channels = in_channels, ego_channels, out_channels
         self.widths, self.conditioned, self.downsample, self.prior = tuple(widths), conditioned, downsample, prior
+        self.raise_only = raise_only
         depth = len(widths)
         e = ego_channels if conditioned else 0
         self.down = nn.ModuleList(DoubleConv(in_channels if l == 0 else widths[l - 1], widths[l]) for l in range(depth))
@@ -86,7 +92,8 @@ class EgoUNet(nn.Module):
         return {"in_channels": str(self.in_channels), "ego_channels": str(self.ego_channels),
                 "out_channels": str(self.out_channels), "widths": ",".join(str(w) for w in self.widths),
                 "conditioned": "1" if self.conditioned else "0", "downsample": str(self.downsample),
-                **({"prior": "constant-velocity"} if self.prior else {})}
+                **({"prior": "constant-velocity"} if self.prior else {}),
+                **({"prior_correction": "raise_only"} if self.raise_only else {})}
 
     def _check(self, t: torch.Tensor, channels: int, what: str) -> None:
         m = self.downsample * 2 ** (self.depth - 1)
@@ -120,7 +127,10 @@ class EgoUNet(nn.Module):
     def decode_logits(self, feats: list[torch.Tensor], e: torch.Tensor | None, prior: torch.Tensor | None = None) -> torch.Tensor:
         """decode_coarse before its sigmoid: the logits a BCE-with-logits loss trains."""
         h = self.head_logits(feats, e)
-        return h + self._prior_term(prior, self.downsample) if self.prior else h
+        return self._correction(h) + self._prior_term(prior, self.downsample) if self.prior else h
+
+    def _correction(self, h: torch.Tensor) -> torch.Tensor:
+        return h.clamp(min=0.0) if self.raise_only else h
 
     def head_logits(self, feats: list[torch.Tensor], e: torch.Tensor | None) -> torch.Tensor:
         """head(G_0): the decoder's logits before any prior term, [B, out, H / f, W / f]."""
@@ -144,7 +154,7 @@ class EgoUNet(nn.Module):
             h = self.head_logits(feats, e)
             if self.downsample > 1:
                 h = F.interpolate(h, scale_factor=self.downsample, mode="nearest")
-            return torch.sigmoid(h + self._prior_term(prior, 1))
+            return torch.sigmoid(self._correction(h) + self._prior_term(prior, 1))
         y = self.decode_coarse(feats, e)
         if self.downsample > 1:
             y = F.interpolate(y, scale_factor=self.downsample, mode="nearest")

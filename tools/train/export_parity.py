@@ -76,7 +76,7 @@ def main() -> int:
             widths = tuple(int(w) for w in meta["widths"].split(","))
             net = EgoUNet(in_channels=int(meta["in_channels"]), ego_channels=int(meta["ego_channels"]),
                           out_channels=int(meta["out_channels"]), widths=widths, conditioned=meta["conditioned"] == "1",
-                          downsample=1, prior="prior" in meta)
+                          downsample=1, prior="prior" in meta, raise_only=meta.get("prior_correction") == "raise_only")
             if net.prior and "prior" not in items[0]:
                 raise SystemExit(f"{f} is a prior U-Net: export the shards with hype_export --prior")
             net.load_state_dict(state)

@@ -12,7 +12,9 @@ its largest agent count. Loss (HiVT): winner-take-all regression, L1 (a Laplace 
 mode with the smallest summed L2 error, plus the cross-entropy of the logits against the detached soft
 target softmax(-ADE_k); AdamW 5e-4 with weight decay 1e-4 on the Linear and attention weights only; cosine
 schedule. Validation each epoch (tools/train/metrics.py): minADE / minFDE / MR at K = 1 and 3, top-1 ADE /
-FDE; the best epoch by minFDE_3 is written as <out>/<name>.safetensors (hype's loader reads it) with
+FDE; the best epoch (--select: by default the smallest minFDE_3 + top-1 FDE, the two uses a planner makes
+of the modes, all of them refined or the best-scored one alone; `min_fde`: minFDE_3 alone, the first
+shipped networks' rule) is written as <out>/<name>.safetensors (hype's loader reads it) with
 <name>.ckpt (resume with --resume), <name>.history.jsonl and <name>.png. Plan with the same --agents and
 --lanes (hype::proposal_net_model_config::max_agents, max_lane_segments): the weights' metadata holds them.
 
@@ -61,9 +63,20 @@ def parse() -> argparse.Namespace:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--max-steps", type=int, default=0, help="stop each epoch after this many steps (smoke tests)")
+    ap.add_argument("--select", choices=("min_fde+top1", "min_fde"), default="min_fde+top1",
+                    help="which validation score picks the kept epoch (smallest wins): minFDE_K + top-1 FDE, "
+                         "or minFDE_K alone (K = 3, or 1 with fewer modes)")
     ap.add_argument("--resume", action="store_true")
     ap.add_argument("--quiet", action="store_true")
     return ap.parse_args()
+
+
+def selection_score(m: dict, kbest: int, select: str) -> float:
+    """The validation score --select ranks epochs by (smaller is better)."""
+    score = m[f"min_fde_{kbest}"]
+    if select == "min_fde+top1":
+        score += m["top1_fde"]
+    return score
 
 
 def collate(items: list[dict], agents: int, lanes: int, step_seconds: float = 0.1) -> dict:
@@ -147,14 +160,16 @@ def main() -> int:
             m = validate(net, val, a.agents, a.lanes, 64, a.step_seconds)
             print(f"epoch {epoch + 1}: loss {train_loss:.4f}, val minADE_{kbest} {m[f'min_ade_{kbest}']:.3f} minFDE_{kbest} "
                   f"{m[f'min_fde_{kbest}']:.3f} MR {m[f'miss_rate_{kbest}']:.3f} top-1 FDE {m['top1_fde']:.3f}", flush=True)
-            if m[f"min_fde_{kbest}"] < run.best:
-                run.best = m[f"min_fde_{kbest}"]
+            score = selection_score(m, kbest, a.select)
+            if score < run.best:
+                run.best = score
                 safetensors_io.save_module(net, run.weights, cfg.metadata(), trained_on=a.train, epoch=str(epoch + 1),
                                            seed=str(a.seed), max_agents=str(a.agents), max_lane_segments=str(a.lanes),
-                                           commit=git_commit(), val_min_fde=f"{run.best:.6f}")
+                                           commit=git_commit(), val_min_fde=f"{m[f'min_fde_{kbest}']:.6f}",
+                                           val_top1_fde=f"{m['top1_fde']:.6f}", selected_by=a.select)
             run.end_epoch(epoch, train_loss, m, [f"min_fde_{kbest}", "top1_fde"])
         d.barrier()
-    run.finish("best_val_min_fde")
+    run.finish("best_val_" + a.select.replace("+", "_plus_"))
     return 0
 
 

@@ -39,6 +39,8 @@ def parse() -> argparse.Namespace:
     ap.add_argument("--widths", default="16,32,64")
     ap.add_argument("--unconditioned", action="store_true", help="the paper's M1 ablation: ignore E")
     ap.add_argument("--focal", action="store_true", help="focal loss (alpha 0.25, gamma 2) instead of BCE")
+    ap.add_argument("--raise-only", action="store_true",
+                    help="with --prior: the correction may only raise the prior (the head floored at 0), trained so")
     ap.add_argument("--prior", action="store_true",
                     help="correct the constant-velocity prior (shards exported with hype_export --prior; tools/nn/unet.py)")
     ap.add_argument("--epochs", type=int, default=20)
@@ -51,7 +53,10 @@ def parse() -> argparse.Namespace:
     ap.add_argument("--max-val", type=int, default=0, help="validate on at most this many samples (0: all)")
     ap.add_argument("--resume", action="store_true")
     ap.add_argument("--quiet", action="store_true")
-    return ap.parse_args()
+    a = ap.parse_args()
+    if a.raise_only and not a.prior:
+        ap.error("--raise-only corrects a prior: it needs --prior")
+    return a
 
 
 def focal_loss(logits: torch.Tensor, y: torch.Tensor, alpha: float = 0.25, gamma: float = 2.0) -> torch.Tensor:
@@ -116,11 +121,12 @@ def main() -> int:
     meta = train.shards[0].meta
     f = int(meta["downsample"])
     widths = tuple(int(w) for w in a.widths.split(","))
-    name = a.name or ("unet-realtime" + ("-prior" if a.prior else "") + ("-unconditioned" if a.unconditioned else "") +
-                      ("-focal" if a.focal else ""))
+    name = a.name or ("unet-realtime" + ("-prior" if a.prior else "") + ("-raise" if a.raise_only else "") +
+                      ("-unconditioned" if a.unconditioned else "") + ("-focal" if a.focal else ""))
     sample = train[0]
     net = EgoUNet(in_channels=sample["x"].shape[0], ego_channels=sample["e"].shape[0], out_channels=sample["y"].shape[0],
-                  widths=widths, conditioned=not a.unconditioned, downsample=1, prior=a.prior)
+                  widths=widths, conditioned=not a.unconditioned, downsample=1, prior=a.prior,
+                  raise_only=a.raise_only)
     with torch.no_grad():  # start from the base rate (about 2 % of the cells) rather than 0.5; with a prior, from it
         net.head.bias.fill_(0.0 if a.prior else -4.0)
     model = d.wrap(_Logits(net))  # encode + decode_logits in one forward, as DistributedDataParallel needs

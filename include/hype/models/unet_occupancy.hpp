@@ -30,7 +30,7 @@ inline namespace HYPE_NN_KERNELS_ABI {
 
 /// How a prior network's correction may change its prior (unet_occupancy::set_prior_correction).
 enum class prior_correction {
-    full,        ///< sigmoid(head + logit(prior)): raise or lower, the function the network was trained as
+    full,        ///< sigmoid(head + logit(prior)): raise or lower (the default unless the network was trained raising only)
     raise_only,  ///< sigmoid(max(head, 0) + logit(prior)): never below the (clamped) prior
 };
 
@@ -48,8 +48,9 @@ enum class prior_correction {
 /// prior's own resolution. It then needs ctx.scene_case (encode) as that model does. With
 /// set_prior_correction(prior_correction::raise_only) the head's logit is floored at 0 first
 /// (sigmoid(max(head, 0) + logit(clamp(prior)))): the network may add probability to the prior, never
-/// take it away, so that a learned correction cannot hide a vehicle the prior sees (hype's option; the
-/// network is trained with the full correction).
+/// take it away, so that a learned correction cannot hide a vehicle the prior sees. That is the default
+/// for a network trained so (nn::unet_config::raise_only, from its metadata); for one trained with the
+/// full correction it is a planning-time option (hype's, not the paper's).
 ///
 /// Errors (hype::invalid_argument): X or E missing (rasterize off), with a channel count other than the
 /// network's, or on another grid than ctx.grid; a grid whose size is not a multiple of
@@ -63,6 +64,7 @@ public:
         net_.load(weights);
         net_.set_thread_pool(pool_.get());
         if (cfg.prior) prior_model_.emplace(unet_prior_config(cfg.conditioned));
+        if (cfg.raise_only) correction_ = prior_correction::raise_only;
     }
     /// The same with the configuration read from the file's metadata (nn::unet_config::from_metadata).
     explicit unet_occupancy(const nn::safetensors_file& weights, unsigned threads = 1)
@@ -76,7 +78,9 @@ public:
     [[nodiscard]] unsigned threads() const noexcept { return pool_ ? pool_->size() : 1; }
 
     /// How the correction combines with the prior (prior networks only: another network has no prior,
-    /// and asking it for raise_only throws hype::invalid_argument).
+    /// and asking it for raise_only throws hype::invalid_argument). Starts as the network was trained
+    /// (raise_only when nn::unet_config::raise_only); full on a raise-only network is not the function
+    /// it learned.
     void set_prior_correction(prior_correction c) {
         if (c != prior_correction::full && !prior_model_)
             throw invalid_argument("unet_occupancy: raise_only needs a prior network (nn::unet_config::prior)");

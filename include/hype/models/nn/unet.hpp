@@ -35,6 +35,8 @@
 /// so that the prior keeps its detail at the grid's resolution; max-pooling Y by f gives Y' exactly (the
 /// sigmoid and the logit are increasing). decode(E, P) gives Y'; head_logits(E) gives head(G_0), and
 /// prior_probability() the combination of one cell (what hype::unet_occupancy writes on the grid).
+/// A network trained to raise its prior only (unet_config::raise_only, metadata prior_correction =
+/// raise_only; tools/train/train_unet.py --raise-only) floors head(G_0) at 0 in both formulas.
 ///
 /// Split for the planner: encode(X) runs the encoder once per planning cycle and keeps F_0 .. F_{D-1};
 /// decode(E) runs the decoder and the head for one proposal (any number of times per encode).
@@ -94,6 +96,9 @@ struct unet_config {
     bool conditioned = true;        ///< concatenate E_l in every decoder stage (false: the paper's M1 ablation)
     std::size_t downsample = 1;     ///< f: the network runs on X and E max-pooled by f (1, 2 or 4)
     bool prior = false;             ///< correct a constant-velocity prior P (see the file comment; metadata "prior")
+    /// With prior: the head is floored at 0 (trained so), the network only raises its prior (metadata
+    /// "prior_correction" = "raise_only"; absent or "full": false).
+    bool raise_only = false;
 
     [[nodiscard]] std::size_t depth() const noexcept { return widths.size(); }
     /// Grid rows and columns must be multiples of this: f 2^(depth - 1).
@@ -115,6 +120,7 @@ struct unet_config {
         for (std::size_t w : widths) count(w, "widths[]");
         if (downsample != 1 && downsample != 2 && downsample != 4)
             throw invalid_argument("unet_config.downsample must be 1, 2 or 4, got " + std::to_string(downsample));
+        if (raise_only && !prior) throw invalid_argument("unet_config.raise_only needs a prior network (prior = true)");
     }
 
     /// The configuration stored in a weight file's metadata by tools/nn (keys in_channels, ego_channels,
@@ -144,6 +150,12 @@ struct unet_config {
             if (it->second != "constant-velocity")
                 throw parse_error(f.name() + ": metadata 'prior' must be 'constant-velocity', got '" + it->second.substr(0, 64) + "'");
             c.prior = true;
+        }
+        if (const auto it = md.find("prior_correction"); it != md.end()) {
+            if (it->second != "raise_only" && it->second != "full")
+                throw parse_error(f.name() + ": metadata 'prior_correction' must be 'full' or 'raise_only', got '" +
+                                  it->second.substr(0, 64) + "'");
+            c.raise_only = it->second == "raise_only";
         }
         c.widths.clear();
         const std::string& w = get("widths");
@@ -176,6 +188,7 @@ struct unet_config {
                                              {"conditioned", conditioned ? "1" : "0"},
                                              {"downsample", std::to_string(downsample)}};
         if (prior) m["prior"] = "constant-velocity";
+        if (raise_only) m["prior_correction"] = "raise_only";
         return m;
     }
 
@@ -407,7 +420,9 @@ public:
             pp = prior_pool_.data();
         }
         float* y = prob_.data();
-        for (std::size_t i = 0; i < cfg_.out_channels * n; ++i) y[i] = prior_probability(head_odds(y[i]), pp[i]);
+        const float floor = cfg_.raise_only ? 0.0f : -max_head_logit;
+        for (std::size_t i = 0; i < cfg_.out_channels * n; ++i)
+            y[i] = prior_probability(head_odds(std::max(y[i], floor)), pp[i]);
         return prob_;
     }
     /// The decoder and the head without the output's sigmoid or prior: head(G_0) [out_channels, H / f,
@@ -631,7 +646,7 @@ private:
             s.append(", conditioned on ").append(std::to_string(cfg_.ego_channels));
         else
             s.append(", unconditioned");
-        if (cfg_.prior) s.append(", with a prior");
+        if (cfg_.prior) s.append(cfg_.raise_only ? ", with a prior it only raises" : ", with a prior");
         return s;
     }
     void check_size(std::size_t H, std::size_t W) const {
