@@ -33,11 +33,17 @@ if(HYPE_BUILD_TESTS)
             "-DARGS=--ablations" "-DMETHODS=${hype_smoke_methods}" -P ${CMAKE_CURRENT_SOURCE_DIR}/check_evaluate_smoke.cmake)
   # The trained networks of models/ngsim-realtime as methods, with the paper's ablations.
   set(hype_learned_methods hype-learned proposal-only-learned hype-learned-M0 hype-learned-M1 hype-learned-proposals
-      hype-learned-occupancy hype-learned-prior hype-learned-prior-M1 hype-learned-prior-occupancy)
+      hype-learned-occupancy hype-learned-prior hype-learned-prior-M1 hype-learned-prior-occupancy hype-learned-raise
+      hype-learned-raise-occupancy)
   add_test(NAME tool.evaluate_learned
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_evaluate> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/learned -DCASES=2
             "-DARGS=--learned;--no-baselines" "-DMETHODS=${hype_learned_methods}"
             -P ${CMAKE_CURRENT_SOURCE_DIR}/check_evaluate_smoke.cmake)
+  # --methods keeps the methods named and no other (the log replay's row stays: ROWS counts it).
+  add_test(NAME tool.evaluate_methods
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_evaluate> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/methods -DCASES=2
+            "-DARGS=--learned;--methods;hype-learned-raise,constant-velocity" "-DMETHODS=hype-learned-raise;constant-velocity"
+            -DROWS=3 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_evaluate_smoke.cmake)
   # hype_predict: its rows, and the truth scored against itself perfectly.
   add_test(NAME tool.predict
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_predict> -DNN=${PROJECT_SOURCE_DIR}/tests/data/nn

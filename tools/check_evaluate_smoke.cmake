@@ -1,6 +1,7 @@
 # ctest check of a hype_evaluate run (run with cmake -P): it exits 0, every expected method planned every
 # case without a failure, and the per-case CSV has one row per case and method.
 #   -DEXE=<hype_evaluate> -DOUT=<scratch dir> -DCASES=<cases> "-DARGS=<arguments>" "-DMETHODS=<names>"
+#   [-DROWS=<n>: exactly n methods in the summary's group "all", the log replay included]
 file(REMOVE_RECURSE ${OUT})
 file(MAKE_DIRECTORY ${OUT})
 execute_process(COMMAND ${EXE} ${ARGS} --max-cases ${CASES} --quiet --csv ${OUT}/cases.csv --summary-csv ${OUT}/summary.csv
@@ -39,6 +40,9 @@ file(STRINGS ${OUT}/cases.csv lines)
 list(LENGTH lines n)
 file(STRINGS ${OUT}/summary.csv all_rows REGEX "^all,")
 list(LENGTH all_rows methods_run)
+if(DEFINED ROWS AND NOT methods_run EQUAL ROWS)
+  message(FATAL_ERROR "summary.csv has ${methods_run} methods in group all, want ${ROWS}:\n${all_rows}")
+endif()
 math(EXPR want "${CASES} * ${methods_run} + 1")
 if(NOT n EQUAL want)
   message(FATAL_ERROR "cases.csv has ${n} lines, want ${want} (${CASES} cases x ${methods_run} methods + header)")

@@ -22,6 +22,7 @@
 //     --learned [DIR]    also HYPE with the trained networks of DIR (default models/ngsim-realtime) and
 //                        its ablations (hype-learned, proposal-only-learned, hype-learned-M0, -M1, ...)
 //     --no-baselines     HYPE only (and its oracle)
+//     --methods M,M,...  only the methods named (of those the other options add; an unknown name is an error)
 //     --paper            HYPE with the paper's settings (planner_config::paper()) instead of the default
 //     --gallery DIR      pictures (SVG and PNG) of the cases where the gallery method has a charged
 //                        collision and the unrefined best proposal (proposal-only) has none
@@ -71,6 +72,7 @@ struct options {
     std::size_t gallery_max = 50;
     bool gallery_all = false;
     std::vector<std::string> sets;  // --set KEY=VALUE, applied in order to the planner configuration
+    std::vector<std::string> methods;  ///< --methods: the names kept (empty: all)
     std::uint64_t seed = 0;
     unsigned threads = 1;
     bool strict = false;  ///< stop at the first file that cannot be read
@@ -78,7 +80,7 @@ struct options {
 
 constexpr const char* usage_line =
     "usage: hype_evaluate [DIR_OR_FILE ...] [--stride N] [--shard I/N] [--max-cases N] "
-    "[--csv FILE] [--jsonl FILE] [--summary-csv FILE] [--summary-jsonl FILE] [--ablations] [--oracle-ablations] [--learned [DIR]] [--no-baselines] "
+    "[--csv FILE] [--jsonl FILE] [--summary-csv FILE] [--summary-jsonl FILE] [--ablations] [--oracle-ablations] [--learned [DIR]] [--no-baselines] [--methods M,M,...] "
     "[--paper] [--gallery DIR] [--gallery-method M] [--gallery-max N] [--gallery-all] [--set KEY=VALUE] [--seed S] [--threads N] [--strict] [--quiet]\n";
 
 // A bad command line: one line naming the problem, then the usage; exit code 2.
@@ -119,6 +121,20 @@ options parse(int argc, char** argv) {
             else if (a == "--ablations") o.ablations = true;
             else if (a == "--oracle-ablations") o.oracle_ablations = true;
             else if (a == "--no-baselines") o.baselines = false;
+            else if (a == "--methods") {
+                const std::string v = need(i);
+                o.methods.clear();
+                std::size_t from = 0;
+                while (true) {
+                    const auto comma = v.find(',', from);
+                    const std::string m = v.substr(from, comma == std::string::npos ? std::string::npos : comma - from);
+                    if (m.empty()) usage("--methods: an empty name");
+                    if (o.methods.size() == 256) usage("--methods: more than 256 names");
+                    o.methods.push_back(m);
+                    if (comma == std::string::npos) break;
+                    from = comma + 1;
+                }
+            }
             else if (a == "--learned") {
                 o.learned = HYPE_MODELS_DIR "/ngsim-realtime";
                 if (i + 1 < argc && argv[i + 1][0] != '-' && std::filesystem::is_directory(argv[i + 1])) {
@@ -357,6 +373,16 @@ int main(int argc, char** argv) {
             std::fprintf(stderr, "hype_evaluate: --learned %s: %s\n", opt.learned.string().c_str(), e.what());
             return 2;
         }
+    }
+    if (!opt.methods.empty()) {
+        std::string known;
+        for (const auto& m : methods) known += " " + m->name();
+        for (const std::string& want : opt.methods)
+            if (std::none_of(methods.begin(), methods.end(), [&](const auto& m) { return m->name() == want; }))
+                usage(("--methods: no method " + want + " in this run (it has:" + known + ")").c_str());
+        std::erase_if(methods, [&](const auto& m) {
+            return std::find(opt.methods.begin(), opt.methods.end(), m->name()) == opt.methods.end();
+        });
     }
     hype::planning_method* pictured = nullptr;
     hype::planning_method* proposal_only = nullptr;
