@@ -9,9 +9,12 @@
 #include <string>
 #include <vector>
 
+#include <hype/cost/grid_cost.hpp>
+#include <hype/models/lane_following.hpp>
 #include <hype/models/nn/proposal_net.hpp>
 #include <hype/models/nn/safetensors.hpp>
 #include <hype/models/nn/unet.hpp>
+#include <hype/models/unet_occupancy.hpp>
 #include <hype/planner/methods.hpp>
 #include <hype/planner/network_planner.hpp>
 
@@ -57,6 +60,41 @@ TEST(LearnedModels, TheMethodSetBuildsAllOrTheOneNamed) {
         EXPECT_EQ(one.methods.front()->name(), name);
     }
     EXPECT_TRUE(hype::method_set::learned(cfg, models, "hype-learned-nothing").methods.empty());
+}
+
+// A prior U-Net's correction combines as the network was trained, except in the -raise methods, which
+// floor it: the shipped networks were trained with the full correction; in a folder whose prior U-Net
+// was trained raising only (random weights with the shipped configuration), every method raises only.
+TEST(LearnedModels, TheMethodSetCombinesThePriorAsTheNetworkWasTrained) {
+    const hype::planner_config cfg;
+    auto correction = [&](const std::filesystem::path& dir, const std::string& name) {
+        const hype::method_set one = hype::method_set::learned(cfg, dir, name);
+        EXPECT_EQ(one.methods.size(), 1u) << name;
+        if (one.methods.empty()) return hype::prior_correction::full;
+        hype::planning_method* m = one.methods.front().get();
+        using L = hype::planner<hype::lane_following_proposals, hype::unet_occupancy, hype::fast_grid_cost>;
+        if (auto* p = dynamic_cast<hype::planner_method<hype::network_planner>*>(m))
+            return p->inner().occupancy_model().correction();
+        if (auto* p = dynamic_cast<hype::planner_method<L>*>(m)) return p->inner().occupancy_model().correction();
+        ADD_FAILURE() << name << ": not a planner with a U-Net";
+        return hype::prior_correction::full;
+    };
+    using hype::prior_correction;
+    EXPECT_EQ(correction(models, "hype-learned-prior"), prior_correction::full);
+    EXPECT_EQ(correction(models, "hype-learned-prior-occupancy"), prior_correction::full);
+    EXPECT_EQ(correction(models, "hype-learned-raise"), prior_correction::raise_only);
+    EXPECT_EQ(correction(models, "hype-learned-raise-occupancy"), prior_correction::raise_only);
+
+    const std::filesystem::path dir = std::filesystem::path(testing::TempDir()) / "hype_raise_trained";
+    std::filesystem::create_directories(dir);
+    std::filesystem::copy_file(models / hype::method_set::proposal_file, dir / hype::method_set::proposal_file,
+                               std::filesystem::copy_options::overwrite_existing);
+    hype::nn::unet_config raise = hype::nn::unet_config::from_metadata(
+        hype::nn::safetensors_file::read(models / hype::method_set::unet_prior_file));
+    raise.raise_only = true;
+    hype::nn::save_unet(dir / hype::method_set::unet_prior_file, raise, hype::nn::random_unet_parameters(raise, 5));
+    for (const char* name : {"hype-learned-prior", "hype-learned-prior-occupancy", "hype-learned-raise", "hype-learned-raise-occupancy"})
+        EXPECT_EQ(correction(dir, name), prior_correction::raise_only) << name;
 }
 
 TEST(LearnedModels, TheProposalModelUsesTheLimitsItWasTrainedWith) {

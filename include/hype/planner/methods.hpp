@@ -260,6 +260,8 @@ struct method_set {
     /// constant-velocity prior (nn::unet_config::prior), the same as "hype-learned-prior",
     /// "hype-learned-prior-M1" and "hype-learned-prior-occupancy", and with that correction raising the
     /// prior only (prior_correction::raise_only) "hype-learned-raise" and "hype-learned-raise-occupancy".
+    /// Every other method combines a prior U-Net's correction as the network was trained (raising only
+    /// for one trained so, nn::unet_config::raise_only; then the -prior and -raise methods agree).
     /// A non-empty `only` builds the method of that name alone (none when its files are missing), so a
     /// caller that wants one does not load every network. Throws hype::parse_error for a file that is
     /// there but unreadable, and hype::invalid_argument when `cfg` does not fit the networks.
@@ -269,11 +271,11 @@ struct method_set {
         auto has = [&](const char* f) { return std::filesystem::exists(dir / f); };
         proposal_net_model_config pc;
         pc.dt = cfg.search.dt;
-        auto hype_with = [&](const std::string& name, const char* proposals, const char* unet,
-                             prior_correction correction = prior_correction::full) {
+        // raise: floor the correction at planning time; otherwise the U-Net combines as it was trained.
+        auto hype_with = [&](const std::string& name, const char* proposals, const char* unet, bool raise = false) {
             if (!want(name)) return;
             network_planner p = make_network_planner(dir / proposals, dir / unet, cfg, pc);
-            p.occupancy_model().set_prior_correction(correction);
+            if (raise) p.occupancy_model().set_prior_correction(prior_correction::raise_only);
             s.methods.push_back(std::make_unique<planner_method<network_planner>>(name, std::move(p)));
         };
         if (has(proposal_file) && has(unet_file)) hype_with("hype-learned", proposal_file, unet_file);
@@ -287,11 +289,11 @@ struct method_set {
             s.methods.push_back(std::make_unique<planner_method<P>>(
                 "hype-learned-proposals", P(cfg, make_proposal_net_model(dir / proposal_file, pc), constant_velocity_occupancy{})));
         }
-        auto occupancy_with = [&](const std::string& name, const char* unet, prior_correction correction = prior_correction::full) {
+        auto occupancy_with = [&](const std::string& name, const char* unet, bool raise = false) {
             if (!want(name)) return;
             using P = planner<lane_following_proposals, unet_occupancy, fast_grid_cost>;
             unet_occupancy u(dir / unet);
-            u.set_prior_correction(correction);
+            if (raise) u.set_prior_correction(prior_correction::raise_only);
             s.methods.push_back(std::make_unique<planner_method<P>>(name, P(cfg, lane_following_proposals{}, std::move(u))));
         };
         if (has(unet_file)) occupancy_with("hype-learned-occupancy", unet_file);
@@ -300,8 +302,8 @@ struct method_set {
             hype_with("hype-learned-prior-M1", proposal_file, unet_prior_unconditioned_file);
         if (has(unet_prior_file)) occupancy_with("hype-learned-prior-occupancy", unet_prior_file);
         if (has(proposal_file) && has(unet_prior_file))
-            hype_with("hype-learned-raise", proposal_file, unet_prior_file, prior_correction::raise_only);
-        if (has(unet_prior_file)) occupancy_with("hype-learned-raise-occupancy", unet_prior_file, prior_correction::raise_only);
+            hype_with("hype-learned-raise", proposal_file, unet_prior_file, true);
+        if (has(unet_prior_file)) occupancy_with("hype-learned-raise-occupancy", unet_prior_file, true);
         return s;
     }
 };
