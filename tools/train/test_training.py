@@ -106,7 +106,7 @@ def test_proposal_smoke_training_loads_in_cpp(data, tmp_path, hype_predict, bund
     sys.path.insert(0, HERE)
     from hype_data import read_safetensors
     meta = read_safetensors(str(w))[1]
-    assert meta["velocity_prior"] == "true" and meta["selected_by"] == "min_fde+top1"
+    assert meta["velocity_prior"] == "true" and meta["selected_by"] == "min_fde"
     run = subprocess.run([hype_predict, bundled_scenes, "--max-cases", "1", "--quiet", "--proposal-weights", str(w)],
                          capture_output=True, text=True)
     assert run.returncode == 0 and "proposal-net" in run.stdout, run.stderr
@@ -121,7 +121,7 @@ def test_proposal_epoch_selection_adds_the_top1_error_unless_asked_not_to():
     assert selection_score(m, 3, "min_fde+top1") == pytest.approx(4.25)
     assert selection_score(m, 3, "min_fde") == pytest.approx(1.5)
     assert selection_score(m, 1, "min_fde") == pytest.approx(2.5)
-    # The epoch with the better sum wins even with a worse minFDE_3 (the shipped network's epoch 4 over 6).
+    # The epoch with the better sum wins even with a worse minFDE_3 (epochs 4 and 6 of the model card's rerun).
     e4, e6 = {"min_fde_3": 1.5721, "top1_fde": 2.8557}, {"min_fde_3": 1.5699, "top1_fde": 2.9088}
     assert selection_score(e4, 3, "min_fde+top1") < selection_score(e6, 3, "min_fde+top1")
     assert selection_score(e6, 3, "min_fde") < selection_score(e4, 3, "min_fde")

@@ -12,9 +12,9 @@ its largest agent count. Loss (HiVT): winner-take-all regression, L1 (a Laplace 
 mode with the smallest summed L2 error, plus the cross-entropy of the logits against the detached soft
 target softmax(-ADE_k); AdamW 5e-4 with weight decay 1e-4 on the Linear and attention weights only; cosine
 schedule. Validation each epoch (tools/train/metrics.py): minADE / minFDE / MR at K = 1 and 3, top-1 ADE /
-FDE; the best epoch (--select: by default the smallest minFDE_3 + top-1 FDE, the two uses a planner makes
-of the modes, all of them refined or the best-scored one alone; `min_fde`: minFDE_3 alone, the first
-shipped networks' rule) is written as <out>/<name>.safetensors (hype's loader reads it) with
+FDE; the best epoch (--select: by default the smallest minFDE_3, the shipped networks' rule;
+`min_fde+top1`: the smallest minFDE_3 + top-1 FDE, for a user who takes the best-scored mode alone; on
+NGSIM it met the top-1 target and planned worse, see the model card) is written as <out>/<name>.safetensors (hype's loader reads it) with
 <name>.ckpt (resume with --resume), <name>.history.jsonl and <name>.png. Plan with the same --agents and
 --lanes (hype::proposal_net_model_config::max_agents, max_lane_segments): the weights' metadata holds them.
 
@@ -63,9 +63,9 @@ def parse() -> argparse.Namespace:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--max-steps", type=int, default=0, help="stop each epoch after this many steps (smoke tests)")
-    ap.add_argument("--select", choices=("min_fde+top1", "min_fde"), default="min_fde+top1",
-                    help="which validation score picks the kept epoch (smallest wins): minFDE_K + top-1 FDE, "
-                         "or minFDE_K alone (K = 3, or 1 with fewer modes)")
+    ap.add_argument("--select", choices=("min_fde", "min_fde+top1"), default="min_fde",
+                    help="which validation score picks the kept epoch (smallest wins): minFDE_K alone, or "
+                         "minFDE_K + top-1 FDE (K = 3, or 1 with fewer modes)")
     ap.add_argument("--resume", action="store_true")
     ap.add_argument("--quiet", action="store_true")
     return ap.parse_args()
