@@ -68,6 +68,13 @@ if(HYPE_BUILD_TESTS)
             "-DEXPECT=3 episodes .shard 0/1;USA_Lanker;overall;  log-replay +3 +0 ;  constant-velocity +3 +0 ;  idm-lane-following +3 +0 ;  hype +3 +0 "
             -DFILES=sim.csv "-DFILE_EXPECT=^file,site,scene,ego,start_step,steps,method,mode,failed,score,at_fault_collision,;,log-replay,nr,0,;,hype,nr,0,"
             -P ${PROJECT_SOURCE_DIR}/cmake/check_example.cmake)
+  file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/simulate_learned)
+  # hype_simulate with one of hype_evaluate --learned's methods other than hype-learned (the shipped weights).
+  add_test(NAME tool.simulate_learned
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_simulate> -DDIR=${CMAKE_CURRENT_BINARY_DIR}/simulate_learned
+            "-DARGS=${hype_good};--quiet;--history;1;--min-episode;2;--max-episode;3;--max-episodes;1;--methods;hype-learned-raise-occupancy"
+            "-DEXPECT=1 episodes .shard 0/1;  hype-learned-raise-occupancy +1 +0 "
+            -P ${PROJECT_SOURCE_DIR}/cmake/check_example.cmake)
   # hype_simulate --animate / --still: the second episode of the bundled Lankershim file driven by hype
   # (the first method), as an animated SVG and a still of step 10 (check_animate.cmake).
   add_test(NAME tool.simulate_animate

@@ -38,7 +38,9 @@ constexpr const char* usage_line =
     "[--history S] [--min-episode S] [--max-episode S] [--csv FILE] [--jsonl FILE] [--strict] [--quiet]\n"
     "  [--animate FILE.svg] [--animate-episode N] [--still FILE.svg] [--still-step K]\n"
     "  methods: log-replay, constant-velocity, idm-lane-following, proposal-only, hype, hype-paper, pdm-closed,\n"
-    "  hype-learned, proposal-only-learned (the shipped networks) "
+    "  hype-learned, proposal-only-learned and hype_evaluate --learned's other methods (hype-learned-M0, -M1,\n"
+    "  -proposals, -occupancy, -prior, -prior-M1, -prior-occupancy, -raise, -raise-occupancy: the shipped networks)\n"
+    "  "
     "(default: log-replay,constant-velocity,idm-lane-following,hype)\n";
 
 [[noreturn]] void usage(const std::string& msg) {
@@ -160,12 +162,12 @@ std::unique_ptr<hype::planning_method> make_method(const std::string& name, cons
         p.seed = cfg.seed;
         return std::make_unique<planner_method<hype_planner>>("hype-paper", hype_planner(p));
     }
-    if (name == "hype-learned" || name == "proposal-only-learned") {
+    if (name.starts_with("hype-learned") || name == "proposal-only-learned") {
         // The shipped trained networks (models/ngsim-realtime, docs/networks.md).
         const std::filesystem::path dir = std::filesystem::path(HYPE_MODELS_DIR) / "ngsim-realtime";
-        method_set ls = method_set::learned(cfg, dir, name);  // that network pair alone
+        method_set ls = method_set::learned(cfg, dir, name);  // that method's networks alone
         if (!ls.methods.empty()) return std::move(ls.methods.front());
-        usage(name + ": no trained weights in " + dir.string());
+        usage(name + ": no such learned method, or its trained weights are not in " + dir.string());
     }
     usage("unknown method " + name);
 }
