@@ -34,7 +34,7 @@ if(HYPE_BUILD_TESTS)
   # The trained networks of models/ngsim-realtime as methods, with the paper's ablations.
   set(hype_learned_methods hype-learned proposal-only-learned hype-learned-M0 hype-learned-M1 hype-learned-proposals
       hype-learned-occupancy hype-learned-prior hype-learned-prior-M1 hype-learned-prior-occupancy hype-learned-raise
-      hype-learned-raise-occupancy)
+      hype-learned-raise-occupancy hype-learned-mixed hype-learned-mixed-raise)
   add_test(NAME tool.evaluate_learned
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_evaluate> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/learned -DCASES=2
             "-DARGS=--learned;--no-baselines" "-DMETHODS=${hype_learned_methods}"

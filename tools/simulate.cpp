@@ -39,7 +39,8 @@ constexpr const char* usage_line =
     "  [--animate FILE.svg] [--animate-episode N] [--still FILE.svg] [--still-step K]\n"
     "  methods: log-replay, constant-velocity, idm-lane-following, proposal-only, hype, hype-paper, pdm-closed,\n"
     "  hype-learned, proposal-only-learned and hype_evaluate --learned's other methods (hype-learned-M0, -M1,\n"
-    "  -proposals, -occupancy, -prior, -prior-M1, -prior-occupancy, -raise, -raise-occupancy: the shipped networks)\n"
+    "  -proposals, -occupancy, -prior, -prior-M1, -prior-occupancy, -raise, -raise-occupancy, -mixed, -mixed-raise:\n"
+    "  the shipped networks)\n"
     "  "
     "(default: log-replay,constant-velocity,idm-lane-following,hype)\n";
 

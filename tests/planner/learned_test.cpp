@@ -53,7 +53,7 @@ TEST(LearnedModels, TheMethodSetBuildsAllOrTheOneNamed) {
     const hype::method_set all = hype::method_set::learned(cfg, models);
     std::vector<std::string> names;
     for (const auto& m : all.methods) names.push_back(m->name());
-    EXPECT_EQ(names.size(), 11u);  // every file is shipped
+    EXPECT_EQ(names.size(), 13u);  // every file is shipped
     for (const std::string& name : names) {
         const hype::method_set one = hype::method_set::learned(cfg, models, name);
         ASSERT_EQ(one.methods.size(), 1u) << name;
@@ -76,6 +76,8 @@ TEST(LearnedModels, TheMethodSetCombinesThePriorAsTheNetworkWasTrained) {
         if (auto* p = dynamic_cast<hype::planner_method<hype::network_planner>*>(m))
             return p->inner().occupancy_model().correction();
         if (auto* p = dynamic_cast<hype::planner_method<L>*>(m)) return p->inner().occupancy_model().correction();
+        if (auto* p = dynamic_cast<hype::planner_method<hype::mixed_network_planner>*>(m))
+            return p->inner().occupancy_model().correction();
         ADD_FAILURE() << name << ": not a planner with a U-Net";
         return hype::prior_correction::full;
     };
@@ -84,6 +86,7 @@ TEST(LearnedModels, TheMethodSetCombinesThePriorAsTheNetworkWasTrained) {
     EXPECT_EQ(correction(models, "hype-learned-prior-occupancy"), prior_correction::full);
     EXPECT_EQ(correction(models, "hype-learned-raise"), prior_correction::raise_only);
     EXPECT_EQ(correction(models, "hype-learned-raise-occupancy"), prior_correction::raise_only);
+    EXPECT_EQ(correction(models, "hype-learned-mixed-raise"), prior_correction::raise_only);
 
     const std::filesystem::path dir = std::filesystem::path(testing::TempDir()) / "hype_raise_trained";
     std::filesystem::create_directories(dir);
@@ -95,6 +98,19 @@ TEST(LearnedModels, TheMethodSetCombinesThePriorAsTheNetworkWasTrained) {
     hype::nn::save_unet(dir / hype::method_set::unet_prior_file, raise, hype::nn::random_unet_parameters(raise, 5));
     for (const char* name : {"hype-learned-prior", "hype-learned-prior-occupancy", "hype-learned-raise", "hype-learned-raise-occupancy"})
         EXPECT_EQ(correction(dir, name), prior_correction::raise_only) << name;
+}
+
+// The mixed planner searches the network's three modes and cfg.proposals lane-following proposals.
+TEST(LearnedModels, TheMixedPlannerSearchesBothKindsOfProposals) {
+    hype::planner_config cfg;
+    cfg.proposals = 2;
+    hype::mixed_network_planner p = hype::make_mixed_network_planner(models / hype::method_set::proposal_file,
+                                                                     models / hype::method_set::unet_file, cfg);
+    EXPECT_EQ(p.config().proposals, 5u);
+    EXPECT_EQ(p.proposal_model().first_count(), 3u);
+    EXPECT_THROW((void)hype::make_mixed_network_planner(models / hype::method_set::proposal_file,
+                                                        models / hype::method_set::unet_file, cfg, 62),
+                 hype::invalid_argument);
 }
 
 TEST(LearnedModels, TheProposalModelUsesTheLimitsItWasTrainedWith) {

@@ -260,6 +260,9 @@ struct method_set {
     /// constant-velocity prior (nn::unet_config::prior), the same as "hype-learned-prior",
     /// "hype-learned-prior-M1" and "hype-learned-prior-occupancy", and with that correction raising the
     /// prior only (prior_correction::raise_only) "hype-learned-raise" and "hype-learned-raise-occupancy".
+    /// "hype-learned-mixed" and "hype-learned-mixed-raise" search the network's modes and cfg.proposals
+    /// lane-following proposals together (make_mixed_network_planner), with the U-Net of "hype-learned"
+    /// and with the prior U-Net raising only, as "hype-learned-raise".
     /// Every other method combines a prior U-Net's correction as the network was trained (raising only
     /// for one trained so, nn::unet_config::raise_only; then the -prior and -raise methods agree).
     /// A non-empty `only` builds the method of that name alone (none when its files are missing), so a
@@ -304,6 +307,14 @@ struct method_set {
         if (has(proposal_file) && has(unet_prior_file))
             hype_with("hype-learned-raise", proposal_file, unet_prior_file, true);
         if (has(unet_prior_file)) occupancy_with("hype-learned-raise-occupancy", unet_prior_file, true);
+        auto mixed_with = [&](const std::string& name, const char* unet, bool raise) {
+            if (!want(name)) return;
+            mixed_network_planner p = make_mixed_network_planner(dir / proposal_file, dir / unet, cfg, cfg.proposals, pc);
+            if (raise) p.occupancy_model().set_prior_correction(prior_correction::raise_only);
+            s.methods.push_back(std::make_unique<planner_method<mixed_network_planner>>(name, std::move(p)));
+        };
+        if (has(proposal_file) && has(unet_file)) mixed_with("hype-learned-mixed", unet_file, false);
+        if (has(proposal_file) && has(unet_prior_file)) mixed_with("hype-learned-mixed-raise", unet_prior_file, true);
         return s;
     }
 };

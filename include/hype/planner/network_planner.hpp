@@ -19,6 +19,8 @@
 
 #include "hype/core/error.hpp"
 #include "hype/cost/grid_cost.hpp"
+#include "hype/models/lane_following.hpp"
+#include "hype/models/mixed_proposals.hpp"
 #include "hype/models/nn/proposal_net.hpp"
 #include "hype/models/nn/proposal_net_config.hpp"
 #include "hype/models/nn/safetensors.hpp"
@@ -32,6 +34,11 @@ namespace hype {
 
 /// The planner over the reference networks (the fast grid cost).
 using network_planner = planner<proposal_net_model, unet_occupancy, fast_grid_cost>;
+
+/// The same, with lane following's proposals searched beside the network's (hype::mixed_proposals):
+/// make_mixed_network_planner.
+using mixed_network_planner =
+    planner<mixed_proposals<proposal_net_model, lane_following_proposals>, unet_occupancy, fast_grid_cost>;
 
 /// Threads of each network's forward pass (the planner's own searches use planner_config::threads).
 struct network_threads {
@@ -89,6 +96,25 @@ inline namespace HYPE_NN_KERNELS_ABI {
     return proposal_net_model(std::move(net), with_trained_limits(base, f.metadata(), f.name()));
 }
 
+namespace network_planner_detail {
+// (Not hype::detail: this is inside the kernels ABI namespace.) The two networks of
+// make_network_planner and make_mixed_network_planner, read from their files.
+struct network_pair {
+    proposal_net_model proposals;
+    nn::safetensors_file unet_file;
+    nn::unet_config unet;
+};
+inline network_pair read_network_pair(const std::filesystem::path& proposal_weights, const std::filesystem::path& unet_weights,
+                                      const planner_config& cfg, proposal_net_model_config proposal_cfg, const network_threads& threads) {
+    proposal_cfg.threads = threads.proposal;
+    proposal_cfg.dt = cfg.search.dt;
+    proposal_net_model pm = make_proposal_net_model(proposal_weights, proposal_cfg);
+    nn::safetensors_file uf = nn::safetensors_file::read(unet_weights);
+    nn::unet_config ucfg = nn::unet_config::from_metadata(uf);
+    return {std::move(pm), std::move(uf), std::move(ucfg)};
+}
+}  // namespace network_planner_detail
+
 /// A planner whose proposal network and U-Net are read from safetensors files (configurations from
 /// their metadata; the proposal input's agent and lane limits too, where the file records what it was
 /// trained with: hype::with_trained_limits). Throws hype::parse_error for unreadable or mismatched weight files and
@@ -97,13 +123,38 @@ inline namespace HYPE_NN_KERNELS_ABI {
                                                           const std::filesystem::path& unet_weights, planner_config cfg = {},
                                                           proposal_net_model_config proposal_cfg = {},
                                                           network_threads threads = {}) {
-    proposal_cfg.threads = threads.proposal;
-    proposal_cfg.dt = cfg.search.dt;
-    proposal_net_model pm = make_proposal_net_model(proposal_weights, proposal_cfg);
-    const nn::safetensors_file uf = nn::safetensors_file::read(unet_weights);
-    const nn::unet_config ucfg = nn::unet_config::from_metadata(uf);
-    check_network_config(cfg, pm.network().config(), ucfg);
-    return network_planner(std::move(cfg), std::move(pm), unet_occupancy(ucfg, uf, threads.occupancy));
+    network_planner_detail::network_pair n =
+        network_planner_detail::read_network_pair(proposal_weights, unet_weights, cfg, std::move(proposal_cfg), threads);
+    check_network_config(cfg, n.proposals.network().config(), n.unet);
+    return network_planner(std::move(cfg), std::move(n.proposals), unet_occupancy(n.unet, n.unet_file, threads.occupancy));
+}
+
+/// make_network_planner's planner with `lane_following` lane-following proposals (cfg.proposals
+/// unless given; lane_following_proposals with `lane_cfg`) searched beside all of the network's modes in
+/// every cycle: the planner's K is the network's modes plus those, and the lowest-cost refinement of
+/// either kind is the plan (hype's extension). Errors as make_network_planner's, and
+/// hype::invalid_argument for more than 64 proposals in all.
+[[nodiscard]] inline mixed_network_planner make_mixed_network_planner(const std::filesystem::path& proposal_weights,
+                                                                      const std::filesystem::path& unet_weights,
+                                                                      planner_config cfg = {}, std::size_t lane_following = 0,
+                                                                      proposal_net_model_config proposal_cfg = {},
+                                                                      lane_following_config lane_cfg = {},
+                                                                      network_threads threads = {}) {
+    network_planner_detail::network_pair n =
+        network_planner_detail::read_network_pair(proposal_weights, unet_weights, cfg, std::move(proposal_cfg), threads);
+    const std::size_t modes = n.proposals.network().config().modes;
+    planner_config net_cfg = cfg;
+    net_cfg.proposals = modes;
+    check_network_config(net_cfg, n.proposals.network().config(), n.unet);
+    const std::size_t lanes = lane_following == 0 ? cfg.proposals : lane_following;
+    if (modes + lanes > 64)
+        throw invalid_argument("mixed network planner: " + std::to_string(modes) + " + " + std::to_string(lanes) +
+                               " proposals, at most 64");
+    cfg.proposals = modes + lanes;
+    return mixed_network_planner(std::move(cfg),
+                                 mixed_proposals<proposal_net_model, lane_following_proposals>(
+                                     std::move(n.proposals), lane_following_proposals(std::move(lane_cfg)), modes),
+                                 unet_occupancy(n.unet, n.unet_file, threads.occupancy));
 }
 
 }  // namespace HYPE_NN_KERNELS_ABI
