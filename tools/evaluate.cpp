@@ -122,18 +122,9 @@ options parse(int argc, char** argv) {
             else if (a == "--oracle-ablations") o.oracle_ablations = true;
             else if (a == "--no-baselines") o.baselines = false;
             else if (a == "--methods") {
-                const std::string v = need(i);
-                o.methods.clear();
-                std::size_t from = 0;
-                while (true) {
-                    const auto comma = v.find(',', from);
-                    const std::string m = v.substr(from, comma == std::string::npos ? std::string::npos : comma - from);
-                    if (m.empty()) usage("--methods: an empty name");
-                    if (o.methods.size() == 256) usage("--methods: more than 256 names");
-                    o.methods.push_back(m);
-                    if (comma == std::string::npos) break;
-                    from = comma + 1;
-                }
+                o.methods = hype_tools::comma_items(need(i));
+                if (o.methods.empty() || std::ranges::find(o.methods, "") != o.methods.end()) usage("--methods: an empty name");
+                if (o.methods.size() > 256) usage("--methods: more than 256 names");
             }
             else if (a == "--learned") {
                 o.learned = HYPE_MODELS_DIR "/ngsim-realtime";
@@ -183,15 +174,11 @@ void apply_set(hype::planner_config& cfg, const std::string& kv) {
         if (!x) usage(("--set " + key + ": bad number '" + v + "'").c_str());
         return *x;
     };
-    auto list = [&]() {
+    auto list = [&]() {  // more than 16 entries: planner_config::validate says so
         std::vector<double> out;
-        if (value.empty()) return out;
-        std::size_t from = 0;
-        while (true) {
-            const auto comma = value.find(',', from);
-            out.push_back(number(value.substr(from, comma == std::string::npos ? std::string::npos : comma - from)));
-            if (comma == std::string::npos || out.size() > 16) break;
-            from = comma + 1;
+        for (const std::string& v : hype_tools::comma_items(value)) {
+            out.push_back(number(v));
+            if (out.size() > 16) break;
         }
         return out;
     };

@@ -58,6 +58,20 @@ inline std::vector<std::filesystem::path> files_of(const std::vector<std::filesy
     return out;
 }
 
+/// The comma-separated items of a command-line value ("a,b,c": a, b, c); an empty value has none, and an
+/// empty item (",," or a trailing comma) is kept as "" for the caller to reject.
+inline std::vector<std::string> comma_items(const std::string& v) {
+    std::vector<std::string> out;
+    if (v.empty()) return out;
+    std::size_t from = 0;
+    while (true) {
+        const auto comma = v.find(',', from);
+        out.push_back(v.substr(from, comma == std::string::npos ? std::string::npos : comma - from));
+        if (comma == std::string::npos) return out;
+        from = comma + 1;
+    }
+}
+
 /// The whole of `v` as a finite decimal number, or nothing (empty, trailing characters, NaN, infinite,
 /// out of range).
 inline std::optional<double> parse_number(const std::string& v) {

@@ -126,6 +126,7 @@ def test_proposal_epoch_selection_adds_the_top1_error_unless_asked_not_to():
     assert selection_score(e4, 3, "min_fde+top1") < selection_score(e6, 3, "min_fde+top1")
     assert selection_score(e6, 3, "min_fde") < selection_score(e4, 3, "min_fde")
 
+
 def test_two_processes_with_torchrun(data, tmp_path):
     torchrun = shutil.which("torchrun")
     if not torchrun:

@@ -274,12 +274,14 @@ struct method_set {
         auto has = [&](const char* f) { return std::filesystem::exists(dir / f); };
         proposal_net_model_config pc;
         pc.dt = cfg.search.dt;
-        // raise: floor the correction at planning time; otherwise the U-Net combines as it was trained.
-        auto hype_with = [&](const std::string& name, const char* proposals, const char* unet, bool raise = false) {
-            if (!want(name)) return;
-            network_planner p = make_network_planner(dir / proposals, dir / unet, cfg, pc);
+        // Adds planner p (with a U-Net) as method `name`. raise: floor the prior U-Net's correction at
+        // planning time; otherwise the U-Net combines as it was trained.
+        auto add = [&](const std::string& name, auto p, bool raise) {
             if (raise) p.occupancy_model().set_prior_correction(prior_correction::raise_only);
-            s.methods.push_back(std::make_unique<planner_method<network_planner>>(name, std::move(p)));
+            s.methods.push_back(std::make_unique<planner_method<decltype(p)>>(name, std::move(p)));
+        };
+        auto hype_with = [&](const std::string& name, const char* proposals, const char* unet, bool raise = false) {
+            if (want(name)) add(name, make_network_planner(dir / proposals, dir / unet, cfg, pc), raise);
         };
         if (has(proposal_file) && has(unet_file)) hype_with("hype-learned", proposal_file, unet_file);
         if (has(proposal_file) && want("proposal-only-learned"))
@@ -293,11 +295,8 @@ struct method_set {
                 "hype-learned-proposals", P(cfg, make_proposal_net_model(dir / proposal_file, pc), constant_velocity_occupancy{})));
         }
         auto occupancy_with = [&](const std::string& name, const char* unet, bool raise = false) {
-            if (!want(name)) return;
             using P = planner<lane_following_proposals, unet_occupancy, fast_grid_cost>;
-            unet_occupancy u(dir / unet);
-            if (raise) u.set_prior_correction(prior_correction::raise_only);
-            s.methods.push_back(std::make_unique<planner_method<P>>(name, P(cfg, lane_following_proposals{}, std::move(u))));
+            if (want(name)) add(name, P(cfg, lane_following_proposals{}, unet_occupancy(dir / unet)), raise);
         };
         if (has(unet_file)) occupancy_with("hype-learned-occupancy", unet_file);
         if (has(proposal_file) && has(unet_prior_file)) hype_with("hype-learned-prior", proposal_file, unet_prior_file);
@@ -308,10 +307,7 @@ struct method_set {
             hype_with("hype-learned-raise", proposal_file, unet_prior_file, true);
         if (has(unet_prior_file)) occupancy_with("hype-learned-raise-occupancy", unet_prior_file, true);
         auto mixed_with = [&](const std::string& name, const char* unet, bool raise) {
-            if (!want(name)) return;
-            mixed_network_planner p = make_mixed_network_planner(dir / proposal_file, dir / unet, cfg, cfg.proposals, pc);
-            if (raise) p.occupancy_model().set_prior_correction(prior_correction::raise_only);
-            s.methods.push_back(std::make_unique<planner_method<mixed_network_planner>>(name, std::move(p)));
+            if (want(name)) add(name, make_mixed_network_planner(dir / proposal_file, dir / unet, cfg, cfg.proposals, pc), raise);
         };
         if (has(proposal_file) && has(unet_file)) mixed_with("hype-learned-mixed", unet_file, false);
         if (has(proposal_file) && has(unet_prior_file)) mixed_with("hype-learned-mixed-raise", unet_prior_file, true);
