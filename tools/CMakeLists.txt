@@ -109,6 +109,17 @@ if(HYPE_BUILD_TESTS)
       COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:${tool}> -DNAME=${tool} -DGOOD=${hype_good}
               -DOUT=${CMAKE_CURRENT_BINARY_DIR}/cli_${tool} "-DEXTRA=${extra}" -P ${PROJECT_SOURCE_DIR}/cmake/check_cli.cmake)
   endforeach()
+  # --methods lists (tools/inputs.hpp comma_items): an empty name and one name too many are usage errors.
+  string(REPEAT "hype," 64 hype_65_names)
+  string(REPEAT "hype," 256 hype_257_names)
+  add_test(NAME tool.simulate_methods_bounds COMMAND hype_simulate ${hype_good} --methods ${hype_65_names}hype)
+  set_tests_properties(tool.simulate_methods_bounds PROPERTIES PASS_REGULAR_EXPRESSION "--methods: more than 64 names")
+  add_test(NAME tool.simulate_methods_empty COMMAND hype_simulate ${hype_good} --methods hype,,constant-velocity)
+  set_tests_properties(tool.simulate_methods_empty PROPERTIES PASS_REGULAR_EXPRESSION "--methods: an empty name")
+  add_test(NAME tool.evaluate_methods_bounds COMMAND hype_evaluate ${hype_good} --methods ${hype_257_names}hype)
+  set_tests_properties(tool.evaluate_methods_bounds PROPERTIES PASS_REGULAR_EXPRESSION "--methods: more than 256 names")
+  add_test(NAME tool.evaluate_methods_empty COMMAND hype_evaluate ${hype_good} --methods hype,)
+  set_tests_properties(tool.evaluate_methods_empty PROPERTIES PASS_REGULAR_EXPRESSION "--methods: an empty name")
   # The Python side of the training data (tools/train: the Dataset, the metrics against the C++ ones,
   # the split), when the interpreter has torch, numpy and pytest (Debian's /usr/bin/python3 with
   # python3-torch, python3-numpy, python3-pytest); otherwise not registered: the C++ tests never need it.

@@ -77,17 +77,9 @@ options parse(int argc, char** argv) {
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--methods") {
-            o.methods.clear();
-            const std::string v = need(i);
-            std::size_t from = 0;
-            while (from <= v.size()) {
-                const auto comma = v.find(',', from);
-                const std::string m = v.substr(from, comma == std::string::npos ? std::string::npos : comma - from);
-                if (m.empty()) usage("--methods: an empty name");
-                o.methods.push_back(m);
-                if (comma == std::string::npos || o.methods.size() > 16) break;
-                from = comma + 1;
-            }
+            o.methods = hype_tools::comma_items(need(i));
+            if (o.methods.empty() || std::ranges::find(o.methods, "") != o.methods.end()) usage("--methods: an empty name");
+            if (o.methods.size() > 64) usage("--methods: more than 64 names");
         } else if (a == "--non-reactive") {
             o.non_reactive = true;
         } else if (a == "--reactive") {
