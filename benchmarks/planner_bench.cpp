@@ -17,6 +17,9 @@
 //                                            the proposal input limited to what it was trained with)
 //   BM_PlanningCycle/networks_shipped_prior  the same with the U-Net that corrects the constant-velocity
 //                                            prior (unet-realtime-prior: the prior model runs too)
+//   BM_PlanningCycle/networks_shipped_mixed_prior   the same prior U-Net raising only, with the network's 3
+//                                            modes and 3 lane-following proposals in one search (K = 6;
+//                                            hype-learned-mixed-raise, make_mixed_network_planner)
 //   BM_PlanningCycle/networks_paper          the paper's configurations: E = 128, U-Net 16-32-64-128 at 0.25 m
 #include <benchmark/benchmark.h>
 
@@ -121,6 +124,13 @@ void shipped(benchmark::State& s, const char* unet) {
 }
 void networks_shipped(benchmark::State& s) { shipped(s, hype::method_set::unet_file); }
 void networks_shipped_prior(benchmark::State& s) { shipped(s, hype::method_set::unet_prior_file); }
+void networks_shipped_mixed_prior(benchmark::State& s) {
+    const std::filesystem::path dir = HYPE_MODELS_DIR "/ngsim-realtime";
+    hype::mixed_network_planner planner = hype::make_mixed_network_planner(dir / hype::method_set::proposal_file,
+                                                                           dir / hype::method_set::unet_prior_file);
+    planner.occupancy_model().set_prior_correction(hype::prior_correction::raise_only);
+    run_cycles(s, planner);
+}
 
 void networks_realtime(benchmark::State& s) { BM_NetworkCycle(s, true, 1); }
 void networks_realtime_2threads(benchmark::State& s) { BM_NetworkCycle(s, true, 2); }
@@ -137,6 +147,7 @@ BENCHMARK(k3_fast_conditioned_2threads)->Name("BM_PlanningCycle/k3_fast_conditio
 BENCHMARK(networks_realtime)->Name("BM_PlanningCycle/networks_realtime")->Unit(benchmark::kMillisecond);
 BENCHMARK(networks_shipped)->Name("BM_PlanningCycle/networks_shipped")->Unit(benchmark::kMillisecond);
 BENCHMARK(networks_shipped_prior)->Name("BM_PlanningCycle/networks_shipped_prior")->Unit(benchmark::kMillisecond);
+BENCHMARK(networks_shipped_mixed_prior)->Name("BM_PlanningCycle/networks_shipped_mixed_prior")->Unit(benchmark::kMillisecond);
 BENCHMARK(networks_realtime_2threads)->Name("BM_PlanningCycle/networks_realtime_2threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(networks_paper)->Name("BM_PlanningCycle/networks_paper")->Unit(benchmark::kMillisecond);
 
