@@ -164,6 +164,7 @@ class PlannerConfig(_Config):
     path_steering: bool
     refine_margin: float
     tie_nominal: bool
+    lane_change_margin: float
     cycle_budget_s: float
     seed: int
     threads: int

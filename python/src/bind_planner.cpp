@@ -178,6 +178,8 @@ void bind_configs(py::module_& m) {
             .field("path_steering", &planner_config::path_steering, "steer along the proposal's path by position")
             .field("refine_margin", &planner_config::refine_margin, "a refinement must lower the cost by more than this")
             .field("tie_nominal", &planner_config::tie_nominal, "ties must also tie in their nominal cost")
+            .field("lane_change_margin", &planner_config::lane_change_margin,
+                   "a lane change must cost less than keeping the lane by more than this")
             .field("cycle_budget_s", &planner_config::cycle_budget_s, "wall-clock budget of a cycle, s (0: none, deterministic)")
             .field("seed", &planner_config::seed, "searches draw from rng::derive(seed, k)")
             .field("threads", &planner_config::threads, "> 1: the K searches in parallel (same result)")

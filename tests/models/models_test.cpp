@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include <hype/models/constant_velocity.hpp>
@@ -52,8 +54,8 @@ using hype::agent_state;
 using hype::vec2;
 
 // Two parallel lanes along +x from x = -100 to 300 (3.5 m wide: lane 1 centered on y = 0, lane 2 on
-// y = 3.5, same direction), speed limit 15 m/s.
-hype::scene two_lane_road() {
+// y = 3.5, same direction), speed limit 15 m/s (none: `limit` empty).
+hype::scene two_lane_road(std::optional<double> limit = 15.0) {
     hype::scene sc;
     sc.id = "two-lane";
     for (int k = 0; k < 2; ++k) {
@@ -64,7 +66,7 @@ hype::scene two_lane_road() {
             l.left.push_back({x, yc + 1.75});
             l.right.push_back({x, yc - 1.75});
         }
-        l.speed_limit = 15.0;
+        l.speed_limit = limit;
         if (k == 0) l.left_neighbor = {2, true};
         if (k == 1) l.right_neighbor = {1, true};
         sc.map.add(l);
@@ -135,6 +137,46 @@ TEST(LaneFollowing, ProposesKeepLaneAndLaneChangeWithDistinctSpeeds) {
             EXPECT_NEAR(p.traj.states.back().y, 3.5, 1e-6);
         }
     EXPECT_TRUE(saw_change);
+}
+
+TEST(LaneFollowing, WithoutASpeedLimitTheDesiredSpeedIsTheTraffics) {
+    // A map without speed limits; the ego at 8 m/s, free road ahead in its lane, and beside it in the left
+    // lane cars at 18 and 20 m/s (the median of 8, 18 and 20 is 18), one car 80 m away (outside the 50 m
+    // radius) and one driving the other way, which do not count (either would make the median 20).
+    hype::scene sc = two_lane_road(std::nullopt);
+    sc.agents.push_back(straight_agent(7, 0.0, 0.0, 8.0, 60));  // the ego
+    sc.agents.push_back(straight_agent(10, -30.0, 3.5, 18.0, 60));
+    sc.agents.push_back(straight_agent(11, -15.0, 3.5, 20.0, 60));
+    sc.agents.push_back(straight_agent(40, 80.0, 3.5, 30.0, 60));
+    hype::agent back = straight_agent(41, 0.0, 3.5, 30.0, 60);  // 22 m from the ego at step 10
+    for (auto& st : back.track) st.heading = 3.14159;  // oncoming, heading -x
+    sc.agents.push_back(back);
+    const auto c = hype::make_case(sc, 0, 10);
+    const auto r = hype::straight_route(sc.map, 0, 300.0);
+    auto keep_speed = [&](const hype::lane_following_config& cfg) {
+        const auto props = hype::lane_following_proposals(cfg).propose(c, r, 3);
+        for (const auto& p : props)
+            if (p.label.starts_with("route, 1.00")) return p.label;
+        return std::string("none");
+    };
+    hype::lane_following_config cfg;
+    EXPECT_EQ(keep_speed(cfg), "route, 1.00 x 18.0 m/s");
+    cfg.traffic_radius = 3.0;  // every other car is farther (the left lane is 3.5 m away): the ego's own speed
+    EXPECT_EQ(keep_speed(cfg), "route, 1.00 x 8.0 m/s");
+    cfg.min_traffic_speed = 9.0;
+    EXPECT_EQ(keep_speed(cfg), "route, 1.00 x 9.0 m/s");
+    cfg = {};
+    cfg.traffic_speed = false;  // the fixed default
+    EXPECT_EQ(keep_speed(cfg), "route, 1.00 x 13.4 m/s");
+    // Lane changes say so.
+    for (const auto& p : hype::lane_following_proposals{}.propose(c, r, 3))
+        EXPECT_EQ(p.lane_change, p.label.find("lane,") != std::string::npos) << p.label;
+    cfg = {};
+    cfg.traffic_radius = 0.0;
+    EXPECT_THROW(cfg.validate(), hype::invalid_argument);
+    cfg = {};
+    cfg.min_traffic_speed = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_THROW(cfg.validate(), hype::invalid_argument);
 }
 
 TEST(LaneFollowing, SlowLeadMakesTheLaneChangeBestAndKeepLaneNeverReachesIt) {

@@ -558,6 +558,41 @@ TEST(PlannerOptions, SelectionAmongTies) {
     EXPECT_THROW((void)select_candidate({}, 2.0, false), hype::invalid_argument);
 }
 
+TEST(PlannerOptions, ALaneChangeMustWinByTheLaneChangeMargin) {
+    // Known answers of planner_config::lane_change_margin (tie margin 2, tie_nominal on).
+    using hype::select_candidate;
+    auto change = [](hype::plan_candidate c) {
+        c.prop.lane_change = true;
+        return c;
+    };
+    // The cases of the US-101 pictures: a lane change with a lower refined cost than keeping the lane, or
+    // one that tie_nominal makes win over a keep-lane candidate of lower refined cost.
+    std::vector<hype::plan_candidate> c{candidate(0.9, 9.5, 4.0), change(candidate(0.1, 1.4, 1.4))};
+    EXPECT_EQ(select_candidate(c, 2.0, true), 1u);       // the rule alone: the lane change
+    EXPECT_EQ(select_candidate(c, 2.0, true, 0.0), 1u);  // margin 0: off
+    EXPECT_EQ(select_candidate(c, 2.0, true, 2.5), 1u);  // 4.0 - 1.4 = 2.6 > 2.5: it wins by the margin
+    EXPECT_EQ(select_candidate(c, 2.0, true, 2.7), 0u);  // not by 2.7: keep the lane
+    c = {candidate(1.0, 9.467, 1.089), change(candidate(0.0, 1.408, 1.408))};
+    EXPECT_EQ(select_candidate(c, 2.0, true), 1u);
+    EXPECT_EQ(select_candidate(c, 2.0, true, 1.0), 0u);  // costlier than keeping the lane: never by any margin
+    // The keep-lane alternative is chosen by the same rule among the keep-lane candidates.
+    c = {candidate(0.5, 3.0, 9.0), candidate(0.2, 3.0, 8.5), change(candidate(0.3, 1.0, 1.0))};
+    EXPECT_EQ(select_candidate(c, 2.0, true, 10.0), 0u);  // 9.0 ties 8.5 and has the better score
+    // Without a keep-lane candidate the lane change stays.
+    c = {change(candidate(0.5, 3.0, 9.0)), change(candidate(0.5, 3.0, 1.0))};
+    EXPECT_EQ(select_candidate(c, 2.0, true, 10.0), 1u);
+    // A keep-lane choice is never changed.
+    c = {candidate(0.5, 1.0, 1.0), change(candidate(0.5, 1.0, 5.0))};
+    EXPECT_EQ(select_candidate(c, 2.0, true, 10.0), 0u);
+    hype::planner_config cfg;
+    cfg.lane_change_margin = -1.0;
+    EXPECT_THROW(cfg.validate(), hype::invalid_argument);
+    cfg.lane_change_margin = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_THROW(cfg.validate(), hype::invalid_argument);
+    cfg.lane_change_margin = std::numeric_limits<double>::infinity();
+    EXPECT_NO_THROW(cfg.validate());
+}
+
 TEST(PlannerOptions, FootprintMarginAndOffRoadTermReachTheCost) {
     // A car driving alongside, 0.2 m from the ego's box: without a margin the grid does not see it (it
     // covers no cell under the ego's box); with a margin of 0.3 m it does, and the cost rises.

@@ -30,6 +30,9 @@ struct proposal {
     trajectory traj;
     double score = 0.0;  ///< the model's preference, higher is better (the scores of one call sum to 1)
     std::string label;   ///< a short human-readable description, e.g. "keep lane, 0.8 v_max"
+    /// The proposal leaves the ego's lane for a neighbour (set by models that know, such as lane
+    /// following; planner_config::lane_change_margin reads it). false: keeps the lane, or unknown.
+    bool lane_change = false;
 };
 
 /// A proposal model: `m.propose(c, r, k)` returns k proposals (at least one) for planning case c,

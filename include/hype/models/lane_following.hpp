@@ -48,7 +48,14 @@ struct lane_following_config {
     std::size_t steps = 30;  ///< future steps per proposal
     double dt = 0.1;         ///< s
     std::vector<double> speed_fractions{1.0, 0.7, 0.4};  ///< of the speed limit
-    double default_speed_limit = 13.4;  ///< m/s (30 mph) where the map has none
+    double default_speed_limit = 13.4;  ///< m/s (30 mph) where the map has none (and traffic_speed is off)
+    /// Where the map has no speed limit, the desired speed is the traffic's instead of
+    /// default_speed_limit: the median speed of the ego and the other vehicles within traffic_radius of
+    /// it that head within 45 degrees of its heading, at least min_traffic_speed. false: the fixed default
+    /// (the IDM baseline keeps it).
+    bool traffic_speed = true;
+    double traffic_radius = 50.0;    ///< m
+    double min_traffic_speed = 2.0;  ///< m/s
     bool lane_changes = true;           ///< also propose the same-direction neighbour lanes
     double lane_change_time = 3.0;      ///< s to reach a path's centerline
     /// Largest lateral move per meter driven along the path (tan of the angle to it): the time-based
@@ -75,6 +82,10 @@ struct lane_following_config {
             detail::require(std::isfinite(f) && f >= 0.0 && f <= 2.0,
                             "lane_following_config.speed_fractions must be in [0, 2]");
         detail::require_positive(default_speed_limit, "lane_following_config.default_speed_limit");
+        detail::require(std::isfinite(traffic_radius) && traffic_radius > 0.0 && traffic_radius <= 1000.0,
+                        "lane_following_config.traffic_radius must be in (0, 1000] m");
+        detail::require(std::isfinite(min_traffic_speed) && min_traffic_speed > 0.0 && min_traffic_speed <= 100.0,
+                        "lane_following_config.min_traffic_speed must be in (0, 100] m/s");
         detail::require_positive(lane_change_time, "lane_following_config.lane_change_time");
         detail::require_positive(max_lateral_slope, "lane_following_config.max_lateral_slope");
         detail::require_non_negative(lane_change_penalty, "lane_following_config.lane_change_penalty");
@@ -107,18 +118,19 @@ public:
         const lane_map& map = c.source->map;
         const vec2 ego_pos = e.position();
         const double horizon_len = std::max(e.speed, 1.0) * p_.dt * static_cast<double>(p_.steps) * 1.6 + 30.0;
+        const double fallback = p_.traffic_speed ? traffic_speed_of(c) : p_.default_speed_limit;
 
         // Paths.
         std::vector<path> paths;
         const auto here = map.lane_of(e.pose());
         if (!r.empty() && r.project(ego_pos).distance <= p_.max_route_distance) {
-            paths.push_back({r.centerline, r.s, false, "route", speed_limit_at(map, here)});
+            paths.push_back({r.centerline, r.s, false, "route", speed_limit_at(map, here, fallback)});
         } else if (here) {
             const route own = straight_route(map, here->lane, horizon_len + here->projection.s);
-            paths.push_back({own.centerline, own.s, false, "lane", speed_limit_at(map, here)});
+            paths.push_back({own.centerline, own.s, false, "lane", speed_limit_at(map, here, fallback)});
         } else {
             std::vector<vec2> line{ego_pos, ego_pos + horizon_len * vec2{std::cos(e.heading), std::sin(e.heading)}};
-            paths.push_back({line, arc_lengths(line), false, "straight", p_.default_speed_limit});
+            paths.push_back({line, arc_lengths(line), false, "straight", fallback});
         }
         if (p_.lane_changes && here) {
             const lane& cur = map[here->lane];
@@ -129,7 +141,7 @@ public:
                 const route side = straight_route(map, *ni, horizon_len + here->projection.s);
                 if (side.empty()) continue;
                 paths.push_back({side.centerline, side.s, true, nb == &cur.left_neighbor ? "left lane" : "right lane",
-                                 map[*ni].speed_limit.value_or(p_.default_speed_limit)});
+                                 map[*ni].speed_limit.value_or(fallback)});
             }
         }
 
@@ -202,9 +214,27 @@ private:
         std::size_t path = 0;
     };
 
-    double speed_limit_at(const lane_map& map, const std::optional<lane_match>& m) const {
+    static double speed_limit_at(const lane_map& map, const std::optional<lane_match>& m, double fallback) {
         if (m && map[m->lane].speed_limit) return *map[m->lane].speed_limit;
-        return p_.default_speed_limit;
+        return fallback;
+    }
+
+    // The traffic's speed around the ego (lane_following_config::traffic_speed).
+    double traffic_speed_of(const planning_case& c) const {
+        const agent_state& e = c.current();
+        std::vector<double> v{std::max(0.0, e.speed)};
+        for (std::size_t i : c.others) {
+            const agent& a = c.source->agents[i];
+            if (a.cls == agent_class::pedestrian || a.cls == agent_class::bicycle || a.cls == agent_class::other) continue;
+            const agent_state* st = a.state_at(c.step);
+            if (!st || !std::isfinite(st->speed)) continue;
+            if (std::hypot(st->x - e.x, st->y - e.y) > p_.traffic_radius) continue;
+            if (std::abs(wrap_angle(st->heading - e.heading)) > 0.25 * 3.141592653589793) continue;
+            v.push_back(std::max(0.0, st->speed));
+        }
+        const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+        std::nth_element(v.begin(), mid, v.end());
+        return std::max(p_.min_traffic_speed, *mid);
     }
 
     candidate rollout(const planning_case& c, const path& pa, double fraction) const {
@@ -259,6 +289,7 @@ private:
         positions.front() = {0.0, 0.0, 0.0};  // exactly the ego (the projection may round a corner)
         candidate cd;
         cd.lane_change = pa.lane_change;
+        cd.prop.lane_change = pa.lane_change;
         cd.unsafe = !p_.ignore_leads && conflicts(c, positions, ego_len, ego_wid);
         cd.progress = s - ep.s;
         ego_state start{0.0, 0.0, 0.0, std::max(0.0, e.speed), e.has_accel ? e.accel : 0.0, 0.0};

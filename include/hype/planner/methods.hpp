@@ -129,6 +129,7 @@ private:
     lane_following_config p;
     p.speed_fractions = {1.0};
     p.lane_changes = false;
+    p.traffic_speed = false;  // the baseline as it was measured: 13.4 m/s where the map has no limit
     return p;
 }
 
@@ -234,12 +235,25 @@ struct method_set {
         c = cfg;
         c.tie_nominal = false;
         add("no-tie-nominal", c);
+        c = cfg;
+        c.lane_change_margin = 0.0;
+        add("no-lane-change-margin", c);
         for (std::size_t k : {std::size_t{1}, std::size_t{2}, std::size_t{6}}) {
             c = cfg;
             c.proposals = k;
             add("K" + std::to_string(k), c);
         }
         if (!oracle) add("unconditioned", cfg, false);
+        // The lane-following proposals at 13.4 m/s where the map has no speed limit (the proposal model's
+        // option, lane_following_config::traffic_speed).
+        lane_following_config fixed;
+        fixed.traffic_speed = false;
+        if (oracle)
+            s.methods.push_back(std::make_unique<planner_method<oracle_planner>>(
+                prefix + "no-traffic-speed", oracle_planner(cfg, lane_following_proposals(fixed))));
+        else
+            s.methods.push_back(std::make_unique<planner_method<hype_planner>>(
+                prefix + "no-traffic-speed", hype_planner(cfg, lane_following_proposals(fixed), constant_velocity_occupancy{})));
         return s;
     }
 

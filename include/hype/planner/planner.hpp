@@ -127,6 +127,10 @@ struct planner_config {
     /// Ties (see tie_margin) must also be ties in their nominal cost, the proposal's cost before the
     /// search. false: the paper's rule (refined cost and score only).
     bool tie_nominal = true;
+    /// A lane change (a proposal with proposal::lane_change) is the plan only when its refined cost is
+    /// lower than the best lane-keeping candidate's by more than this (select_candidate); a lane change
+    /// that only ties, or wins by a little, gives way to keeping the lane. 0: the paper (any).
+    double lane_change_margin = 2.0;
     /// Wall-clock budget of a whole cycle, seconds (0: none). The searches stop when the cycle has used
     /// it (each still returns at least its simulated proposal, and the fallbacks still run), so a cycle
     /// takes about its stages before the search plus this budget at most. Results then depend on the
@@ -154,6 +158,7 @@ struct planner_config {
         c.path_steering = false;
         c.refine_margin = 0.0;
         c.tie_nominal = false;
+        c.lane_change_margin = 0.0;
         return c;
     }
 
@@ -172,6 +177,8 @@ struct planner_config {
                         "planner_config.stop_jerk must be in [0, 100] m/s^3");
         detail::require(std::isfinite(refine_margin) && refine_margin >= 0.0,
                         "planner_config.refine_margin must be finite and >= 0");
+        detail::require(lane_change_margin >= 0.0 && !std::isnan(lane_change_margin),
+                        "planner_config.lane_change_margin must be >= 0 (infinity: never change lanes by cost)");
         detail::require(proposals >= 1 && proposals <= 64, "planner_config.proposals must be in [1, 64]");
         search.validate();
         cost.validate();
@@ -249,26 +256,22 @@ struct plan_result {
     return s;
 }
 
-/// The plan among refined candidates (not empty): the lowest refined cost; among the candidates within
-/// `tie_margin` of it (e.g. several collision-free ones, whose costs differ only by rounding), the
-/// best-scored proposal. A stop fallback wins a tie only when no tied candidate moves on. With
-/// `tie_nominal`, a tie must also have a nominal cost (its proposal's own, before the search) within
-/// `tie_margin` of the lowest nominal cost among the ties: a proposal that had to be refined out of a
-/// conflict does not win on its score over one that had none.
-[[nodiscard]] inline std::size_t select_candidate(std::span<const plan_candidate> candidates, double tie_margin,
-                                                  bool tie_nominal) {
+namespace detail {
+// select_candidate's rule over the candidates that `keep` accepts; candidates.size() when it accepts none.
+template <class Keep>
+[[nodiscard]] std::size_t select_among(std::span<const plan_candidate> candidates, double tie_margin, bool tie_nominal, Keep keep) {
     const std::size_t k = candidates.size();
-    if (k == 0) throw invalid_argument("select_candidate: no candidate");
-    double lowest = candidates[0].refined.cost;
-    for (std::size_t i = 1; i < k; ++i) lowest = std::min(lowest, candidates[i].refined.cost);
+    double lowest = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < k; ++i)
+        if (keep(candidates[i])) lowest = std::min(lowest, candidates[i].refined.cost);
     double lowest_nominal = std::numeric_limits<double>::infinity();
     for (std::size_t i = 0; i < k; ++i)
-        if (candidates[i].refined.cost <= lowest + tie_margin)
+        if (keep(candidates[i]) && candidates[i].refined.cost <= lowest + tie_margin)
             lowest_nominal = std::min(lowest_nominal, candidates[i].refined.nominal_cost);
     std::size_t best = k;
     for (std::size_t i = 0; i < k; ++i) {
         const plan_candidate& a = candidates[i];
-        if (a.refined.cost > lowest + tie_margin) continue;
+        if (!keep(a) || a.refined.cost > lowest + tie_margin) continue;
         if (tie_nominal && a.refined.nominal_cost > lowest_nominal + tie_margin) continue;
         if (best == k) {
             best = i;
@@ -278,6 +281,28 @@ struct plan_result {
         if (a.stopped != b.stopped ? !a.stopped : a.prop.score > b.prop.score) best = i;
     }
     return best;
+}
+}  // namespace detail
+
+/// The plan among refined candidates (not empty): the lowest refined cost; among the candidates within
+/// `tie_margin` of it (e.g. several collision-free ones, whose costs differ only by rounding), the
+/// best-scored proposal. A stop fallback wins a tie only when no tied candidate moves on. With
+/// `tie_nominal`, a tie must also have a nominal cost (its proposal's own, before the search) within
+/// `tie_margin` of the lowest nominal cost among the ties: a proposal that had to be refined out of a
+/// conflict does not win on its score over one that had none. With `lane_change_margin` > 0, a lane
+/// change (proposal::lane_change) so chosen is the plan only when its refined cost is lower than that of
+/// the candidate the same rule chooses among those that keep the lane by more than the margin; otherwise
+/// that one is (when there is one).
+[[nodiscard]] inline std::size_t select_candidate(std::span<const plan_candidate> candidates, double tie_margin,
+                                                  bool tie_nominal, double lane_change_margin = 0.0) {
+    const std::size_t k = candidates.size();
+    if (k == 0) throw invalid_argument("select_candidate: no candidate");
+    const std::size_t best = detail::select_among(candidates, tie_margin, tie_nominal, [](const plan_candidate&) { return true; });
+    if (!(lane_change_margin > 0.0) || !candidates[best].prop.lane_change) return best;
+    const std::size_t keep =
+        detail::select_among(candidates, tie_margin, tie_nominal, [](const plan_candidate& c) { return !c.prop.lane_change; });
+    if (keep == k || candidates[best].refined.cost < candidates[keep].refined.cost - lane_change_margin) return best;
+    return keep;
 }
 
 template <ProposalModel PM = lane_following_proposals, OccupancyModel OM = constant_velocity_occupancy,
@@ -445,7 +470,7 @@ public:
         out.timings.mcts = seconds_since(t);
 
         // 6. The plan.
-        out.best = select_candidate(out.candidates, cfg_.tie_margin, cfg_.tie_nominal);
+        out.best = select_candidate(out.candidates, cfg_.tie_margin, cfg_.tie_nominal, cfg_.lane_change_margin);
         const search_result<ego_state, control>& best = out.candidates[out.best].refined;
         out.plan.dt = cfg_.search.dt;
         out.plan.states = best.states;
