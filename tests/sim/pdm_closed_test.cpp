@@ -16,6 +16,7 @@
 #include <hype/sim/simulator.hpp>
 
 #include "../support/allocation_counter.hpp"
+#include "../support/episodes.hpp"
 #include "../support/scenes.hpp"
 
 #if __has_include(<hype/io/commonroad.hpp>) && __has_include(<pugixml.hpp>)
@@ -628,10 +629,7 @@ TEST(PdmClosed, ObjectsBeyondTheMapRadiusAreLeftOut) {
 #ifdef HYPE_PDM_TEST_IO
 TEST(PdmClosed, ClosedLoopOnLankershimDoesNotFailAndIsCollisionFreeWhereLogReplayIs) {
     const hype::scene sc = hype::io::read_commonroad(std::string(HYPE_TEST_DATA_DIR) + "/commonroad/USA_Lanker-1_1_T-1.xml");
-    hype::sim::simulation_config cfg;
-    cfg.rule.history_steps = 10;  // the bundled scenes last 4 s
-    cfg.rule.min_steps = 20;
-    cfg.rule.max_steps = 30;
+    const hype::sim::simulation_config cfg = hype_test::bundled_scene_simulation();
     hype::sim::simulator sim(cfg);
     const auto eps = hype::sim::find_episodes(sc, cfg.rule);
     ASSERT_GE(eps.size(), 5u);

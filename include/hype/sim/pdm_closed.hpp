@@ -57,6 +57,10 @@
 ///     speed <= 5 m/s, a braking trajectory (pdm_emergency_brake_velocity) replaces it.
 ///  8. Output: the best proposal unrolled by the same IDM to trajectory_poses steps.
 ///
+/// plan_with() scores extra candidates (trajectories of another planner, such as HYPE's refined ones:
+/// sim/scored_hybrid.hpp) with the same controller and rules beside PDM's 15 proposals, and returns the
+/// chosen one as given when it is one of them.
+///
 /// What plan() returns: method_output::plan with dt = 0.1 s and trajectory_poses + 1 = 81 states (0 to
 /// 8 s) in the case's ego frame, each the box centre of the proposal's rear-axle pose (states[0] is the
 /// rear axle's projection onto the chosen path, moved to the box centre: not the ego's own pose),
@@ -299,9 +303,12 @@ struct pdm_closed_config {
     }
 };
 
+/// pdm_proposal_score::path of an extra candidate (pdm_closed_method::plan_with).
+inline constexpr std::size_t extra_path = std::numeric_limits<std::size_t>::max();
+
 /// The score of one proposal and its parts (PDMScorer's arrays for one proposal).
 struct pdm_proposal_score {
-    std::size_t path = 0;          ///< index into pdm_closed_config::lateral_offsets
+    std::size_t path = 0;          ///< index into pdm_closed_config::lateral_offsets (extra_path: an extra candidate)
     std::size_t fraction = 0;      ///< index into pdm_closed_config::speed_limit_fractions
     double target_velocity = 0.0;  ///< m/s, the IDM's desired speed
     double no_collision = 1.0;     ///< multiplier: 1, 0 (agent) or static_object_collision_score
@@ -545,6 +552,14 @@ struct pdm_closed_diagnostics {
     std::size_t collided_tracks = 0;            ///< tracks on the episode's collided list
 };
 
+/// An extra candidate that pdm_closed_method::plan_with() keeps unless the best score beats its score by
+/// more than `margin` (candidate: an index into the extra candidates; npos: none, the best score wins).
+struct pdm_preference {
+    static constexpr std::size_t npos = std::numeric_limits<std::size_t>::max();
+    std::size_t candidate = npos;
+    double margin = 0.0;
+};
+
 /// PDM-Closed as a planning method (see the file comment), named "pdm-closed".
 class pdm_closed_method final : public planning_method {
 public:
@@ -552,6 +567,7 @@ public:
     explicit pdm_closed_method(pdm_closed_config cfg = {})
         : c_((cfg.validate(), std::move(cfg))),
           np_(c_.proposals()),
+          cap_(np_ + max_extra_candidates),
           nt_(static_cast<std::size_t>(c_.trajectory_poses) + 1),
           ns_(static_cast<std::size_t>(c_.proposal_poses) + 1),
           comfort_(c_),
@@ -566,16 +582,17 @@ public:
         lead_x_.resize(np_ * nt_);
         lead_v_.resize(np_ * nt_);
         lead_r_.resize(np_ * nt_);
-        poses_.resize(np_ * nt_);
-        sim_.resize(np_ * ns_);
-        multi_.resize(np_ * ns_);
-        offroad_.resize(np_ * ns_);
-        oncoming_.resize(np_ * ns_);
+        poses_.resize(cap_ * nt_);
+        sim_.resize(cap_ * ns_);
+        multi_.resize(cap_ * ns_);
+        offroad_.resize(cap_ * ns_);
+        oncoming_.resize(cap_ * ns_);
         reference_.reserve(nt_);
         series_a_.resize(ns_);
         series_h_.resize(ns_);
         step_dist_.resize(ns_);
         onc_row_.resize(ns_);
+        diag_.proposals.reserve(cap_);
         diag_.proposals.resize(np_);
         objects_.reserve(256);
         candidates_.reserve(256);
@@ -605,9 +622,32 @@ public:
     /// One PDM-Closed cycle (see the file comment for the algorithm and the returned states). Throws
     /// hype::invalid_argument for an empty case, an empty route, or a NaN or infinite state, pose, box
     /// or route point.
-    [[nodiscard]] method_output plan(const planning_case& c, const route& r) override {
+    [[nodiscard]] method_output plan(const planning_case& c, const route& r) override { return plan_with(c, r, {}); }
+
+    /// At most this many extra candidates per plan_with().
+    static constexpr std::size_t max_extra_candidates = 32;
+
+    /// One PDM-Closed cycle whose scorer also weighs `extra` candidates beside PDM's own proposals: each
+    /// is a trajectory in the case's ego frame (box centre states from the ego's pose at state 0, at the
+    /// proposals' dt), tracked by the same controller and scored by the same rules. A candidate shorter
+    /// than proposal_poses + 1 states is continued straight on at its last speed and heading for the
+    /// scorer. They come after PDM's proposals, so a tie goes to PDM's proposal (with no extra candidate
+    /// this is plan()). With a `prefer`red candidate, that one is chosen instead of the best whenever its
+    /// score is at least the best score less prefer.margin. last().proposals then holds PDM's proposals
+    /// followed by the extra candidates (path = extra_path, fraction = the candidate's index); when an
+    /// extra one is chosen and the emergency brake does not engage, the plan is that candidate's states as
+    /// given. Throws hype::invalid_argument for more than max_extra_candidates, a candidate with fewer than
+    /// 2 states, another dt, or a NaN or infinite state, a preferred index out of range or a negative or
+    /// NaN margin (and plan()'s errors).
+    [[nodiscard]] method_output plan_with(const planning_case& c, const route& r, std::span<const trajectory> extra,
+                                          pdm_preference prefer = {}) {
         const auto t0 = std::chrono::steady_clock::now();
         check_input(c, r);
+        check_extra(extra);
+        if (prefer.candidate != pdm_preference::npos && prefer.candidate >= extra.size())
+            throw invalid_argument("pdm-closed: the preferred candidate " + std::to_string(prefer.candidate) + " is not among the " +
+                                   std::to_string(extra.size()) + " extra candidates");
+        if (!(prefer.margin >= 0.0)) throw invalid_argument("pdm-closed: the preference margin must be >= 0");
         const scene& sc = *c.source;
         const lane_map& map = sc.map;
         if (c.source != last_source_ || c.ego != last_ego_ || c.step != last_step_ + 1) collided_.clear();
@@ -659,11 +699,18 @@ public:
             unroll(p, 0, c_.speed_limit_fractions.size(), 1, static_cast<std::size_t>(c_.proposal_poses));
         }
 
+        // The extra candidates, as rear-axle reference poses.
+        diag_.proposals.resize(np_ + extra.size());
+        for (std::size_t e = 0; e < extra.size(); ++e) add_extra(np_ + e, e, extra[e], c);
+
         // Simulate and score.
-        for (std::size_t k = 0; k < np_; ++k) simulate(k, ego);
-        for (std::size_t k = 0; k < np_; ++k) score(k, map);
+        for (std::size_t k = 0; k < diag_.proposals.size(); ++k) simulate(k, ego);
+        for (std::size_t k = 0; k < diag_.proposals.size(); ++k) score(k, map);
         pdm_aggregate_scores(diag_.proposals, c_);
-        const std::size_t best = pdm_best_proposal(diag_.proposals);
+        std::size_t best = pdm_best_proposal(diag_.proposals);
+        if (prefer.candidate != pdm_preference::npos &&
+            diag_.proposals[np_ + prefer.candidate].score >= diag_.proposals[best].score - prefer.margin)
+            best = np_ + prefer.candidate;
         diag_.best = best;
         diag_.speed_limit = limit;
         diag_.objects = objects_.size();
@@ -678,6 +725,8 @@ public:
             const double u = pdm_emergency_brake_velocity(ego.speed, ego.accel, c_);
             for (std::size_t t = 0; t < nt_; ++t)
                 out.plan.states.push_back({u * c_.dt * static_cast<double>(t), 0.0, 0.0, std::max(0.0, u), 0.0, 0.0});
+        } else if (best >= np_) {
+            out.plan.states.assign(extra[best - np_].states.begin(), extra[best - np_].states.end());
         } else {
             const std::size_t p = diag_.proposals[best].path, f = diag_.proposals[best].fraction;
             if (nt_ > ns_) unroll(p, f, f + 1, ns_, nt_ - 1);
@@ -767,6 +816,47 @@ private:
                 throw invalid_argument("pdm-closed: agent " + std::to_string(a.id) + " has a NaN or infinite state");
             if (!(std::isfinite(a.length) && a.length > 0.0 && std::isfinite(a.width) && a.width > 0.0))
                 throw invalid_argument("pdm-closed: agent " + std::to_string(a.id) + " has a non-positive or NaN box");
+        }
+    }
+
+    void check_extra(std::span<const trajectory> extra) const {
+        if (extra.size() > max_extra_candidates)
+            throw invalid_argument("pdm-closed: " + std::to_string(extra.size()) + " extra candidates, at most " +
+                                   std::to_string(max_extra_candidates));
+        for (std::size_t e = 0; e < extra.size(); ++e) {
+            const trajectory& t = extra[e];
+            if (t.states.size() < 2)
+                throw invalid_argument("pdm-closed: extra candidate " + std::to_string(e) + " has fewer than 2 states");
+            if (!(std::abs(t.dt - c_.dt) <= 1e-9))
+                throw invalid_argument("pdm-closed: extra candidate " + std::to_string(e) + " has dt " + std::to_string(t.dt) +
+                                       " s, the proposals' is " + std::to_string(c_.dt) + " s");
+            for (std::size_t i = 0; i < t.states.size(); ++i)
+                if (!t.states[i].is_finite())
+                    throw invalid_argument("pdm-closed: extra candidate " + std::to_string(e) + " has a NaN or infinite state " +
+                                           std::to_string(i));
+        }
+    }
+
+    // Extra candidate e as proposal slot k: its first proposal_poses + 1 states as rear-axle world poses,
+    // continued straight on at the last state's speed and heading.
+    void add_extra(std::size_t k, std::size_t e, const trajectory& t, const planning_case& c) {
+        pdm_proposal_score& s = diag_.proposals[k];
+        s = {};
+        s.path = extra_path;
+        s.fraction = e;
+        s.target_velocity = std::numeric_limits<double>::quiet_NaN();
+        const ego_state& last = t.states.back();
+        const double v = std::max(0.0, last.speed);
+        for (std::size_t j = 0; j < ns_; ++j) {
+            pose2 l;
+            if (j < t.states.size()) {
+                l = t.states[j].pose();
+            } else {
+                const double d = v * c_.dt * static_cast<double>(j + 1 - t.states.size());
+                l = {last.x + d * std::cos(last.heading), last.y + d * std::sin(last.heading), last.heading};
+            }
+            const pose2 w = c.ego_frame.to_world(l);
+            poses_[k * nt_ + j] = {w.x - geo_.rear_to_centre * std::cos(w.heading), w.y - geo_.rear_to_centre * std::sin(w.heading), w.heading};
         }
     }
 
@@ -1145,7 +1235,7 @@ private:
     }
 
     pdm_closed_config c_;
-    std::size_t np_, nt_, ns_;  // proposals, trajectory states, simulated states
+    std::size_t np_, cap_, nt_, ns_;  // PDM's proposals, with the extra candidates' room, trajectory states, simulated states
     pdm_comfort comfort_;
     two_stage_controller controller_;
     vehicle_geometry geo_{};
