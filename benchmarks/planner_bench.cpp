@@ -8,6 +8,9 @@
 //   BM_PlanningCycle/k3_exact_conditioned    the exact cost policy
 //   BM_PlanningCycle/k3_fast_unconditioned   occupancy not conditioned on the proposal
 //   BM_PlanningCycle/k1_fast_conditioned     one proposal
+//   BM_PlanningCycle/k3_scored_hybrid        hype's preset with its candidates and PDM-Closed's chosen by PDM's
+//                                            scorer (hype-scored, sim::scored_hybrid_method)
+//   BM_PlanningCycle/pdm_closed              PDM-Closed alone (sim::pdm_closed_method)
 //   BM_PlanningCycle/k3_fast_conditioned_2threads   the three searches on two threads (not one core)
 //   BM_PlanningCycle/networks_realtime       the reference networks as plug-ins (untrained weights read
 //                                            from files), the CPU real-time configurations of
@@ -31,6 +34,8 @@
 #include "urban_case.hpp"
 #include <hype/planner/network_planner.hpp>
 #include <hype/planner/planner.hpp>
+#include <hype/sim/pdm_closed.hpp>
+#include <hype/sim/scored_hybrid.hpp>
 
 namespace {
 
@@ -132,6 +137,24 @@ void networks_shipped_mixed_prior(benchmark::State& s) {
     run_cycles(s, planner);
 }
 
+// HYPE's candidates and PDM-Closed's proposals chosen by PDM's scorer (sim::scored_hybrid_method, the
+// closed-loop method hype-scored): the whole method, its stages as HYPE's, and PDM-Closed alone.
+void k3_scored_hybrid(benchmark::State& state) {
+    const auto& u = urban();
+    hype::sim::scored_hybrid_method<hype::hype_planner> m("hype-scored", hype::hype_planner{});
+    (void)m.plan(u.pc, u.rt);
+    for (auto _ : state) benchmark::DoNotOptimize(m.plan(u.pc, u.rt));
+    state.counters["chose_hype"] = m.chose_hype() ? 1.0 : 0.0;
+    state.SetLabel(u.sc.id);
+}
+void pdm_closed_alone(benchmark::State& state) {
+    const auto& u = urban();
+    hype::sim::pdm_closed_method m;
+    (void)m.plan(u.pc, u.rt);
+    for (auto _ : state) benchmark::DoNotOptimize(m.plan(u.pc, u.rt));
+    state.SetLabel(u.sc.id);
+}
+
 void networks_realtime(benchmark::State& s) { BM_NetworkCycle(s, true, 1); }
 void networks_realtime_2threads(benchmark::State& s) { BM_NetworkCycle(s, true, 2); }
 void networks_paper(benchmark::State& s) { BM_NetworkCycle(s, false, 1); }
@@ -142,6 +165,8 @@ BENCHMARK(k3_fast_conditioned_off_road)->Name("BM_PlanningCycle/k3_fast_conditio
 BENCHMARK(k3_exact_conditioned)->Name("BM_PlanningCycle/k3_exact_conditioned")->Unit(benchmark::kMillisecond);
 BENCHMARK(k3_fast_unconditioned)->Name("BM_PlanningCycle/k3_fast_unconditioned")->Unit(benchmark::kMillisecond);
 BENCHMARK(k1_fast_conditioned)->Name("BM_PlanningCycle/k1_fast_conditioned")->Unit(benchmark::kMillisecond);
+BENCHMARK(k3_scored_hybrid)->Name("BM_PlanningCycle/k3_scored_hybrid")->Unit(benchmark::kMillisecond);
+BENCHMARK(pdm_closed_alone)->Name("BM_PlanningCycle/pdm_closed")->Unit(benchmark::kMillisecond);
 BENCHMARK(k3_fast_conditioned_2threads)->Name("BM_PlanningCycle/k3_fast_conditioned_2threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 
 BENCHMARK(networks_realtime)->Name("BM_PlanningCycle/networks_realtime")->Unit(benchmark::kMillisecond);

@@ -27,7 +27,8 @@ if(HYPE_BUILD_TESTS)
   set(hype_smoke_methods hype proposal-only tree-search constant-velocity idm-lane-following hype-oracle hype-paper
       hype-no-margin hype-no-brake-candidates hype-max-only hype-no-deviation-cap hype-tight-ties hype-off-road-term
       hype-no-stop-fallback hype-no-hold-fallback hype-no-contact-term hype-no-path-steering hype-no-refine-margin
-      hype-no-tie-nominal hype-K1 hype-K2 hype-K6 hype-unconditioned)
+      hype-no-tie-nominal hype-no-lane-change-margin hype-K1 hype-K2 hype-K6 hype-unconditioned hype-no-traffic-speed
+      hype-scored hype-scored-oracle pdm-closed)
   add_test(NAME tool.evaluate_smoke
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_evaluate> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/smoke -DCASES=4
             "-DARGS=--ablations" "-DMETHODS=${hype_smoke_methods}" -P ${CMAKE_CURRENT_SOURCE_DIR}/check_evaluate_smoke.cmake)
@@ -68,6 +69,17 @@ if(HYPE_BUILD_TESTS)
             "-DEXPECT=3 episodes .shard 0/1;USA_Lanker;overall;  log-replay +3 +0 ;  constant-velocity +3 +0 ;  idm-lane-following +3 +0 ;  hype +3 +0 "
             -DFILES=sim.csv "-DFILE_EXPECT=^file,site,scene,ego,start_step,steps,method,mode,failed,score,at_fault_collision,;,log-replay,nr,0,;,hype,nr,0,"
             -P ${PROJECT_SOURCE_DIR}/cmake/check_example.cmake)
+  # The closed-loop oracle and the scored hybrid (issue 28): both drive; the oracle is refused in
+  # reactive traffic, where the log's future is not the truth.
+  file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/simulate_oracle)
+  add_test(NAME tool.simulate_oracle_and_scored
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_simulate> -DDIR=${CMAKE_CURRENT_BINARY_DIR}/simulate_oracle
+            "-DARGS=${hype_good};--quiet;--history;1;--min-episode;2;--max-episode;3;--max-episodes;2;--methods;hype-oracle,hype-scored,hype-scored-oracle,pdm-closed"
+            "-DEXPECT=2 episodes .shard 0/1;  hype-oracle +2 +0 ;  hype-scored +2 +0 ;  hype-scored-oracle +2 +0 ;  pdm-closed +2 +0 "
+            -P ${PROJECT_SOURCE_DIR}/cmake/check_example.cmake)
+  add_test(NAME tool.simulate_oracle_not_reactive COMMAND hype_simulate ${hype_good} --methods hype,hype-oracle --reactive)
+  set_tests_properties(tool.simulate_oracle_not_reactive PROPERTIES
+    PASS_REGULAR_EXPRESSION "hype-oracle: the oracle reads the log's future, which is the truth only in non-reactive traffic")
   file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/simulate_learned)
   # hype_simulate with one of hype_evaluate --learned's methods other than hype-learned (the shipped weights).
   add_test(NAME tool.simulate_learned

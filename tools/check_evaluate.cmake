@@ -113,7 +113,7 @@ string(REGEX REPLACE "<velocity>([ \t\r\n]*)<exact>[^<]*</exact>" "<velocity>\\1
 file(WRITE ${OUT}/USA_Lanker-9_9_T-1.xml "${xml}")
 execute_process(COMMAND ${EXE} ${OUT}/USA_Lanker-9_9_T-1.xml --max-cases 2 --no-baselines --quiet
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-if(NOT rc EQUAL 1 OR NOT err MATCHES "hype_evaluate: 4 plan\\(s\\) failed \\(hype 2, hype-oracle 2\\)"
+if(NOT rc EQUAL 1 OR NOT err MATCHES "hype_evaluate: 8 plan\\(s\\) failed \\(hype 2, hype-oracle 2, hype-scored 2, hype-scored-oracle 2\\)"
    OR NOT out MATCHES "hype +0 [^\n]*\\(2 failed\\)")
   message(FATAL_ERROR "failed plans were not reported (${rc}):\n${out}\n${err}")
 endif()

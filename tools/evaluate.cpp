@@ -53,6 +53,8 @@
 #include <hype/io/commonroad.hpp>
 #include <hype/models/oracle_occupancy.hpp>
 #include <hype/planner/methods.hpp>
+#include <hype/sim/pdm_closed.hpp>
+#include <hype/sim/scored_hybrid.hpp>
 #include <hype/viz/raster_canvas.hpp>
 #include <hype/viz/svg.hpp>
 
@@ -192,6 +194,7 @@ void apply_set(hype::planner_config& cfg, const std::string& kv) {
     else if (key == "path_steering") cfg.path_steering = number(value) != 0.0;
     else if (key == "refine_margin") cfg.refine_margin = number(value);
     else if (key == "tie_nominal") cfg.tie_nominal = number(value) != 0.0;
+    else if (key == "lane_change_margin") cfg.lane_change_margin = number(value);
     else if (key == "search.mean_weight") cfg.search.mean_weight = number(value);
     else if (key == "search.iterations") {
         const double n = number(value);
@@ -347,6 +350,12 @@ int main(int argc, char** argv) {
             if (opt.baselines || m->name() == "hype") methods.push_back(std::move(m));
     }
     methods.push_back(std::make_unique<hype::planner_method<hype::oracle_planner>>("hype-oracle", hype::oracle_planner(cfg)));
+    // HYPE's candidates chosen with PDM-Closed's proposals by PDM's scorer (docs/closed-loop.md), and
+    // PDM-Closed itself (its plan's first 3 s); the same two with the oracle occupancy.
+    methods.push_back(std::make_unique<hype::sim::scored_hybrid_method<hype::hype_planner>>("hype-scored", hype::hype_planner(cfg)));
+    methods.push_back(
+        std::make_unique<hype::sim::scored_hybrid_method<hype::oracle_planner>>("hype-scored-oracle", hype::oracle_planner(cfg)));
+    if (opt.baselines) methods.push_back(std::make_unique<hype::sim::pdm_closed_method>());
     if (opt.ablations)
         for (auto& m : hype::method_set::ablations(cfg).methods) methods.push_back(std::move(m));
     if (opt.oracle_ablations)

@@ -26,6 +26,7 @@
 #include <hype/planner/methods.hpp>
 #include <hype/sim/episode.hpp>
 #include <hype/sim/pdm_closed.hpp>
+#include <hype/sim/scored_hybrid.hpp>
 #include <hype/sim/simulator.hpp>
 #include <hype/sim/animation.hpp>
 
@@ -38,6 +39,8 @@ constexpr const char* usage_line =
     "[--history S] [--min-episode S] [--max-episode S] [--csv FILE] [--jsonl FILE] [--strict] [--quiet]\n"
     "  [--animate FILE.svg] [--animate-episode N] [--still FILE.svg] [--still-step K]\n"
     "  methods: log-replay, constant-velocity, idm-lane-following, proposal-only, hype, hype-paper, pdm-closed,\n"
+    "  hype-scored (HYPE's candidates chosen with PDM-Closed's by PDM's scorer), hype-oracle and hype-scored-oracle\n"
+    "  (the log's future boxes as the occupancy: non-reactive traffic only),\n"
     "  hype-learned, proposal-only-learned and hype_evaluate --learned's other methods (hype-learned-M0, -M1,\n"
     "  -proposals, -occupancy, -prior, -prior-M1, -prior-occupancy, -raise, -raise-occupancy, -mixed, -mixed-raise:\n"
     "  the shipped networks)\n"
@@ -138,6 +141,9 @@ options parse(int argc, char** argv) {
     if (o.still_step >= 0 && o.still.empty()) usage("--still-step needs --still");
     if (o.inputs.empty()) o.inputs.emplace_back(std::filesystem::path(HYPE_DATA_DIR) / "commonroad");
     if (!o.reactive) o.non_reactive = true;
+    for (const std::string& m : o.methods)
+        if (o.reactive && m.find("oracle") != std::string::npos)
+            usage(m + ": the oracle reads the log's future, which is the truth only in non-reactive traffic (drop --reactive)");
     return o;
 }
 
@@ -150,6 +156,13 @@ std::unique_ptr<hype::planning_method> make_method(const std::string& name, cons
     if (name == "proposal-only") return std::make_unique<proposal_only_method<>>(lane_following_proposals{}, cfg.proposals);
     if (name == "hype") return std::make_unique<planner_method<hype_planner>>("hype", hype_planner(cfg));
     if (name == "pdm-closed") return std::make_unique<sim::pdm_closed_method>();
+    if (name == "hype-scored")
+        return std::make_unique<sim::scored_hybrid_method<hype_planner>>("hype-scored", hype_planner(cfg));
+    // The oracle: the other road users' logged future boxes as the occupancy. Only in non-reactive traffic
+    // is that the truth (the log replays); the tool refuses it in reactive traffic.
+    if (name == "hype-oracle") return std::make_unique<planner_method<oracle_planner>>("hype-oracle", oracle_planner(cfg));
+    if (name == "hype-scored-oracle")
+        return std::make_unique<sim::scored_hybrid_method<oracle_planner>>("hype-scored-oracle", oracle_planner(cfg));
     if (name == "hype-paper") {
         planner_config p = planner_config::paper();
         p.seed = cfg.seed;
