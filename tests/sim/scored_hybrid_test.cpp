@@ -109,6 +109,38 @@ TEST(PdmExtraCandidates, ACandidateOffTheRoadScoresZeroAndIsKeptOnlyWithinTheMar
     EXPECT_NEAR(out.plan.states[5].y, 3.0, 1e-12);
 }
 
+TEST(PdmExtraCandidates, ACandidateEndingAcrossTwoLanesScoresZeroWithAnEndOffsetLimit) {
+    // Two lanes (centerlines y = 0 and y = 3.5): PDM's plan moved 1.2 m or 2 m to the left is tracked to
+    // an end more than 1 m off the centerline of the lane it is in (the box across the line between them,
+    // inside the drivable area; measured: 1.2 m ends left of the first lane's centerline, so a signed
+    // check would miss it); moved 3.5 m it ends on the second's centerline.
+    const hype::scene sc = hybrid_road(2);
+    pdm_closed_method m;
+    const hype::trajectory own = m.plan(hybrid_case(sc), hybrid_route(sc)).plan;
+    const std::vector<hype::trajectory> extra{first_states(own, 41, 1.2), first_states(own, 41, 2.0), first_states(own, 41, 3.5)};
+    (void)m.plan_with(hybrid_case(sc), hybrid_route(sc), extra);
+    for (std::size_t k = 15; k < 18; ++k) {
+        EXPECT_EQ(m.last().proposals[k].drivable_area, 1.0) << k;
+        EXPECT_EQ(m.last().proposals[k].in_lane, 1.0) << k;
+        EXPECT_GT(m.last().proposals[k].score, 0.0) << k;
+    }
+    pdm_preference limit;
+    limit.max_end_offset = 1.0;
+    (void)m.plan_with(hybrid_case(sc), hybrid_route(sc), extra, limit);
+    EXPECT_EQ(m.last().proposals[15].in_lane, 0.0);
+    EXPECT_EQ(m.last().proposals[15].score, 0.0);
+    EXPECT_EQ(m.last().proposals[16].in_lane, 0.0);
+    EXPECT_EQ(m.last().proposals[16].score, 0.0);
+    EXPECT_EQ(m.last().proposals[17].in_lane, 1.0);
+    for (std::size_t k = 0; k < 15; ++k) EXPECT_EQ(m.last().proposals[k].in_lane, 1.0) << k;  // PDM's own: never checked
+    limit.max_end_offset = 1.5;
+    (void)m.plan_with(hybrid_case(sc), hybrid_route(sc), extra, limit);
+    EXPECT_EQ(m.last().proposals[15].in_lane, 1.0);
+    EXPECT_EQ(m.last().proposals[16].in_lane, 1.0);
+    limit.max_end_offset = 0.0;
+    EXPECT_THROW((void)m.plan_with(hybrid_case(sc), hybrid_route(sc), extra, limit), hype::invalid_argument);
+}
+
 TEST(PdmExtraCandidates, BadCandidatesAreRejectedByIndex) {
     const hype::scene sc = hybrid_road();
     const hype::planning_case c = hybrid_case(sc);
@@ -150,6 +182,9 @@ TEST(ScoredHybrid, ConfigurationErrorsNameTheField) {
     EXPECT_THROW(c.validate(), hype::invalid_argument);
     c = {};
     c.keep_margin = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_THROW(c.validate(), hype::invalid_argument);
+    c = {};
+    c.max_end_offset = -1.0;
     EXPECT_THROW(c.validate(), hype::invalid_argument);
     hype::planner_config many;
     many.proposals = 17;  // 34 candidates with the proposals

@@ -314,6 +314,9 @@ struct pdm_proposal_score {
     double no_collision = 1.0;     ///< multiplier: 1, 0 (agent) or static_object_collision_score
     double drivable_area = 1.0;    ///< multiplier: 0 if a corner leaves the drivable lanes
     double driving_direction = 1.0;  ///< multiplier: 1, 0.5 or 0
+    /// multiplier of an extra candidate only (pdm_preference::max_end_offset): 0 when it ends off its
+    /// lane's centerline by more than the limit; 1 for PDM's own proposals
+    double in_lane = 1.0;
     double multiplier = 1.0;       ///< the product of the three (set by pdm_aggregate_scores)
     double progress_raw = 0.0;     ///< m along the centreline, clipped at 0, before the multipliers
     double progress = 0.0;         ///< normalized progress (set by pdm_aggregate_scores)
@@ -329,14 +332,15 @@ struct pdm_proposal_score {
 };
 
 /// PDMScorer._aggregate_scores over all proposals: multiplier = no_collision x drivable_area x
-/// driving_direction; progress = progress_raw x multiplier / max over proposals of that product when the
-/// max exceeds progress_distance_threshold, else 1 (0 where the multiplier is 0); score = multiplier x
+/// driving_direction (x in_lane, 1 but for extra candidates); progress = progress_raw x multiplier / max
+/// over proposals of that product when the max exceeds progress_distance_threshold, else 1 (0 where the
+/// multiplier is 0); score = multiplier x
 /// (weight_progress progress + weight_ttc ttc + weight_comfort comfort) / (sum of the weights). Sets
 /// multiplier, progress and score of every entry.
 inline void pdm_aggregate_scores(std::span<pdm_proposal_score> proposals, const pdm_closed_config& c) {
     double best = -std::numeric_limits<double>::infinity();
     for (pdm_proposal_score& p : proposals) {
-        p.multiplier = p.no_collision * p.drivable_area * p.driving_direction;
+        p.multiplier = p.no_collision * p.drivable_area * p.driving_direction * p.in_lane;
         best = std::max(best, p.progress_raw * p.multiplier);
     }
     const double wsum = c.weight_progress + c.weight_ttc + c.weight_comfort;
@@ -554,10 +558,14 @@ struct pdm_closed_diagnostics {
 
 /// An extra candidate that pdm_closed_method::plan_with() keeps unless the best score beats its score by
 /// more than `margin` (candidate: an index into the extra candidates; npos: none, the best score wins).
+/// With a finite `max_end_offset` (m), an extra candidate whose simulated box centre ends farther than
+/// this from the centerline of the lane it is on (lane_map::lane_of), or on no lane, gets in_lane = 0:
+/// one that ends straddling two lanes is not chosen. PDM's own proposals are never so checked.
 struct pdm_preference {
     static constexpr std::size_t npos = std::numeric_limits<std::size_t>::max();
     std::size_t candidate = npos;
     double margin = 0.0;
+    double max_end_offset = std::numeric_limits<double>::infinity();
 };
 
 /// PDM-Closed as a planning method (see the file comment), named "pdm-closed".
@@ -648,6 +656,7 @@ public:
             throw invalid_argument("pdm-closed: the preferred candidate " + std::to_string(prefer.candidate) + " is not among the " +
                                    std::to_string(extra.size()) + " extra candidates");
         if (!(prefer.margin >= 0.0)) throw invalid_argument("pdm-closed: the preference margin must be >= 0");
+        if (!(prefer.max_end_offset > 0.0)) throw invalid_argument("pdm-closed: max_end_offset must be > 0");
         const scene& sc = *c.source;
         const lane_map& map = sc.map;
         if (c.source != last_source_ || c.ego != last_ego_ || c.step != last_step_ + 1) collided_.clear();
@@ -706,6 +715,11 @@ public:
         // Simulate and score.
         for (std::size_t k = 0; k < diag_.proposals.size(); ++k) simulate(k, ego);
         for (std::size_t k = 0; k < diag_.proposals.size(); ++k) score(k, map);
+        if (std::isfinite(prefer.max_end_offset))
+            for (std::size_t k = np_; k < diag_.proposals.size(); ++k) {
+                const auto m = map.lane_of(sim_[k * ns_ + ns_ - 1].centre(geo_.rear_to_centre));
+                if (!m || std::abs(m->projection.lateral) > prefer.max_end_offset) diag_.proposals[k].in_lane = 0.0;
+            }
         pdm_aggregate_scores(diag_.proposals, c_);
         std::size_t best = pdm_best_proposal(diag_.proposals);
         if (prefer.candidate != pdm_preference::npos &&

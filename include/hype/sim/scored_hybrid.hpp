@@ -25,6 +25,7 @@
 
 #include <chrono>
 #include <cstddef>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -47,11 +48,15 @@ struct scored_hybrid_config {
     /// by more than this (scores are in [0, 1]; 0: the best score wins, 1: HYPE's plan always, so the
     /// scorer only adds its emergency brake). Needs `refined`.
     double keep_margin = 0.0;
+    /// m: a candidate of HYPE's whose simulated box centre ends farther than this from its lane's
+    /// centerline (straddling two lanes) scores 0 (pdm_preference::max_end_offset); infinity: no check.
+    double max_end_offset = std::numeric_limits<double>::infinity();
 
     void validate() const {
         detail::require(refined || proposals, "scored_hybrid_config: neither the refined candidates nor the proposals are scored");
         detail::require(keep_margin >= 0.0 && keep_margin <= 1.0, "scored_hybrid_config.keep_margin must be in [0, 1]");
         detail::require(refined || keep_margin == 0.0, "scored_hybrid_config.keep_margin needs the refined candidates");
+        detail::require(max_end_offset > 0.0, "scored_hybrid_config.max_end_offset must be > 0");
     }
 };
 
@@ -86,10 +91,14 @@ public:
             t.controls.clear();
         };
         pdm_preference prefer;
+        prefer.max_end_offset = cfg_.max_end_offset;
         for (std::size_t i = 0; i < last_.candidates.size(); ++i) {
             const plan_candidate& k = last_.candidates[i];
             if (cfg_.refined) {
-                if (i == last_.best && cfg_.keep_margin > 0.0) prefer = {n, cfg_.keep_margin};
+                if (i == last_.best && cfg_.keep_margin > 0.0) {
+                    prefer.candidate = n;
+                    prefer.margin = cfg_.keep_margin;
+                }
                 add(k.refined.states, planner_.config().search.dt);
             }
             if (cfg_.proposals) add(k.prop.traj.states, k.prop.traj.dt);
