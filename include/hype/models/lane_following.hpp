@@ -29,6 +29,7 @@
 #include <cstddef>
 #include <cstdio>
 #include <limits>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <vector>
@@ -229,7 +230,7 @@ private:
             const agent_state* st = a.state_at(c.step);
             if (!st || !std::isfinite(st->speed)) continue;
             if (std::hypot(st->x - e.x, st->y - e.y) > p_.traffic_radius) continue;
-            if (std::abs(wrap_angle(st->heading - e.heading)) > 0.25 * 3.141592653589793) continue;
+            if (std::abs(wrap_angle(st->heading - e.heading)) > 0.25 * std::numbers::pi) continue;
             v.push_back(std::max(0.0, st->speed));
         }
         const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);

@@ -185,15 +185,17 @@ struct method_set {
     static method_set ablations(const planner_config& cfg, bool oracle = false) {
         method_set s;
         const std::string prefix = oracle ? "hype-oracle-" : "hype-";
-        auto add = [&](const std::string& name, const planner_config& c, bool conditioned = true) {
+        auto add = [&](const std::string& name, const planner_config& c, bool conditioned = true,
+                       const lane_following_config& lanes = {}) {
             if (oracle) {
-                s.methods.push_back(std::make_unique<planner_method<oracle_planner>>(prefix + name, oracle_planner(c)));
+                s.methods.push_back(
+                    std::make_unique<planner_method<oracle_planner>>(prefix + name, oracle_planner(c, lane_following_proposals(lanes))));
                 return;
             }
             constant_velocity_config p;
             p.ego_conditioned = conditioned;
             s.methods.push_back(std::make_unique<planner_method<hype_planner>>(
-                prefix + name, hype_planner(c, lane_following_proposals{}, constant_velocity_occupancy(p))));
+                prefix + name, hype_planner(c, lane_following_proposals(lanes), constant_velocity_occupancy(p))));
         };
         planner_config paper = planner_config::paper();
         paper.seed = cfg.seed;
@@ -248,12 +250,7 @@ struct method_set {
         // option, lane_following_config::traffic_speed).
         lane_following_config fixed;
         fixed.traffic_speed = false;
-        if (oracle)
-            s.methods.push_back(std::make_unique<planner_method<oracle_planner>>(
-                prefix + "no-traffic-speed", oracle_planner(cfg, lane_following_proposals(fixed))));
-        else
-            s.methods.push_back(std::make_unique<planner_method<hype_planner>>(
-                prefix + "no-traffic-speed", hype_planner(cfg, lane_following_proposals(fixed), constant_velocity_occupancy{})));
+        add("no-traffic-speed", cfg, true, fixed);
         return s;
     }
 

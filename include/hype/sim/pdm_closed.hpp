@@ -645,8 +645,8 @@ public:
     /// followed by the extra candidates (path = extra_path, fraction = the candidate's index); when an
     /// extra one is chosen and the emergency brake does not engage, the plan is that candidate's states as
     /// given. Throws hype::invalid_argument for more than max_extra_candidates, a candidate with fewer than
-    /// 2 states, another dt, or a NaN or infinite state, a preferred index out of range or a negative or
-    /// NaN margin (and plan()'s errors).
+    /// 2 states, another dt, or a NaN or infinite state, a preferred index out of range, a negative or
+    /// NaN margin, or a max_end_offset that is not > 0 (and plan()'s errors).
     [[nodiscard]] method_output plan_with(const planning_case& c, const route& r, std::span<const trajectory> extra,
                                           pdm_preference prefer = {}) {
         const auto t0 = std::chrono::steady_clock::now();
@@ -869,8 +869,7 @@ private:
                 const double d = v * c_.dt * static_cast<double>(j + 1 - t.states.size());
                 l = {last.x + d * std::cos(last.heading), last.y + d * std::sin(last.heading), last.heading};
             }
-            const pose2 w = c.ego_frame.to_world(l);
-            poses_[k * nt_ + j] = {w.x - geo_.rear_to_centre * std::cos(w.heading), w.y - geo_.rear_to_centre * std::sin(w.heading), w.heading};
+            poses_[k * nt_ + j] = sim_ego_state::from_centre(c.ego_frame.to_world(l), 0.0, 0.0, 0.0, geo_.rear_to_centre).rear_axle();
         }
     }
 

@@ -14,7 +14,8 @@
 ///  3. the best-scored candidate is the plan (PDM's proposals first, so a tie keeps PDM's choice), unless
 ///     HYPE's own plan scores within `keep_margin` of it, and PDM's emergency brake applies to the plan as
 ///     to PDM-Closed.
-/// So the hybrid's choice is never worse, by PDM's own score, than PDM-Closed's in the same state, and
+/// So with keep_margin 0 the hybrid's choice is never worse, by PDM's own score, than PDM-Closed's in the
+/// same state (max_end_offset only removes HYPE's candidates), and
 /// HYPE's refinements win where they score higher: where its ego-conditioned prediction found a plan
 /// that PDM's 15 centreline profiles do not hold (a lane change, a swerve, a stop behind a merging car).
 ///
