@@ -124,15 +124,15 @@ void k3_fast_conditioned_off_road(benchmark::State& s) {
 // The shipped trained weights (models/ngsim-realtime, docs/training.md), one core.
 void shipped(benchmark::State& s, const char* unet) {
     const std::filesystem::path dir = HYPE_MODELS_DIR "/ngsim-realtime";
-    hype::network_planner planner = hype::make_network_planner(dir / hype::method_set::proposal_file, dir / unet);
+    hype::network_planner planner = hype::make_network_planner(dir / hype::network_files::proposal_file, dir / unet);
     run_cycles(s, planner);
 }
-void networks_shipped(benchmark::State& s) { shipped(s, hype::method_set::unet_file); }
-void networks_shipped_prior(benchmark::State& s) { shipped(s, hype::method_set::unet_prior_file); }
+void networks_shipped(benchmark::State& s) { shipped(s, hype::network_files::unet_file); }
+void networks_shipped_prior(benchmark::State& s) { shipped(s, hype::network_files::unet_prior_file); }
 void networks_shipped_mixed_prior(benchmark::State& s) {
     const std::filesystem::path dir = HYPE_MODELS_DIR "/ngsim-realtime";
-    hype::mixed_network_planner planner = hype::make_mixed_network_planner(dir / hype::method_set::proposal_file,
-                                                                           dir / hype::method_set::unet_prior_file);
+    hype::mixed_network_planner planner = hype::make_mixed_network_planner(dir / hype::network_files::proposal_file,
+                                                                           dir / hype::network_files::unet_prior_file);
     planner.occupancy_model().set_prior_correction(hype::prior_correction::raise_only);
     run_cycles(s, planner);
 }

@@ -1,4 +1,4 @@
-// The ego proposal network (include/hype/models/nn/proposal_net.hpp), one forward pass on a synthetic
+// The ego proposal network (include/hype/nn/proposal_net.hpp), one forward pass on a synthetic
 // dense urban scene (the same scene tools/nn/bench_proposal_torch.py builds for PyTorch):
 //
 //   BM_ProposalNet/paper/threads:{1,2}     E = 128, 8 heads, 4 temporal + 3 global layers, K = 3,
@@ -26,7 +26,7 @@
 #include <string>
 
 #include <hype/core/thread_pool.hpp>
-#include <hype/models/nn/proposal_net.hpp>
+#include <hype/nn/proposal_net.hpp>
 
 namespace {
 

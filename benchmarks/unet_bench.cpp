@@ -1,4 +1,4 @@
-// The ego-conditioned occupancy U-Net (hype/models/nn/unet.hpp) as the planner runs it: the occupancy
+// The ego-conditioned occupancy U-Net (hype/nn/unet.hpp) as the planner runs it: the occupancy
 // stage of one planning cycle through hype::unet_occupancy, i.e. encode(X) once and, per proposal, clear
 // its occupancy volume and decode(E) into it (30 steps on the 400 x 400 grid of 0.25 m, nearest
 // upsampling for downsampled networks). Random weights (He-normal, fixed seed) and random inputs: the
@@ -27,7 +27,7 @@
 #include <string>
 #include <vector>
 
-#include <hype/models/nn/unet.hpp>
+#include <hype/nn/unet.hpp>
 #include <hype/models/unet_occupancy.hpp>
 
 namespace {

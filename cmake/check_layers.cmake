@@ -2,7 +2,7 @@
 #   cmake -DINCLUDE_DIR=<dir holding hype/> -P check_layers.cmake
 # A header of module M may include headers of M itself and of modules on a lower layer only. The layers
 # are the ones docs/architecture.md draws; a module missing from the table is an error too, so that a new
-# module gets a place in the graph. models/nn/ is the module "nn" (the networks, below their adapters).
+# module gets a place in the graph. Every folder hype/<module>/ is a module, with no exception.
 set(hype_layer_core 0)
 set(hype_layer_grid 1)
 set(hype_layer_dynamics 1)
@@ -16,19 +16,20 @@ set(hype_layer_eval 2)
 set(hype_layer_models 3)
 set(hype_layer_viz 3)
 set(hype_layer_planner 4)
+set(hype_layer_data 4)
 set(hype_layer_sim 5)
+set(hype_layer_experiments 6)
 
 if(NOT INCLUDE_DIR OR NOT IS_DIRECTORY ${INCLUDE_DIR}/hype)
   message(FATAL_ERROR "check_layers: INCLUDE_DIR must hold hype/ (got '${INCLUDE_DIR}')")
 endif()
+get_filename_component(INCLUDE_DIR ${INCLUDE_DIR} ABSOLUTE)
 
-# The module of a path relative to INCLUDE_DIR (hype/<module>/..., hype/models/nn/... is nn); empty for
-# the umbrella header hype/hype.hpp.
+# The module of a path relative to INCLUDE_DIR (hype/<module>/...); empty for the umbrella header
+# hype/hype.hpp.
 function(hype_module_of path out)
   set(m "")
-  if(path MATCHES "^hype/models/nn/")
-    set(m nn)
-  elseif(path MATCHES "^hype/([a-z_]+)/")
+  if(path MATCHES "^hype/([a-z_]+)/")
     set(m ${CMAKE_MATCH_1})
   endif()
   set(${out} "${m}" PARENT_SCOPE)

@@ -34,7 +34,6 @@
 #include <hype/hype.hpp>
 #include <hype/io/commonroad.hpp>
 #include <hype/io/commonroad_solution.hpp>
-#include <hype/planner/methods.hpp>
 #include <hype/planner/network_planner.hpp>
 #include <hype/planner/planner.hpp>
 #include <hype/scene/problem.hpp>
@@ -64,8 +63,7 @@ int report(Planner& planner, const hype::planner_config& cfg, const hype::scene&
 
     // Open-loop metrics against the logged future (the other agents replay their logs).
     const auto planned = hype::evaluate_open_loop(pc, res.world_poses(pc));
-    std::vector<hype::pose2> top;
-    for (const auto& s : res.candidates[0].prop.traj.states) top.push_back(pc.ego_frame.to_world(s.pose()));
+    const std::vector<hype::pose2> top = hype::world_poses(res.candidates[0].prop.traj, pc.ego_frame);
     const auto unrefined = hype::evaluate_open_loop(pc, top);
     auto show = [](const char* what, const hype::open_loop_metrics& m) {
         std::string classes;
@@ -167,7 +165,7 @@ int main(int argc, char** argv) try {
             if (i + 1 >= argc) usage("--vehicle-type needs a number");
             vehicle_type = static_cast<int>(integer_arg(argv[++i], 1, 3, "vehicle type (1 FORD_ESCORT, 2 BMW_320i, 3 VW_VANAGON)"));
         } else if (a == "--learned") {
-            learned = HYPE_MODELS_DIR "/ngsim-realtime";
+            learned = std::filesystem::path(HYPE_MODELS_DIR) / hype::network_files::shipped_folder;
             if (i + 1 < argc && std::filesystem::is_directory(argv[i + 1])) learned = argv[++i];
         } else if (a == "--help" || a == "-h") {
             std::printf("hype_demo: one HYPE planning cycle on a CommonRoad scene (default: a bundled NGSIM scene); "
@@ -213,8 +211,8 @@ int main(int argc, char** argv) try {
             hype::hype_planner planner(cfg);
             return solve(planner, cfg, sc, pc, rt, problem, vehicle_type, solution);
         }
-        hype::network_planner planner = hype::make_network_planner(learned / hype::method_set::proposal_file,
-                                                                   learned / hype::method_set::unet_file, cfg);
+        hype::network_planner planner = hype::make_network_planner(learned / hype::network_files::proposal_file,
+                                                                   learned / hype::network_files::unet_file, cfg);
         return solve(planner, cfg, sc, pc, rt, problem, vehicle_type, solution);
     }
     std::size_t ego = hype::choose_ego(sc);
@@ -245,8 +243,8 @@ int main(int argc, char** argv) try {
         hype::hype_planner planner(cfg);
         return report(planner, cfg, sc, pc, rt, step, "lane-following proposals, constant-velocity occupancy");
     }
-    hype::network_planner planner = hype::make_network_planner(learned / hype::method_set::proposal_file,
-                                                               learned / hype::method_set::unet_file, cfg);
+    hype::network_planner planner = hype::make_network_planner(learned / hype::network_files::proposal_file,
+                                                               learned / hype::network_files::unet_file, cfg);
     return report(planner, cfg, sc, pc, rt, step, ("the trained networks of " + learned.string()).c_str());
 } catch (const std::exception& e) {
     std::fprintf(stderr, "hype_demo: %s\n", e.what());

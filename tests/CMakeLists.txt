@@ -102,3 +102,11 @@ add_test(NAME layering.rejects_an_upward_include
   COMMAND ${CMAKE_COMMAND} -DINCLUDE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/data/layering -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
 set_tests_properties(layering.rejects_an_upward_include PROPERTIES
   PASS_REGULAR_EXPRESSION "upward.hpp \\(cost, layer 2\\) includes hype/planner/planner.hpp")
+# The umbrella header includes every public header but those it names (cmake/check_umbrella.cmake), and
+# a fixture umbrella that forgets one.
+add_test(NAME layering.umbrella
+  COMMAND ${CMAKE_COMMAND} -DINCLUDE_DIR=${PROJECT_SOURCE_DIR}/include -P ${PROJECT_SOURCE_DIR}/cmake/check_umbrella.cmake)
+add_test(NAME layering.umbrella_rejects_a_missing_header
+  COMMAND ${CMAKE_COMMAND} -DINCLUDE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/data/umbrella -P ${PROJECT_SOURCE_DIR}/cmake/check_umbrella.cmake)
+set_tests_properties(layering.umbrella_rejects_a_missing_header PROPERTIES
+  PASS_REGULAR_EXPRESSION "hype/core/forgotten.hpp is neither included")

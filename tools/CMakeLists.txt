@@ -54,6 +54,16 @@ if(HYPE_BUILD_TESTS)
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_export> -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad
             -DSPLIT=${CMAKE_CURRENT_SOURCE_DIR}/train/split.json -DOUT=${CMAKE_CURRENT_BINARY_DIR}/export
             -P ${CMAKE_CURRENT_SOURCE_DIR}/check_export.cmake)
+  # A truncated split file (tools/inputs.hpp split_part) is refused with exit code 2 and a message that
+  # names the file by its path (it once printed freed memory there: the JSON reader kept a reference to
+  # a temporary name).
+  set(hype_truncated_split ${PROJECT_SOURCE_DIR}/tests/data/split/truncated-split.json)
+  string(REGEX REPLACE "([][+.*?()^$|{}\\\\])" "\\\\\\1" hype_truncated_split_re "${hype_truncated_split}")
+  add_test(NAME tool.export_split_truncated
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_export>
+            "-DARGS=${PROJECT_SOURCE_DIR}/tests/data/commonroad/USA_Lanker-1_1_T-1.xml;--out;${CMAKE_CURRENT_BINARY_DIR}/export_split_truncated;--split;${hype_truncated_split};--part;train;--quiet"
+            -DRC=2 "-DERR=hype_export: ${hype_truncated_split_re}: the split file is not valid JSON of the expected form: "
+            -P ${PROJECT_SOURCE_DIR}/cmake/check_fails.cmake)
   # The per-site tables, the summary and per-case files, and a bad file skipped with a message.
   add_test(NAME tool.evaluate_outputs
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_evaluate> -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad

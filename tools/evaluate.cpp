@@ -52,7 +52,7 @@
 #include <hype/hype.hpp>
 #include <hype/io/commonroad.hpp>
 #include <hype/models/oracle_occupancy.hpp>
-#include <hype/planner/methods.hpp>
+#include <hype/experiments/methods.hpp>
 #include <hype/sim/pdm_closed.hpp>
 #include <hype/sim/scored_hybrid.hpp>
 #include <hype/viz/raster_canvas.hpp>
@@ -129,11 +129,11 @@ options parse(int argc, char** argv) {
                 if (o.methods.size() > 256) usage("--methods: more than 256 names");
             }
             else if (a == "--learned") {
-                o.learned = HYPE_MODELS_DIR "/ngsim-realtime";
+                o.learned = std::filesystem::path(HYPE_MODELS_DIR) / hype::network_files::shipped_folder;
                 if (i + 1 < argc && argv[i + 1][0] != '-' && std::filesystem::is_directory(argv[i + 1])) {
                     // a folder of weights, unless it is a folder of scenes
                     const std::filesystem::path d = argv[i + 1];
-                    if (std::filesystem::exists(d / hype::method_set::proposal_file) || std::filesystem::exists(d / hype::method_set::unet_file))
+                    if (std::filesystem::exists(d / hype::network_files::proposal_file) || std::filesystem::exists(d / hype::network_files::unet_file))
                         o.learned = argv[++i];
                 }
             }
@@ -283,11 +283,8 @@ void draw_case(Canvas& canvas, const hype::planning_case& pc, const hype::plan_r
     }
     const hype::agent& ego = pc.ego_agent();
     canvas.box({0.0, 0.0, 0.0}, ego.length, ego.width, {"#f2c230", "#8a6a00", 1.5, 1.0, ""});
-    std::vector<hype::ego_state> logged{hype::ego_state{}};
-    for (const auto& s : pc.future) {
-        const hype::pose2 q = pc.ego_frame.to_local(s.pose());
-        logged.push_back({q.x, q.y, q.heading, s.speed, 0.0, 0.0});
-    }
+    // (Drawn by position only: the speeds do not matter.)
+    const std::vector<hype::ego_state> logged = hype::logged_future_trajectory(pc, {pc.future.size(), 0.1, false}).states;
     for (std::size_t k = 0; k < res.candidates.size(); ++k) {
         viz::draw_trajectory(canvas, res.candidates[k].prop.traj.states, "#9467bd", 1.5);
         viz::draw_trajectory(canvas, res.candidates[k].refined.states, "#ff7f0e", 1.0);
@@ -334,7 +331,7 @@ int main(int argc, char** argv) {
     const auto files = hype_tools::files_of(opt.inputs, "hype_evaluate");
 
     // The methods.
-    hype::planner_config cfg = opt.paper ? hype::planner_config::paper() : hype::planner_config{};
+    hype::planner_config cfg = hype::planner_config::preset(opt.paper ? "paper" : "hype");
     for (const std::string& kv : opt.sets) apply_set(cfg, kv);
     cfg.seed = opt.seed;
     cfg.threads = opt.threads;
@@ -349,13 +346,10 @@ int main(int argc, char** argv) {
         for (auto& m : base.methods)
             if (opt.baselines || m->name() == "hype") methods.push_back(std::move(m));
     }
-    methods.push_back(std::make_unique<hype::planner_method<hype::oracle_planner>>("hype-oracle", hype::oracle_planner(cfg)));
-    // HYPE's candidates chosen with PDM-Closed's proposals by PDM's scorer (docs/closed-loop.md), and
-    // PDM-Closed itself (its plan's first 3 s); the same two with the oracle occupancy.
-    methods.push_back(std::make_unique<hype::sim::scored_hybrid_method<hype::hype_planner>>("hype-scored", hype::hype_planner(cfg)));
-    methods.push_back(
-        std::make_unique<hype::sim::scored_hybrid_method<hype::oracle_planner>>("hype-scored-oracle", hype::oracle_planner(cfg)));
-    if (opt.baselines) methods.push_back(std::make_unique<hype::sim::pdm_closed_method>());
+    // HYPE with the oracle occupancy; HYPE's candidates chosen with PDM-Closed's proposals by PDM's scorer
+    // (docs/closed-loop.md), the same with the oracle occupancy, and PDM-Closed itself (its plan's first 3 s).
+    for (const char* name : {"hype-oracle", "hype-scored", "hype-scored-oracle"}) methods.push_back(hype::make_method(name, cfg));
+    if (opt.baselines) methods.push_back(hype::make_method("pdm-closed", cfg));
     if (opt.ablations)
         for (auto& m : hype::method_set::ablations(cfg).methods) methods.push_back(std::move(m));
     if (opt.oracle_ablations)
@@ -487,10 +481,9 @@ int main(int argc, char** argv) {
         for (std::size_t mi = 0; mi < methods.size(); ++mi) {
             hype::planning_method& m = *methods[mi];
             try {
+                m.reset(sc, cr.ego);  // every open-loop case stands alone
                 const hype::method_output out = m.plan(pc, rt);
-                std::vector<hype::pose2> world;
-                for (const auto& s : out.plan.states) world.push_back(pc.ego_frame.to_world(s.pose()));
-                met[mi] = hype::evaluate_open_loop(pc, world);
+                met[mi] = hype::evaluate_open_loop(pc, hype::world_poses(out.plan, pc.ego_frame));
                 record(m.name(), *met[mi], out.timings, out.cost);
             } catch (const hype::invalid_argument& e) {
                 for (const std::string& g : {site, std::string("all")}) ++results[g][m.name()].failures;

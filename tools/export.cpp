@@ -3,7 +3,7 @@
 // Samples are hype_evaluate's cases (every agent with 1 s of history and 3 s of logged future, at
 // planning times `--stride` steps apart), in a fixed order (files as listed, agents in file order,
 // steps ascending); sample j goes to shard j % N. Each sample is built by hype::training_sample_builder,
-// the code the planner and hype::proposal_net_model run (hype/models/training_sample.hpp gives the
+// the code the planner and hype::proposal_net_model run (hype/data/training_sample.hpp gives the
 // tensors), and written in files of at most --samples-per-file samples:
 //   OUT/<part>-<I>-of-<N>-<k>.safetensors   (<part>: the --part name, or "samples")
 //
@@ -28,8 +28,8 @@
 #include <vector>
 
 #include <hype/io/commonroad.hpp>
-#include <hype/models/nn/safetensors.hpp>
-#include <hype/models/training_sample.hpp>
+#include <hype/nn/safetensors.hpp>
+#include <hype/data/training_sample.hpp>
 #include <hype/scene/route.hpp>
 #include <hype/scene/scene.hpp>
 

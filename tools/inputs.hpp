@@ -15,7 +15,7 @@
 #include <vector>
 
 #include <hype/io/commonroad.hpp>
-#include <hype/models/nn/safetensors.hpp>
+#include <hype/nn/json.hpp>
 
 namespace hype_tools {
 
@@ -117,7 +117,7 @@ inline std::set<std::string> split_part(const std::filesystem::path& file, const
     std::set<std::string> names;
     bool found = false;
     try {
-        hype::nn::detail::json_reader j(text, file.string());
+        hype::nn::json_reader j(text, file.string(), "the split file");
         j.expect('{');
         if (!j.peek('}')) {
             do {
@@ -139,7 +139,7 @@ inline std::set<std::string> split_part(const std::filesystem::path& file, const
         j.expect('}');
         if (!j.at_end()) j.fail("trailing characters");
     } catch (const hype::parse_error& e) {
-        fail(std::string("the split file is not valid: ") + e.what());
+        fail(e.what());  // "<file>: the split file is not valid JSON of the expected form: ..."
     }
     if (!found) fail("the split file " + file.string() + " has no list '" + part + "'");
     return names;

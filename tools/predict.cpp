@@ -43,9 +43,8 @@
 #include <hype/eval/prediction.hpp>
 #include <hype/hype.hpp>
 #include <hype/io/commonroad.hpp>
-#include <hype/models/nn/safetensors.hpp>
+#include <hype/nn/safetensors.hpp>
 #include <hype/models/oracle_occupancy.hpp>
-#include <hype/planner/methods.hpp>
 #include <hype/planner/network_planner.hpp>
 
 #include "inputs.hpp"
@@ -259,11 +258,18 @@ int main(int argc, char** argv) {
                 if (k <= net_modes) props.push_back({"proposal-net", k});
         }
         if (!unet_weights.empty()) {
-            unet.emplace(unet_weights);
+            const hype::unet_weights uw = hype::read_unet_weights(unet_weights);
+            hype::planner_config fit;  // the planner's layout, and a horizon of the steps scored
+            fit.layout = layout;
+            fit.search.horizon = steps;
+            try {
+                hype::check_unet_config(fit, uw.config);
+            } catch (const hype::invalid_argument& e) {
+                usage((std::string("the U-Net's channels do not fit the planner's layout (26 inputs, 30 ego and 30 output channels): ") +
+                       e.what()).c_str());
+            }
+            unet.emplace(uw.config, uw.file, 1u);
             const auto& uc = unet->config();
-            if (uc.in_channels != static_cast<std::size_t>(layout.input_channels()) || uc.out_channels < steps ||
-                (uc.conditioned && uc.ego_channels != static_cast<std::size_t>(layout.proposal_channels())))
-                usage("the U-Net's channels do not fit the planner's layout (26 inputs, 30 ego and 30 output channels)");
             occ_names.push_back(uc.conditioned ? "U-Net (conditioned on the logged ego)" : "U-Net (unconditioned)");
         }
     } catch (const std::exception& e) {
@@ -310,12 +316,7 @@ int main(int argc, char** argv) {
                     // the occupancy models are conditioned on.
                     hype::proposal logged;
                     logged.score = 1.0;
-                    logged.traj.dt = 0.1;
-                    logged.traj.states.push_back({0.0, 0.0, 0.0, std::max(0.0, pc.current().speed), 0.0, 0.0});
-                    for (std::size_t t = 0; t < steps; ++t) {
-                        const hype::pose2 q = pc.ego_frame.to_local(pc.future[t].pose());
-                        logged.traj.states.push_back({q.x, q.y, q.heading, std::max(0.0, pc.future[t].speed), 0.0, 0.0});
-                    }
+                    logged.traj = hype::logged_future_trajectory(pc, {steps, 0.1, true});
                     std::vector<hype::vec2> future;
                     for (std::size_t t = 1; t <= steps; ++t) future.emplace_back(logged.traj.states[t].x, logged.traj.states[t].y);
                     // Each proposal set scored at each K it is listed with in `props`.

@@ -23,7 +23,7 @@
 
 #include <hype/eval/closed_loop.hpp>
 #include <hype/io/commonroad.hpp>
-#include <hype/planner/methods.hpp>
+#include <hype/experiments/methods.hpp>
 #include <hype/sim/episode.hpp>
 #include <hype/sim/pdm_closed.hpp>
 #include <hype/sim/scored_hybrid.hpp>
@@ -147,34 +147,13 @@ options parse(int argc, char** argv) {
     return o;
 }
 
+// The method of a --methods name (hype::make_method; the learned ones from the shipped networks,
+// models/ngsim-realtime, docs/networks.md).
 std::unique_ptr<hype::planning_method> make_method(const std::string& name, const hype::planner_config& cfg) {
-    using namespace hype;
-    if (name == "log-replay") return std::make_unique<sim::log_replay_method>(nullptr, cfg.search.horizon, cfg.search.dt);
-    if (name == "constant-velocity") return std::make_unique<constant_velocity_method>(cfg.search.horizon, cfg.search.dt);
-    if (name == "idm-lane-following")
-        return std::make_unique<proposal_only_method<>>(lane_following_proposals(idm_lane_following_config()), 1, "idm-lane-following");
-    if (name == "proposal-only") return std::make_unique<proposal_only_method<>>(lane_following_proposals{}, cfg.proposals);
-    if (name == "hype") return std::make_unique<planner_method<hype_planner>>("hype", hype_planner(cfg));
-    if (name == "pdm-closed") return std::make_unique<sim::pdm_closed_method>();
-    if (name == "hype-scored")
-        return std::make_unique<sim::scored_hybrid_method<hype_planner>>("hype-scored", hype_planner(cfg));
-    // The oracle: the other road users' logged future boxes as the occupancy. Only in non-reactive traffic
-    // is that the truth (the log replays); the tool refuses it in reactive traffic.
-    if (name == "hype-oracle") return std::make_unique<planner_method<oracle_planner>>("hype-oracle", oracle_planner(cfg));
-    if (name == "hype-scored-oracle")
-        return std::make_unique<sim::scored_hybrid_method<oracle_planner>>("hype-scored-oracle", oracle_planner(cfg));
-    if (name == "hype-paper") {
-        planner_config p = planner_config::paper();
-        p.seed = cfg.seed;
-        return std::make_unique<planner_method<hype_planner>>("hype-paper", hype_planner(p));
-    }
-    if (name.starts_with("hype-learned") || name == "proposal-only-learned") {
-        // The shipped trained networks (models/ngsim-realtime, docs/networks.md).
-        const std::filesystem::path dir = std::filesystem::path(HYPE_MODELS_DIR) / "ngsim-realtime";
-        method_set ls = method_set::learned(cfg, dir, name);  // that method's networks alone
-        if (!ls.methods.empty()) return std::move(ls.methods.front());
+    const std::filesystem::path dir = std::filesystem::path(HYPE_MODELS_DIR) / hype::network_files::shipped_folder;
+    if (auto m = hype::make_method(name, cfg, dir)) return m;
+    if (name.starts_with("hype-learned") || name == "proposal-only-learned")
         usage(name + ": no such learned method, or its trained weights are not in " + dir.string());
-    }
     usage("unknown method " + name);
 }
 

@@ -32,7 +32,7 @@ class DiscOccupancy:
         case, g = inputs["case"], inputs["grid"]
         steps, dt = inputs["steps"], inputs["dt"]
         scene = case.scene
-        # Cell centres of the ego-centric grid (ego frame).
+        # Cell centers of the ego-centric grid (ego frame).
         xs = g["x_min"] + (np.arange(g["cols"]) + 0.5) * g["resolution"]
         ys = g["y_min"] + (np.arange(g["rows"]) + 0.5) * g["resolution"]
         occ = np.zeros((steps, g["rows"], g["cols"]), np.float32)
@@ -42,9 +42,9 @@ class DiscOccupancy:
             x, y, heading, speed, _ = a.track[case.step - a.first_step]
             t = np.arange(1, steps + 1) * dt
             world = np.stack([x + np.cos(heading) * speed * t, y + np.sin(heading) * speed * t], axis=1)
-            centres = case.to_ego(world)
+            centers = case.to_ego(world)
             r = 0.5 * a.length
-            for k, (cx, cy) in enumerate(centres):
+            for k, (cx, cy) in enumerate(centers):
                 c0, c1 = np.searchsorted(xs, [cx - r, cx + r])
                 r0, r1 = np.searchsorted(ys, [cy - r, cy + r])
                 if c0 >= c1 or r0 >= r1:

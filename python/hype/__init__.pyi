@@ -226,7 +226,7 @@ def evaluate_open_loop(case: Case, plan: Union[PlanResult, F64]) -> Dict[str, An
 # --- CommonRoad solutions -------------------------------------------------------------------------
 
 def commonroad_bicycle(vehicle_type: int = 2, base: VehicleConfig = ..., max_steer_rate: float = 0.2) -> VehicleConfig:
-    """The bicycle whose plans are KS trajectories of CommonRoad vehicle type 1, 2 or 3 at its centre."""
+    """The bicycle whose plans are KS trajectories of CommonRoad vehicle type 1, 2 or 3 at its center."""
 
 def commonroad_solution_xml(
     case: Case,

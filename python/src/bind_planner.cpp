@@ -24,11 +24,10 @@
 #include <hype/models/concepts.hpp>
 #include <hype/models/constant_velocity.hpp>
 #include <hype/models/lane_following.hpp>
-#include <hype/models/nn/safetensors.hpp>
-#include <hype/models/nn/unet.hpp>
+#include <hype/nn/safetensors.hpp>
+#include <hype/nn/unet.hpp>
 #include <hype/models/proposal_net_model.hpp>
 #include <hype/models/unet_occupancy.hpp>
-#include <hype/planner/methods.hpp>
 #include <hype/planner/network_planner.hpp>
 #include <hype/planner/planner.hpp>
 #include <hype/raster/inputs.hpp>
@@ -186,11 +185,7 @@ void bind_configs(py::module_& m) {
             .done();
     pc.def_static(
         "preset",
-        [](const std::string& name) {
-            if (name == "hype") return planner_config{};
-            if (name == "paper") return planner_config::paper();
-            throw invalid_argument("PlannerConfig.preset: unknown preset '" + name + "' (hype, paper)");
-        },
+        [](const std::string& name) { return planner_config::preset(name); },
         py::arg("name"), "A preset: 'hype' (the default: the paper plus hype's extensions) or 'paper' (the method as published).");
     pc.def("validate", &planner_config::validate, "Raises ValueError naming the first bad field.");
 }
@@ -231,7 +226,7 @@ struct any_occupancy {
 
 using any_planner = planner<any_proposals, any_occupancy, fast_grid_cost>;
 
-std::filesystem::path default_models_dir() { return std::filesystem::path(HYPE_MODELS_DIR) / "ngsim-realtime"; }
+std::filesystem::path default_models_dir() { return std::filesystem::path(HYPE_MODELS_DIR) / network_files::shipped_folder; }
 
 py::dict grid_dict(const grid_spec& g) {
     py::dict d;
@@ -379,9 +374,7 @@ public:
                 auto model = std::make_shared<lane_following_proposals>();
                 pm.fn = [model](const planning_case& c, const route& r, std::size_t k) { return model->propose(c, r, k); };
             } else if (name == "learned") {
-                proposal_net_model_config base;
-                base.dt = cfg.search.dt;
-                auto model = std::make_shared<proposal_net_model>(make_proposal_net_model(dir / method_set::proposal_file, base));
+                auto model = std::make_shared<proposal_net_model>(make_proposal_net_model(dir / network_files::proposal_file, cfg));
                 check_proposal_net_config(cfg, model->network().config());
                 pm.fn = [model](const planning_case& c, const route& r, std::size_t k) { return model->propose(c, r, k); };
             } else {
@@ -404,10 +397,9 @@ public:
             if (name == "constant-velocity") {
                 om = any_occupancy::of(std::make_shared<constant_velocity_occupancy>());
             } else if (name == "learned") {
-                const nn::safetensors_file uf = nn::safetensors_file::read(dir / method_set::unet_file);
-                const nn::unet_config ucfg = nn::unet_config::from_metadata(uf);
-                check_unet_config(cfg, ucfg);
-                om = any_occupancy::of(std::make_shared<unet_occupancy>(ucfg, uf, 1u));
+                const unet_weights uw = read_unet_weights(dir / network_files::unet_file);
+                check_unet_config(cfg, uw.config);
+                om = any_occupancy::of(std::make_shared<unet_occupancy>(uw.config, uw.file, 1u));
             } else {
                 throw invalid_argument("Planner: occupancy must be 'constant-velocity', 'learned' or a callable, got '" + name + "'");
             }
@@ -561,14 +553,7 @@ void bind_planner(py::module_& m) {
         .def(
             "world_plan",
             [](const plan_result& r, const py_case& c) {
-                std::vector<ego_state> w = r.plan.states;
-                for (ego_state& s : w) {
-                    const pose2 p = c.c.ego_frame.to_world(s.pose());
-                    s.x = p.x;
-                    s.y = p.y;
-                    s.heading = p.heading;
-                }
-                return states_array(w, r.plan.dt);
+                return states_array(world_states(r.plan, c.c.ego_frame), r.plan.dt);
             },
             py::arg("case"), "(N, 7) float64: the plan in the world frame of `case`.");
 
@@ -624,8 +609,7 @@ void bind_planner(py::module_& m) {
             if (py::isinstance<plan_result>(plan)) {
                 poses = plan.cast<const plan_result&>().world_poses(c.c);
             } else {
-                for (const ego_state& s : states_from_array(plan, true, "evaluate_open_loop: plan"))
-                    poses.push_back(c.c.ego_frame.to_world(s.pose()));
+                poses = world_poses(states_from_array(plan, true, "evaluate_open_loop: plan"), c.c.ego_frame);
             }
             return metrics_dict(evaluate_open_loop(c.c, poses));
         },
@@ -641,7 +625,7 @@ void bind_planner(py::module_& m) {
         },
         py::arg("vehicle_type") = 2, py::arg("base") = kinematic_bicycle_config{},
         py::arg("max_steer_rate") = io::commonroad_held_steer_rate,
-        "The VehicleConfig whose plans are KS trajectories of CommonRoad vehicle type 1, 2 or 3 at its centre "
+        "The VehicleConfig whose plans are KS trajectories of CommonRoad vehicle type 1, 2 or 3 at its center "
         "(wheelbase a + b, reference point b ahead of the rear axle, the vehicle's limits; steering rate at most "
         "max_steer_rate, 0.2 rad/s by default, which keeps hype's held steering within the checker's tolerances).");
     m.def(
@@ -656,7 +640,7 @@ void bind_planner(py::module_& m) {
         py::arg("case"), py::arg("plan"), py::arg("vehicle"), py::kw_only(), py::arg("vehicle_type") = 2,
         py::arg("cost_function") = "SM1", py::arg("computation_time") = py::none(), py::arg("date") = py::none(),
         py::arg("processor_name") = py::none(),
-        "The CommonRoad solution document (ksTrajectory, positions at the vehicle centre, integer steps from the "
+        "The CommonRoad solution document (ksTrajectory, positions at the vehicle center, integer steps from the "
         "problem's initial step) of a plan for a case of Scene.problem_case; `vehicle` is the VehicleConfig the plan "
         "was made with (commonroad_bicycle(vehicle_type)).");
     m.def(

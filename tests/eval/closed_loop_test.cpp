@@ -306,6 +306,37 @@ TEST(ClosedLoopProgress, RatioAgainstTheExpert) {
     EXPECT_EQ(r.ratio, 1.0);
 }
 
+// The expert route's length (closed_loop_config::expert_route_min_length, 0 by default: the route ends
+// with the expert's lanes): on two lanes in sequence, lane 1 over x in [0, 100] and its successor lane 2
+// over [100, 200], the expert stays on lane 1 (80 -> 90 m), the ego goes on to 120 m, past the end of
+// the route of the expert's lanes; extended to 150 m the route continues onto lane 2.
+TEST(ClosedLoopProgress, TheExpertRouteEndsWithItsLanesUnlessExtended) {
+    EXPECT_EQ(hype::closed_loop_config{}.expert_route_min_length, 0.0);
+    hype::lane_map map;
+    for (int k = 0; k < 2; ++k) {
+        hype::lane l;
+        l.id = k + 1;
+        for (double x = 100.0 * k; x <= 100.0 * (k + 1); x += 25.0) {
+            l.left.push_back({x, 1.75});
+            l.right.push_back({x, -1.75});
+        }
+        if (k == 0) l.successors = {2};
+        if (k == 1) l.predecessors = {1};
+        map.add(l);
+    }
+    map.build_index();
+    auto h = drive(21, 20.0, 0.0, 80.0);          // 80 -> 120 m
+    h.expert = drive(21, 5.0, 0.0, 80.0).ego;     // 80 -> 90 m
+    const hype::progress_result r = hype::ego_progress_along_expert_route(h, map);
+    EXPECT_NEAR(r.ego_progress, 20.0, 1e-9);      // 80 -> the route's end at 100
+    EXPECT_NEAR(r.expert_progress, 10.0, 1e-9);
+    hype::closed_loop_config cfg;
+    cfg.expert_route_min_length = 150.0;
+    const hype::progress_result e = hype::ego_progress_along_expert_route(h, map, cfg);
+    EXPECT_NEAR(e.ego_progress, 40.0, 1e-9);
+    EXPECT_NEAR(e.expert_progress, 10.0, 1e-9);
+}
+
 TEST(ClosedLoopProgress, MakingProgressAtTwentyPercent) {
     hype::progress_result p;
     p.ratio = 0.2;

@@ -316,3 +316,30 @@ TEST(CollisionClasses, SummaryCountsClassesAndRates) {
 }
 
 }  // namespace
+
+// nuPlan's at-fault rule and the TTC check's relevance (eval/collision.hpp), with their lazy lane
+// situation: asked for only where the answer depends on it.
+TEST(CollisionRules, AtFaultAndTtcRelevanceTruthTables) {
+    using hype::collision_type;
+    int asked = 0;
+    const auto yes = [&] { ++asked; return true; };
+    const auto no = [&] { ++asked; return false; };
+    EXPECT_TRUE(hype::collision_at_fault(collision_type::active_front, no));
+    EXPECT_TRUE(hype::collision_at_fault(collision_type::stopped_track, no));
+    EXPECT_FALSE(hype::collision_at_fault(collision_type::active_rear, yes));
+    EXPECT_FALSE(hype::collision_at_fault(collision_type::stopped_ego, yes));
+    EXPECT_EQ(asked, 0);
+    EXPECT_TRUE(hype::collision_at_fault(collision_type::active_lateral, yes));
+    EXPECT_FALSE(hype::collision_at_fault(collision_type::active_lateral, no));
+    EXPECT_EQ(asked, 2);
+    const double ahead = 30.0 * std::numbers::pi / 180.0, behind = 150.0 * std::numbers::pi / 180.0;
+    asked = 0;
+    EXPECT_TRUE(hype::ttc_relevant(0.2, ahead, behind, no));
+    EXPECT_FALSE(hype::ttc_relevant(2.8, ahead, behind, yes));  // behind
+    EXPECT_EQ(asked, 0);
+    EXPECT_TRUE(hype::ttc_relevant(1.0, ahead, behind, yes));   // beside, ego across lanes
+    EXPECT_FALSE(hype::ttc_relevant(1.0, ahead, behind, no));   // beside, ego in its lane
+    EXPECT_TRUE(hype::ttc_relevant(behind, ahead, behind, yes)); // the bound itself is not behind
+    EXPECT_FALSE(hype::ttc_relevant(ahead, ahead, behind, no));  // nor ahead
+    EXPECT_EQ(asked, 4);
+}

@@ -8,9 +8,9 @@
 #include <vector>
 
 #include <hype/core/error.hpp>
-#include <hype/models/nn/proposal_net.hpp>
-#include <hype/models/nn/safetensors.hpp>
-#include <hype/models/nn/unet.hpp>
+#include <hype/nn/proposal_net.hpp>
+#include <hype/nn/safetensors.hpp>
+#include <hype/nn/unet.hpp>
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     std::vector<std::uint8_t> bytes(data, data + size);

@@ -169,7 +169,7 @@ TEST(OccupancyVolume, ClearZeroesExactlyWhatWasWrittenAndAssignCopiesIt) {
     EXPECT_THROW(b.assign(other), hype::invalid_argument);
 }
 
-TEST(BoxScan, CoversTheCellCentresInsideTheBox) {
+TEST(BoxScan, CoversTheCellCentersInsideTheBox) {
     // A 2.1 m x 1.1 m box at the center of cell (20, 20) of a 0.25 m grid, heading 0: the centers within
     // 4.2 columns and 2.2 rows, i.e. 9 x 5 cells.
     const grid_spec g = small_grid();

@@ -1,6 +1,6 @@
 // Tests of the CommonRoad solution writer (hype/io/commonroad_solution.hpp) and of planning for a
 // scenario's planning problem (hype/scene/problem.hpp): the document read back with pugixml, the
-// centre / rear-axle convention, and the KS feasibility of a real plan checked by an independent replay
+// center / rear-axle convention, and the KS feasibility of a real plan checked by an independent replay
 // of the KS model (RK4) with the CommonRoad checker's tolerances.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -123,7 +123,7 @@ bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == s
 // drivability checker's feasibility check uses it: state (rear-axle x, y, steering angle, velocity,
 // orientation), inputs (steering velocity, acceleration). The inputs of each transition are reconstructed
 // as differences of the written values over dt (a conservative choice: the checker searches for the best
-// inputs), integrated with RK4 in small substeps, and the next centre position and orientation compared.
+// inputs), integrated with RK4 in small substeps, and the next center position and orientation compared.
 
 struct replay_report {
     std::size_t transitions = 0;
@@ -508,8 +508,8 @@ TEST(CommonRoadSolution, RefusesBadInput) {
     EXPECT_THAT(error_of(xml({good}, {}, "S", "2020a", broken)), HasSubstr("max_steer"));
 }
 
-TEST(CommonRoadSolution, PositionsAtTheCentreAndTheRearAxleSpeed) {
-    // A curve made with the bicycle of vehicle type 2 (reference point at the centre, b ahead of the rear
+TEST(CommonRoadSolution, PositionsAtTheCenterAndTheRearAxleSpeed) {
+    // A curve made with the bicycle of vehicle type 2 (reference point at the center, b ahead of the rear
     // axle): the steering ramps up at 0.4 rad/s to 0.3 rad and is then held.
     const auto p = hype::io::commonroad_vehicle_parameters(2);
     const hype::kinematic_bicycle bicycle(hype::io::commonroad_bicycle(2, {}, 0.4));
@@ -521,14 +521,14 @@ TEST(CommonRoadSolution, PositionsAtTheCentreAndTheRearAxleSpeed) {
     const std::vector<ks_state>& w = d.trajectories[0].states;
     ASSERT_EQ(w.size(), states.size());
     for (std::size_t k = 0; k < w.size(); ++k) {
-        // Written x, y are hype's states (the centre), as they are.
+        // Written x, y are hype's states (the center), as they are.
         EXPECT_TRUE(same_bits(w[k].x, states[k].x)) << k;
         EXPECT_TRUE(same_bits(w[k].y, states[k].y)) << k;
         const double beta = std::atan(p.b * std::tan(states[k].steer) / (p.a + p.b));
         EXPECT_NEAR(w[k].velocity, states[k].speed * std::cos(beta), 1e-14) << k;
         if (k > 0) {
             EXPECT_GT(beta, 0.0);
-            EXPECT_LT(w[k].velocity, states[k].speed * (1.0 - 1e-5)) << "the rear axle is slower than the centre on a curve";
+            EXPECT_LT(w[k].velocity, states[k].speed * (1.0 - 1e-5)) << "the rear axle is slower than the center on a curve";
         }
     }
     // The KS model reproduces every transition: exactly (to the integration's accuracy) where the steering

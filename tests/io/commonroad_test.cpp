@@ -859,7 +859,7 @@ TEST(CommonRoadLimits, InputsThatAskForTooMuchAreErrors) {
     expect_error(edit(doc_2020a, "<position><point><x>60</x><y>1</y></point></position>",
                       "<position><point><x>2e8</x><y>1</y></point></position>"),
                  {"staticObstacle 21: initialState: position: point: is more than 1e8 m from the origin"});
-    // A lane centerline at 1e308 (centre infinite, length NaN before).
+    // A lane centerline at 1e308 (center infinite, length NaN before).
     expect_error(edit(doc_2020a, "<point><x>100</x><y>3.5</y></point>", "<point><x>1.7e308</x><y>3.5</y></point>"),
                  {"lanelet 2: leftBound: point 2: <x> is out of range"});
     expect_error(edit(doc_2020a, "<point><x>100</x><y>3.5</y></point>", "<point><x>1e9</x><y>3.5</y></point>"),

@@ -7,7 +7,7 @@
 #include <string>
 
 #include <hype/core/thread_pool.hpp>
-#include <hype/models/nn/unet.hpp>
+#include <hype/nn/unet.hpp>
 #include <hype/models/unet_occupancy.hpp>
 
 #include "../support/allocation_counter.hpp"

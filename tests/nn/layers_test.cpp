@@ -10,10 +10,10 @@
 #include <vector>
 
 #include <hype/core/thread_pool.hpp>
-#include <hype/models/nn/conv.hpp>
-#include <hype/models/nn/dense.hpp>
-#include <hype/models/nn/safetensors.hpp>
-#include <hype/models/nn/tensor.hpp>
+#include <hype/nn/conv.hpp>
+#include <hype/nn/dense.hpp>
+#include <hype/nn/safetensors.hpp>
+#include <hype/nn/tensor.hpp>
 
 namespace {
 

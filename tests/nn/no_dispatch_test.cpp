@@ -12,11 +12,11 @@
 #include <filesystem>
 #include <string>
 
-#include <hype/models/nn/conv.hpp>
-#include <hype/models/nn/conv_kernel.hpp>
-#include <hype/models/nn/safetensors.hpp>
-#include <hype/models/nn/tensor.hpp>
-#include <hype/models/nn/unet.hpp>
+#include <hype/nn/conv.hpp>
+#include <hype/nn/conv_kernel.hpp>
+#include <hype/nn/safetensors.hpp>
+#include <hype/nn/tensor.hpp>
+#include <hype/nn/unet.hpp>
 
 namespace {
 

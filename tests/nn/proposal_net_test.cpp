@@ -14,7 +14,7 @@
 #include <vector>
 
 #include <hype/core/thread_pool.hpp>
-#include <hype/models/nn/proposal_net.hpp>
+#include <hype/nn/proposal_net.hpp>
 #include <hype/models/proposal_net_model.hpp>
 
 #include "../support/proposals.hpp"

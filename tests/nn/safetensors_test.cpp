@@ -5,9 +5,11 @@
 #include <cstring>
 #include <filesystem>
 #include <string>
+#include <type_traits>
 #include <vector>
 
-#include <hype/models/nn/safetensors.hpp>
+#include <hype/nn/json.hpp>
+#include <hype/nn/safetensors.hpp>
 
 namespace {
 
@@ -206,5 +208,48 @@ TEST(Safetensors, WriterRoundTrips) {
     for (std::size_t i = 0; i < b.size(); ++i) EXPECT_EQ(b2[i], b[i]);
     std::filesystem::remove(path);
 }
+
+}  // namespace
+
+// hype::nn::json_reader (hype/nn/json.hpp) owns the name it reports: a reader built from a temporary
+// std::string, as tools/inputs.hpp builds one from path.string(), still names the file once the
+// temporary is gone. (It once kept a reference to the name: the error printed freed memory.)
+namespace {
+
+TEST(JsonReader, ErrorNamesTheSourceAfterTheNameStringIsGone) {
+    const std::string name = "/data/splits/a-held-out-split.json";  // longer than any small-string buffer
+    const std::string text = R"({"train": ["USA_Lanker-1_1_T-1", "USA_US1)";  // truncated inside a string
+    hype::nn::json_reader j(text, std::string(name), "the split file");  // the temporary dies here
+    // Strings of the name's length, allocated now, take the memory the temporary name had.
+    const std::vector<std::string> reuse(8, std::string(name.size(), '#'));
+    std::string msg;
+    try {
+        j.expect('{');
+        (void)j.string();
+        j.expect(':');
+        j.expect('[');
+        do (void)j.string();
+        while (j.comma());
+    } catch (const hype::parse_error& e) {
+        msg = e.what();
+    }
+    EXPECT_EQ(msg, name + ": the split file is not valid JSON of the expected form: unterminated string at byte 41");
+    EXPECT_EQ(j.name(), name);
+    EXPECT_EQ(reuse.front(), std::string(name.size(), '#'));
+}
+
+// The safetensors reader's JSON errors keep their form: the file, "safetensors header", what, the byte.
+TEST(JsonReader, SafetensorsHeaderErrorsNameTheFileAndTheByte) {
+    EXPECT_EQ(error_of(file_of(R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0,4]})", floats({1}))),
+              "w.safetensors: safetensors header is not valid JSON of the expected form: expected '}' at byte 53");
+}
+
+// The reader views its text: a temporary std::string as the text does not compile (it would dangle);
+// a named string, a string_view and a literal do.
+static_assert(!std::is_constructible_v<hype::nn::json_reader, std::string, std::string, std::string>);
+static_assert(std::is_constructible_v<hype::nn::json_reader, const std::string&, std::string, std::string>);
+static_assert(std::is_constructible_v<hype::nn::json_reader, std::string&, std::string, std::string>);
+static_assert(std::is_constructible_v<hype::nn::json_reader, std::string_view, std::string, std::string>);
+static_assert(std::is_constructible_v<hype::nn::json_reader, const char (&)[3], const char*, const char*>);
 
 }  // namespace

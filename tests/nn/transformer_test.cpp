@@ -8,7 +8,7 @@
 #include <memory>
 #include <vector>
 
-#include <hype/models/nn/transformer.hpp>
+#include <hype/nn/transformer.hpp>
 
 namespace {
 

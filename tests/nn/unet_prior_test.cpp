@@ -13,8 +13,8 @@
 
 #include <hype/core/rng.hpp>
 #include <hype/models/constant_velocity.hpp>
-#include <hype/models/nn/unet.hpp>
-#include <hype/models/training_sample.hpp>
+#include <hype/nn/unet.hpp>
+#include <hype/data/training_sample.hpp>
 #include <hype/models/unet_occupancy.hpp>
 
 #if __has_include(<hype/io/commonroad.hpp>) && __has_include(<pugixml.hpp>)

@@ -11,8 +11,8 @@
 #include <vector>
 
 #include <hype/core/thread_pool.hpp>
-#include <hype/models/nn/unet.hpp>
-#include <hype/models/training_sample.hpp>
+#include <hype/nn/unet.hpp>
+#include <hype/data/training_sample.hpp>
 
 #if __has_include(<hype/io/commonroad.hpp>) && __has_include(<pugixml.hpp>)
 #include <hype/io/commonroad.hpp>

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include <hype/core/thread_pool.hpp>
-#include <hype/models/nn/unet.hpp>
+#include <hype/nn/unet.hpp>
 #include <hype/models/unet_occupancy.hpp>
 
 namespace {

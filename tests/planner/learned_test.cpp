@@ -11,11 +11,11 @@
 
 #include <hype/cost/grid_cost.hpp>
 #include <hype/models/lane_following.hpp>
-#include <hype/models/nn/proposal_net.hpp>
-#include <hype/models/nn/safetensors.hpp>
-#include <hype/models/nn/unet.hpp>
+#include <hype/nn/proposal_net.hpp>
+#include <hype/nn/safetensors.hpp>
+#include <hype/nn/unet.hpp>
 #include <hype/models/unet_occupancy.hpp>
-#include <hype/planner/methods.hpp>
+#include <hype/experiments/methods.hpp>
 #include <hype/planner/network_planner.hpp>
 
 #if __has_include(<hype/io/commonroad.hpp>) && __has_include(<pugixml.hpp>)
@@ -42,8 +42,8 @@ double worst(std::span<const float> a, std::span<const float> b) {
 }
 
 TEST(LearnedModels, TheShippedFilesAreThere) {
-    for (const char* f : {hype::method_set::proposal_file, hype::method_set::unet_file, hype::method_set::proposal_noroute_file,
-                          hype::method_set::unet_unconditioned_file, "parity.safetensors", "README.md"})
+    for (const char* f : {hype::network_files::proposal_file, hype::network_files::unet_file, hype::network_files::proposal_noroute_file,
+                          hype::network_files::unet_unconditioned_file, "parity.safetensors", "README.md"})
         EXPECT_TRUE(std::filesystem::exists(models / f)) << f;
 }
 
@@ -90,12 +90,12 @@ TEST(LearnedModels, TheMethodSetCombinesThePriorAsTheNetworkWasTrained) {
 
     const std::filesystem::path dir = std::filesystem::path(testing::TempDir()) / "hype_raise_trained";
     std::filesystem::create_directories(dir);
-    std::filesystem::copy_file(models / hype::method_set::proposal_file, dir / hype::method_set::proposal_file,
+    std::filesystem::copy_file(models / hype::network_files::proposal_file, dir / hype::network_files::proposal_file,
                                std::filesystem::copy_options::overwrite_existing);
     hype::nn::unet_config raise = hype::nn::unet_config::from_metadata(
-        hype::nn::safetensors_file::read(models / hype::method_set::unet_prior_file));
+        hype::nn::safetensors_file::read(models / hype::network_files::unet_prior_file));
     raise.raise_only = true;
-    hype::nn::save_unet(dir / hype::method_set::unet_prior_file, raise, hype::nn::random_unet_parameters(raise, 5));
+    hype::nn::save_unet(dir / hype::network_files::unet_prior_file, raise, hype::nn::random_unet_parameters(raise, 5));
     for (const char* name : {"hype-learned-prior", "hype-learned-prior-occupancy", "hype-learned-raise", "hype-learned-raise-occupancy"})
         EXPECT_EQ(correction(dir, name), prior_correction::raise_only) << name;
 }
@@ -104,17 +104,17 @@ TEST(LearnedModels, TheMethodSetCombinesThePriorAsTheNetworkWasTrained) {
 TEST(LearnedModels, TheMixedPlannerSearchesBothKindsOfProposals) {
     hype::planner_config cfg;
     cfg.proposals = 2;
-    hype::mixed_network_planner p = hype::make_mixed_network_planner(models / hype::method_set::proposal_file,
-                                                                     models / hype::method_set::unet_file, cfg);
+    hype::mixed_network_planner p = hype::make_mixed_network_planner(models / hype::network_files::proposal_file,
+                                                                     models / hype::network_files::unet_file, cfg);
     EXPECT_EQ(p.config().proposals, 5u);
     EXPECT_EQ(p.proposal_model().first_count(), 3u);
-    EXPECT_THROW((void)hype::make_mixed_network_planner(models / hype::method_set::proposal_file,
-                                                        models / hype::method_set::unet_file, cfg, 62),
+    EXPECT_THROW((void)hype::make_mixed_network_planner(models / hype::network_files::proposal_file,
+                                                        models / hype::network_files::unet_file, cfg, 62),
                  hype::invalid_argument);
 }
 
 TEST(LearnedModels, TheProposalModelUsesTheLimitsItWasTrainedWith) {
-    const hype::proposal_net_model m = hype::make_proposal_net_model(models / hype::method_set::proposal_file);
+    const hype::proposal_net_model m = hype::make_proposal_net_model(models / hype::network_files::proposal_file);
     EXPECT_EQ(m.config().max_agents, 24u);
     EXPECT_EQ(m.config().max_lane_segments, 60u);
     hype::proposal_net_model_config base;
@@ -126,7 +126,7 @@ TEST(LearnedModels, TheProposalModelUsesTheLimitsItWasTrainedWith) {
 }
 
 TEST(LearnedModels, ProposalNetworksMatchPyTorch) {
-    for (const char* file : {hype::method_set::proposal_file, hype::method_set::proposal_noroute_file}) {
+    for (const char* file : {hype::network_files::proposal_file, hype::network_files::proposal_noroute_file}) {
         const std::string stem = std::filesystem::path(file).stem().string();
         hype::nn::proposal_net net = hype::nn::proposal_net::from_file(models / file);
         const auto& cfg = net.config();
@@ -154,8 +154,8 @@ TEST(LearnedModels, ProposalNetworksMatchPyTorch) {
 }
 
 TEST(LearnedModels, UNetsMatchPyTorch) {
-    for (const char* file : {hype::method_set::unet_file, hype::method_set::unet_unconditioned_file, hype::method_set::unet_prior_file,
-                             hype::method_set::unet_prior_unconditioned_file}) {
+    for (const char* file : {hype::network_files::unet_file, hype::network_files::unet_unconditioned_file, hype::network_files::unet_prior_file,
+                             hype::network_files::unet_prior_unconditioned_file}) {
         const std::string stem = std::filesystem::path(file).stem().string();
         const auto weights = hype::nn::safetensors_file::read(models / file);
         hype::nn::unet_config cfg = hype::nn::unet_config::from_metadata(weights);
@@ -188,7 +188,7 @@ TEST(LearnedModels, PlanABundledSceneDeterministically) {
     const hype::planning_case pc = hype::make_case(sc, ego, hype::planning_steps(sc, ego).front());
     const hype::route rt = hype::logged_route(pc);
     auto plan = [&] {
-        hype::network_planner p = hype::make_network_planner(models / hype::method_set::proposal_file, models / hype::method_set::unet_file);
+        hype::network_planner p = hype::make_network_planner(models / hype::network_files::proposal_file, models / hype::network_files::unet_file);
         return p.plan(pc, rt);
     };
     const hype::plan_result a = plan(), b = plan();

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <hype/io/commonroad.hpp>
 #include <hype/planner/network_planner.hpp>
@@ -190,6 +191,24 @@ TEST(NetworkPlanner, ConfigurationsThatDoNotFitAreClearErrors) {
     EXPECT_NE(error_of(cfg).find("multiples of 8"), std::string::npos);
     EXPECT_THROW((void)hype::make_network_planner(w.unet, w.proposal), hype::parse_error);  // swapped files
     EXPECT_THROW((void)hype::make_network_planner(w.proposal, fs::path(HYPE_TEST_DATA_DIR) / "nope.safetensors"), hype::parse_error);
+}
+
+// The one loader of a U-Net file (the network planners', the Python module's and hype_predict's): the file
+// and its configuration, and the proposal network at the planner's time step.
+TEST(NetworkPlanner, TheLoadersReadTheFilesConfigurations) {
+    const weight_files w;
+    const hype::unet_weights u = hype::read_unet_weights(w.unet);
+    EXPECT_EQ(u.config, small_unet_config());
+    EXPECT_EQ(u.config.widths, (std::vector<std::size_t>{4, 8}));
+    EXPECT_NO_THROW((void)u.file.get(hype::nn::random_unet_parameters(small_unet_config(), 5).begin()->first));
+    EXPECT_EQ(u.occupancy().config(), small_unet_config());
+    EXPECT_THROW((void)hype::read_unet_weights(fs::path(HYPE_TEST_DATA_DIR) / "nope.safetensors"), hype::parse_error);
+    EXPECT_THROW((void)hype::read_unet_weights(w.proposal), hype::parse_error);  // no U-Net metadata
+    hype::planner_config cfg;
+    cfg.search.dt = 0.2;
+    const hype::proposal_net_model m = hype::make_proposal_net_model(w.proposal, cfg);
+    EXPECT_EQ(m.config().dt, 0.2);
+    EXPECT_EQ(m.network().config().modes, small_proposal_config().modes);
 }
 
 }  // namespace

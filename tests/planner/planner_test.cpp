@@ -1,6 +1,10 @@
 // The planning cycle: composition, determinism (sequential = parallel), input errors, and behaviour.
 #include <gtest/gtest.h>
 
+#include <string_view>
+
+#include <memory>
+
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -11,7 +15,7 @@
 #include <vector>
 
 #include <hype/eval/metrics.hpp>
-#include <hype/planner/methods.hpp>
+#include <hype/experiments/methods.hpp>
 #include <hype/planner/planner.hpp>
 #include <hype/models/oracle_occupancy.hpp>
 
@@ -226,6 +230,38 @@ TEST(Methods, EveryBaselinePlansTheHorizon) {
     const auto cv = set.methods[3]->plan(c, rt);
     EXPECT_EQ(set.methods[3]->name(), "constant-velocity");
     EXPECT_NEAR(cv.plan.states.back().x, 30.0, 1e-9);
+}
+
+// hype::make_method builds every name it lists, each under its own name (and nothing for another name);
+// the paper's set is made of the same methods.
+TEST(Methods, MakeMethodBuildsEveryNameItLists) {
+    const hype::planner_config cfg;
+    for (std::string_view name : hype::method_names) {
+        const std::unique_ptr<hype::planning_method> m = hype::make_method(name, cfg);
+        ASSERT_TRUE(m) << name;
+        EXPECT_EQ(m->name(), name);
+    }
+    EXPECT_FALSE(hype::make_method("hype-nothing", cfg));
+    EXPECT_FALSE(hype::make_method("hype-learned", cfg)) << "no weight folder";
+    const auto set = hype::method_set::paper(cfg, true);
+    std::vector<std::string> names;
+    for (const auto& m : set.methods) names.push_back(m->name());
+    EXPECT_EQ(names, (std::vector<std::string>{"hype", "proposal-only", "tree-search", "constant-velocity", "idm-lane-following"}));
+    // The same name plans the same way whichever path built it.
+    hype::scene sc = road();
+    sc.agents.push_back(mover(1, 0.0, 0.0, 10.0));
+    sc.agents.push_back(mover(2, 40.0, 0.0, 6.0));
+    const auto c = hype::make_case(sc, 0, 10);
+    const auto rt = route_of(c);
+    for (const auto& m : set.methods) {
+        const auto made = hype::make_method(m->name(), cfg);
+        const auto a = m->plan(c, rt), b = made->plan(c, rt);
+        ASSERT_EQ(a.plan.states.size(), b.plan.states.size()) << m->name();
+        for (std::size_t i = 0; i < a.plan.states.size(); ++i) {
+            EXPECT_EQ(a.plan.states[i].x, b.plan.states[i].x) << m->name();
+            EXPECT_EQ(a.plan.states[i].y, b.plan.states[i].y) << m->name();
+        }
+    }
 }
 
 // A single-lane road that a 15 m truck crosses 27 m ahead of the ego (along +y at 8 m/s): it blocks

@@ -133,7 +133,7 @@ void expect_matches_brute_force(const grid_spec& g, const std::vector<vec2>& pol
 
 // ------------------------------------------------------------------------------------------------
 
-TEST(Polygon, UnitAlignedSquareCoversTheCellsWhoseCentresItContains) {
+TEST(Polygon, UnitAlignedSquareCoversTheCellsWhoseCentersItContains) {
     const grid_spec g = unit_grid();
     std::vector<float> img(g.cells(), 0.0f);
     // x in [2, 5], y in [3, 7]: centers x = 2.5, 3.5, 4.5 (cols 2..4) and y = 3.5 .. 6.5 (rows 3..6).
@@ -145,7 +145,7 @@ TEST(Polygon, UnitAlignedSquareCoversTheCellsWhoseCentresItContains) {
     EXPECT_EQ(cells_of(g, img), want);
 }
 
-TEST(Polygon, CentresOnEdgesFollowTheHalfOpenRule) {
+TEST(Polygon, CentersOnEdgesFollowTheHalfOpenRule) {
     const grid_spec g = unit_grid();
     // Edges through cell centers: x = 2.5 and 5.5, y = 3.5 and 6.5. Left and lower edges are in, right
     // and upper edges are out: cols 2..4, rows 3..5.
@@ -159,7 +159,7 @@ TEST(Polygon, CentresOnEdgesFollowTheHalfOpenRule) {
     EXPECT_EQ(polygon_cells(g, cw), want);
 }
 
-TEST(Polygon, PolygonsSharingAnEdgeThroughCentresTileWithoutOverlapOrGap) {
+TEST(Polygon, PolygonsSharingAnEdgeThroughCentersTileWithoutOverlapOrGap) {
     const grid_spec g = unit_grid();
     // Two quads sharing the slanted edge (4.5, 1.5)-(5.5, 8.5), which passes through centers.
     const std::vector<vec2> left{{1.5, 1.5}, {4.5, 1.5}, {5.5, 8.5}, {1.5, 8.5}};
@@ -174,7 +174,7 @@ TEST(Polygon, PolygonsSharingAnEdgeThroughCentresTileWithoutOverlapOrGap) {
 
 TEST(Polygon, Triangle) {
     const grid_spec g = unit_grid();
-    // Centres (c + 0.5, r + 0.5) with x + y < 4: r + c <= 2. Those with r + c = 3 lie on the hypotenuse,
+    // Centers (c + 0.5, r + 0.5) with x + y < 4: r + c <= 2. Those with r + c = 3 lie on the hypotenuse,
     // at the right end of their row's interval: excluded.
     const std::vector<vec2> tri{{0, 0}, {4, 0}, {0, 4}};
     const std::vector<std::string> want{
@@ -339,7 +339,7 @@ TEST(Polygon, RandomSelfIntersectingPolygonsFollowEvenOdd) {
     }
 }
 
-TEST(Polygon, VerticesOnCellCentresMatchBruteForce) {
+TEST(Polygon, VerticesOnCellCentersMatchBruteForce) {
     // Vertices snapped to the center lattice: many centers lie on edges and vertices, the rest must agree.
     const grid_spec g = odd_grid();
     std::mt19937 rng(99);

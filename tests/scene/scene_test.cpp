@@ -12,6 +12,7 @@
 #include <limits>
 #include <numbers>
 #include <optional>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -496,6 +497,107 @@ TEST(Frame, KnownAnswersAndRoundTrips) {
 
 // ---------------------------------------------------------------------------------------------------
 // The bundled CommonRoad scenes.
+
+// recent_motion_of: the one primitive behind the planner's, the simulator's and PDM-Closed's initial
+// ego state. Three states 0.5 s apart at (0, 0), (3, 4), (6, 8): steps of 5 m.
+std::vector<hype::agent_state> three_states() {
+    return {{0, 0.0, 0.0, 0.0, 1.0, 0.0, false}, {1, 3.0, 4.0, 0.1, 2.0, 0.0, false}, {2, 6.0, 8.0, 0.3, 4.0, 0.0, false}};
+}
+
+TEST(RecentMotion, SpeedAccelerationHeadingChangeAndDistanceOverTheWindow) {
+    std::vector<hype::agent_state> s = three_states();
+    const hype::recent_motion all = hype::recent_motion_of(s, 0.5);  // window 10, clipped to the 2 steps there are
+    EXPECT_DOUBLE_EQ(all.speed, 4.0);
+    EXPECT_DOUBLE_EQ(all.accel, 4.0);  // (4 - 2) / 0.5
+    EXPECT_DOUBLE_EQ(all.distance, 10.0);
+    EXPECT_DOUBLE_EQ(all.heading_change, 0.3);
+    const hype::recent_motion one = hype::recent_motion_of(s, 0.5, {1, false});
+    EXPECT_DOUBLE_EQ(one.distance, 5.0);
+    EXPECT_DOUBLE_EQ(one.heading_change, 0.3 - 0.1);
+    const hype::recent_motion none = hype::recent_motion_of(s, 0.5, {0, false});
+    EXPECT_EQ(none.distance, 0.0);
+    EXPECT_EQ(none.heading_change, 0.0);
+    // A full window required: 3 steps asked, 2 there, so no window; the speed and acceleration stay.
+    const hype::recent_motion short_track = hype::recent_motion_of(s, 0.5, {3, true});
+    EXPECT_EQ(short_track.distance, 0.0);
+    EXPECT_EQ(short_track.heading_change, 0.0);
+    EXPECT_DOUBLE_EQ(short_track.accel, 4.0);
+    EXPECT_DOUBLE_EQ(hype::recent_motion_of(s, 0.5, {2, true}).distance, 10.0);
+    // The heading change is wrapped.
+    s[0].heading = 3.0;
+    s[2].heading = -3.0;
+    EXPECT_NEAR(hype::recent_motion_of(s, 0.5).heading_change, 2 * pi - 6.0, 1e-12);
+    // A logged acceleration wins; a single state has acceleration 0; the speed is clipped at 0.
+    s[2].has_accel = true;
+    s[2].accel = -1.5;
+    s[2].speed = -0.5;
+    const hype::recent_motion logged = hype::recent_motion_of(s, 0.5);
+    EXPECT_EQ(logged.accel, -1.5);
+    EXPECT_EQ(logged.speed, 0.0);
+    const hype::recent_motion single = hype::recent_motion_of(std::span<const hype::agent_state>(s.data() + 1, 1), 0.5);
+    EXPECT_EQ(single.accel, 0.0);
+    EXPECT_EQ(single.speed, 2.0);
+    EXPECT_EQ(single.distance, 0.0);
+    EXPECT_THROW((void)hype::recent_motion_of({}, 0.5), hype::invalid_argument);
+}
+
+// logged_future_trajectory, world_poses and progress_along on a hand-made case: the ego at (10, 5) facing
+// +y, its logged future one and two meters ahead.
+TEST(LoggedFuture, TheLoggedFutureInTheEgoFrame) {
+    hype::scene sc;
+    sc.dt = 0.1;
+    hype::agent a;
+    a.id = 7;
+    a.track = {{0, 10.0, 5.0, pi / 2, -0.25, 0.0, false}, {1, 10.0, 6.0, pi / 2, 3.0, 0.0, false},
+               {2, 10.0, 7.0, pi / 2, -1.0, 0.0, false}};
+    sc.agents.push_back(a);
+    const hype::planning_case c = hype::make_case(sc, 0, 0, 0, 2);
+    const hype::trajectory t = hype::logged_future_trajectory(c);
+    ASSERT_EQ(t.states.size(), 3u);
+    EXPECT_EQ(t.dt, 0.1);
+    EXPECT_TRUE(t.controls.empty());
+    EXPECT_EQ(t.states[0], (hype::ego_state{0.0, 0.0, 0.0, 0.0, 0.0, 0.0}));  // speed -0.25 clipped
+    EXPECT_NEAR(t.states[1].x, 1.0, 1e-12);
+    EXPECT_NEAR(t.states[1].y, 0.0, 1e-12);
+    EXPECT_NEAR(t.states[1].heading, 0.0, 1e-12);
+    EXPECT_EQ(t.states[1].speed, 3.0);
+    EXPECT_NEAR(t.states[2].x, 2.0, 1e-12);
+    EXPECT_EQ(t.states[2].speed, 0.0);
+    const hype::trajectory raw = hype::logged_future_trajectory(c, {1, 0.2, false});
+    ASSERT_EQ(raw.states.size(), 2u);
+    EXPECT_EQ(raw.dt, 0.2);
+    EXPECT_EQ(raw.states[0].speed, -0.25);
+    EXPECT_EQ(raw.states[1].speed, 3.0);
+    // Into a trajectory that held something else.
+    hype::trajectory into;
+    into.t0 = 4.0;
+    into.states.resize(9);
+    into.controls.resize(8);
+    hype::logged_future_trajectory(c, {}, into);
+    EXPECT_EQ(into.t0, 0.0);
+    EXPECT_TRUE(into.controls.empty());
+    EXPECT_EQ(into.states, t.states);
+
+    // Back to the world: the logged poses.
+    const std::vector<hype::pose2> w = hype::world_poses(t, c.ego_frame);
+    ASSERT_EQ(w.size(), 3u);
+    for (std::size_t k = 0; k < 3; ++k) {
+        EXPECT_NEAR(w[k].x, 10.0, 1e-12);
+        EXPECT_NEAR(w[k].y, 5.0 + static_cast<double>(k), 1e-12);
+        EXPECT_NEAR(w[k].heading, pi / 2, 1e-12);
+    }
+    EXPECT_EQ(hype::world_poses(std::span<const hype::ego_state>(t.states).subspan(1), c.ego_frame)[0], w[1]);
+    EXPECT_TRUE(hype::world_poses(hype::trajectory{}, c.ego_frame).empty());
+}
+
+TEST(Polyline, ProgressAlongIsTheDifferenceOfTheProjectionsArcLengths) {
+    const std::vector<vec2> pts{{0.0, 0.0}, {10.0, 0.0}, {10.0, 10.0}};
+    const std::vector<double> s = hype::arc_lengths(pts);
+    EXPECT_DOUBLE_EQ(hype::progress_along(pts, s, {2.0, 1.0}, {7.0, -3.0}), 5.0);
+    EXPECT_DOUBLE_EQ(hype::progress_along(pts, s, {7.0, -3.0}, {2.0, 1.0}), -5.0);
+    EXPECT_DOUBLE_EQ(hype::progress_along(pts, s, {2.0, 0.0}, {11.0, 4.0}), 12.0);  // round the corner: 8 + 4
+    EXPECT_DOUBLE_EQ(hype::progress_along(pts, s, {-5.0, 0.0}, {20.0, 20.0}), 20.0);  // clamped to the ends
+}
 
 #ifdef HYPE_SCENE_TEST_HAS_IO
 

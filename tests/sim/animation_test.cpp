@@ -14,7 +14,6 @@
 #include <utility>
 #include <vector>
 
-#include <hype/planner/methods.hpp>
 #include <hype/sim/animation.hpp>
 #include <hype/sim/episode.hpp>
 #include <hype/sim/simulator.hpp>

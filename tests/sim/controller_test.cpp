@@ -245,16 +245,16 @@ TEST(SimController, ErrorsSignAndNuPlanMode) {
 TEST(SimController, GeometryAndConversions) {
     const auto p = hype::vehicle_geometry::pacifica();
     EXPECT_EQ(p.wheelbase, 3.089);
-    EXPECT_EQ(p.rear_to_centre, 1.461);
+    EXPECT_EQ(p.rear_to_center, 1.461);
     const auto g = hype::vehicle_geometry::scaled_for_box(4.5, 1.8);
     EXPECT_NEAR(g.wheelbase, 3.089 / 5.176 * 4.5, 1e-12);
-    EXPECT_NEAR(g.rear_to_centre, 1.461 / 5.176 * 4.5, 1e-12);
+    EXPECT_NEAR(g.rear_to_center, 1.461 / 5.176 * 4.5, 1e-12);
     EXPECT_EQ(g.width, 1.8);
     const auto cfg = hype::two_stage_controller_config::for_vehicle(g);
     EXPECT_EQ(cfg.tracker.wheelbase, g.wheelbase);
     EXPECT_EQ(cfg.bicycle.wheelbase, g.wheelbase);
     const sim_ego_state s{1.0, 2.0, 0.7, 3.0, 0.4, 0.05};
-    const pose2 c = s.centre(1.461);
+    const pose2 c = s.center(1.461);
     EXPECT_NEAR(c.x, 1.0 + 1.461 * std::cos(0.7), 1e-12);
     EXPECT_NEAR(c.y, 2.0 + 1.461 * std::sin(0.7), 1e-12);
     const auto back = sim_ego_state::from_ego_state(s.to_ego_state(1.461), 1.461);

@@ -46,7 +46,7 @@ hype::planning_case case_at(const hype::scene& sc, int step = 10) { return hype:
 // The route along lane 1 (index 0), 400 m.
 hype::route lane_route(const hype::scene& sc) { return hype::straight_route(sc.map, 0, 0.0); }
 
-// Where the ego's logged box centre is at step 10.
+// Where the ego's logged box center is at step 10.
 double ego_x(const hype::scene& sc, int step = 10) { return sc.agents[0].state_at(step)->x; }
 
 hype::sim::simulation_config sim_config() {
@@ -57,7 +57,7 @@ hype::sim::simulation_config sim_config() {
 
 // --- known answers on straight roads --------------------------------------------------------------
 
-TEST(PdmClosed, NoTrafficFollowsTheCentrelineAtTheFullLimitAndSpeedsUp) {
+TEST(PdmClosed, NoTrafficFollowsTheCenterlineAtTheFullLimitAndSpeedsUp) {
     const hype::scene sc = road_with_ego(1, 5.0);
     const hype::planning_case c = case_at(sc);
     pdm_closed_method m;
@@ -65,7 +65,7 @@ TEST(PdmClosed, NoTrafficFollowsTheCentrelineAtTheFullLimitAndSpeedsUp) {
     const hype::method_output out = m.plan(c, lane_route(sc));
     const auto& d = m.last();
     ASSERT_EQ(d.proposals.size(), 15u);
-    // One lane: the +-1 m paths put a corner off the road (0.9 + 1 > 1.75 m), so only the centreline
+    // One lane: the +-1 m paths put a corner off the road (0.9 + 1 > 1.75 m), so only the centerline
     // scores; its fastest proposal (1.0 x 15 m/s) progresses most.
     EXPECT_EQ(d.best, 4u);
     EXPECT_EQ(d.proposals[d.best].path, 0u);
@@ -88,7 +88,7 @@ TEST(PdmClosed, NoTrafficFollowsTheCentrelineAtTheFullLimitAndSpeedsUp) {
     }
     EXPECT_DOUBLE_EQ(d.proposals[4].progress, 1.0);
     EXPECT_LT(d.proposals[0].progress, d.proposals[1].progress);  // slower targets progress less
-    // 81 states at 0.1 s on the centreline (the ego is on it: y = 0 in the ego frame).
+    // 81 states at 0.1 s on the centerline (the ego is on it: y = 0 in the ego frame).
     ASSERT_EQ(out.plan.states.size(), 81u);
     EXPECT_DOUBLE_EQ(out.plan.dt, 0.1);
     for (const hype::ego_state& s : out.plan.states) {
@@ -96,7 +96,7 @@ TEST(PdmClosed, NoTrafficFollowsTheCentrelineAtTheFullLimitAndSpeedsUp) {
         EXPECT_NEAR(s.heading, 0.0, 1e-9);
         EXPECT_LE(s.speed, 15.0 + 1e-9);
     }
-    // states[0]: the rear axle's projection moved to the centre is the ego's centre here.
+    // states[0]: the rear axle's projection moved to the center is the ego's center here.
     EXPECT_NEAR(out.plan.states[0].x, 0.0, 1e-9);
     EXPECT_DOUBLE_EQ(out.plan.states[0].speed, 5.0);
     // tuplan_garage's first IDM step brakes at decel_max (its leader array's step 0 is empty), then
@@ -117,7 +117,7 @@ TEST(PdmClosed, WithoutTheFirstStepQuirkTheFirstStepAccelerates) {
     EXPECT_NEAR(out.plan.states[0].accel, 1.5 * (1.0 - std::pow(5.0 / 15.0, 10.0) - std::pow(1.0 + 7.5, 2) / std::pow(400.0, 2)), 0.01);
 }
 
-TEST(PdmClosed, ClosedLoopWithoutTrafficStaysOnTheCentreAndApproachesTheLimit) {
+TEST(PdmClosed, ClosedLoopWithoutTrafficStaysOnTheCenterAndApproachesTheLimit) {
     const hype::scene sc = road_with_ego(1, 5.0);
     hype::sim::simulator sim(sim_config());
     pdm_closed_method m;
@@ -193,7 +193,7 @@ TEST(PdmClosed, ClosedLoopFollowsAMovingCarNearTheIdmGap) {
 }
 
 TEST(PdmClosed, StoppedCarInTheLaneWithTheNeighbourFree) {
-    // Two lanes; a stopped car centred in the ego's lane 25 m ahead. The +1 m path (towards the free
+    // Two lanes; a stopped car centered in the ego's lane 25 m ahead. The +1 m path (towards the free
     // lane) still overlaps the car (its box spans y 0.1..1.9 m, the car's -0.9..0.9 m), so the car leads
     // every drivable path and every proposal stops behind it; the -1 m path leaves the road.
     hype::scene sc = road_with_ego(2, 8.0);
@@ -214,7 +214,7 @@ TEST(PdmClosed, StoppedCarInTheLaneWithTheNeighbourFree) {
         EXPECT_EQ(p.ttc, p.fraction == 0 ? 1.0 : 0.0) << k;
     }
     // Pinned: every proposal stops behind the car without a collision, but the faster ones come within
-    // 0.9 s of it at their own speed (TTC 0, -5/12), so the slowest centreline proposal wins (ties to
+    // 0.9 s of it at their own speed (TTC 0, -5/12), so the slowest centerline proposal wins (ties to
     // the first path: the +1 m path's 0.2 proposal scores 0.9628 < 0.9633).
     EXPECT_EQ(d.best, 0u);
     EXPECT_NEAR(d.proposals[0].score, (5.0 * d.proposals[0].progress + 5.0 + 2.0) / 12.0, 1e-12);
@@ -224,7 +224,7 @@ TEST(PdmClosed, StoppedCarInTheLaneWithTheNeighbourFree) {
 }
 
 TEST(PdmClosed, StoppedCarHalfOutOfTheLaneIsPassedOnThePlusOneMetrePath) {
-    // The car stands 1.2 m right of the lane's centre (its box spans y -2.1..-0.3 m). The centreline
+    // The car stands 1.2 m right of the lane's center (its box spans y -2.1..-0.3 m). The centerline
     // path meets it and stops; the +1 m path (ego box y 0.1..1.9 m) passes it and progresses most.
     hype::scene sc = road_with_ego(2, 8.0);
     const double x = ego_x(sc);
@@ -235,8 +235,8 @@ TEST(PdmClosed, StoppedCarHalfOutOfTheLaneIsPassedOnThePlusOneMetrePath) {
     EXPECT_EQ(d.proposals[d.best].path, 2u);  // lateral_offsets {0, -1, +1}
     EXPECT_DOUBLE_EQ(m.config().lateral_offsets[d.proposals[d.best].path], 1.0);
     EXPECT_EQ(d.proposals[d.best].no_collision, 1.0);
-    EXPECT_LT(d.proposals[4].progress_raw, d.proposals[d.best].progress_raw);  // the centreline's fastest
-    // The plan moves left towards y = +1 (rear axle path, centre within 1e-3 of it at the end).
+    EXPECT_LT(d.proposals[4].progress_raw, d.proposals[d.best].progress_raw);  // the centerline's fastest
+    // The plan moves left towards y = +1 (rear axle path, center within 1e-3 of it at the end).
     EXPECT_GT(out.plan.states.back().y, 0.9);
     EXPECT_LT(out.plan.states.back().y, 1.1);
 }
@@ -608,6 +608,34 @@ TEST(PdmClosed, CollidedTracksAreIgnoredForTheRestOfTheEpisode) {
     (void)m.plan(case_at(far, 10), rt);
     EXPECT_EQ(m.last().collided_tracks, 0u);
     EXPECT_EQ(m.last().objects, 1u);
+}
+
+// reset() starts a new episode even where the next case continues the last one (the same ego, the next
+// step): the collided list is forgotten, and the car overlapping the ego is seen again at once.
+TEST(PdmClosed, ResetForgetsTheCollidedTracks) {
+    hype::scene sc = road_with_ego(1, 5.0);
+    sc.agents.push_back(hype_test::constant_speed_agent(2, sc.agents[0].track[0].x + 2.0, 0.0, 5.0, 200));  // 2 m ahead
+    const hype::route rt = lane_route(sc);
+    pdm_closed_method m;
+    (void)m.plan(case_at(sc, 10), rt);
+    EXPECT_EQ(m.last().collided_tracks, 1u);
+    m.reset(sc, 0);
+    EXPECT_EQ(m.last().collided_tracks, 1u) << "last() is the last plan's";
+    (void)m.plan(case_at(sc, 11), rt);
+    EXPECT_EQ(m.last().collided_tracks, 1u) << "the overlap joins the new list";
+    // Without the reset, the same continuation keeps the list (and the car stays ignored).
+    pdm_closed_method kept;
+    (void)kept.plan(case_at(sc, 10), rt);
+    (void)kept.plan(case_at(sc, 11), rt);
+    EXPECT_EQ(kept.last().collided_tracks, 1u);
+    EXPECT_EQ(kept.last().objects, 0u);
+    // A far car: after a reset the list is empty.
+    hype::scene far = road_with_ego(1, 5.0);
+    far.agents.push_back(hype_test::constant_speed_agent(2, far.agents[0].track[0].x + 20.0, 0.0, 5.0, 200));
+    kept.reset(far, 0);
+    (void)kept.plan(case_at(far, 12), rt);
+    EXPECT_EQ(kept.last().collided_tracks, 0u);
+    EXPECT_EQ(kept.last().objects, 1u);
 }
 
 TEST(PdmClosed, ObjectsBeyondTheMapRadiusAreLeftOut) {

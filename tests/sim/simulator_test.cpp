@@ -9,7 +9,7 @@
 #include <stdexcept>
 #include <string>
 
-#include <hype/planner/methods.hpp>
+#include <hype/planner/method.hpp>
 #include <hype/sim/episode.hpp>
 #include <hype/sim/simulator.hpp>
 
@@ -96,6 +96,45 @@ private:
     int calls_ = 0;
     hype::constant_velocity_method cv_;
 };
+
+// The simulator resets the method before each episode's first plan, naming the episode's ego, and a
+// log-replay method that was never reset has no expert to replay.
+TEST(Simulator, ResetsTheMethodForEveryEpisode) {
+    struct probe final : hype::planning_method {
+        hype::constant_velocity_method inner;
+        std::vector<std::size_t> resets;    // the egos named, in order
+        std::vector<int> plans_after_reset; // plans per episode
+        std::string name() const override { return "probe"; }
+        void reset(const hype::scene&, std::size_t ego) override {
+            resets.push_back(ego);
+            plans_after_reset.push_back(0);
+        }
+        hype::method_output plan(const hype::planning_case& c, const hype::route& r) override {
+            if (resets.empty() || c.ego != resets.back()) throw hype::invalid_argument("probe: not reset for this ego");
+            ++plans_after_reset.back();
+            return inner.plan(c, r);
+        }
+    };
+    const hype::scene& sc = lankershim();
+    hype::sim::simulator sim(short_episodes());
+    const auto eps = hype::sim::find_episodes(sc, sim.config().rule);
+    ASSERT_GE(eps.size(), 3u);
+    probe p;
+    for (std::size_t i = 0; i < 3; ++i) {
+        const hype::sim::episode_result r = sim.run(sc, eps[i], p);
+        ASSERT_FALSE(r.failed) << r.error;
+        ASSERT_EQ(p.resets.size(), i + 1);
+        EXPECT_EQ(p.resets.back(), eps[i].ego);
+        EXPECT_GT(p.plans_after_reset.back(), 0);
+    }
+    hype::sim::log_replay_method replay;
+    const hype::planning_case c = hype::make_case(sc, eps[0].ego, eps[0].start_step);
+    EXPECT_THROW((void)replay.plan(c, hype::route{}), hype::invalid_argument);
+    replay.reset(sc, eps[0].ego);
+    EXPECT_EQ(replay.plan(c, hype::route{}).plan.states.size(), 31u);
+    replay.reset(sc, sc.agents.size());  // no such agent: no expert
+    EXPECT_THROW((void)replay.plan(c, hype::route{}), hype::invalid_argument);
+}
 
 TEST(Simulator, LogReplayTracksTheLogAndTheHistoryHoldsEveryStep) {
     const hype::scene& sc = lankershim();

@@ -9,7 +9,6 @@
 #include <set>
 #include <vector>
 
-#include <hype/planner/methods.hpp>
 #include <hype/sim/episode.hpp>
 #include <hype/sim/simulator.hpp>
 #include <hype/sim/traffic.hpp>
@@ -43,40 +42,40 @@ traffic_ego far_ego(double x = -50.0) { return {{x, 0.0, 0.0}, 4.5, 1.8, 0.0}; }
 TEST(NuplanIdm, KnownAccelerations) {
     const idm_traffic_config c;  // a 1, b 2, s0 1, T 1.5, delta 4
     // Free road far ahead: a (1 - (v / v0)^4).
-    EXPECT_NEAR(hype::sim::nuplan_idm_accel(c, 5.0, 10.0, 1e12, 0.0), 1.0 - 0.0625, 1e-12);
+    EXPECT_NEAR(hype::nuplan_idm_accel(c.idm(), 5.0, 10.0, 1e12, 0.0), 1.0 - 0.0625, 1e-12);
     // Same speed as the leader 20 m ahead: s* = 1 + 15 = 16.
-    EXPECT_NEAR(hype::sim::nuplan_idm_accel(c, 10.0, 10.0, 20.0, 10.0), -0.64, 1e-12);
+    EXPECT_NEAR(hype::nuplan_idm_accel(c.idm(), 10.0, 10.0, 20.0, 10.0), -0.64, 1e-12);
     // A faster leader makes s* negative (not floored, unlike hype::idm_accel): s* = 8.5 - 50 / (2 sqrt 2).
     const double s_star = 8.5 - 50.0 / (2.0 * std::sqrt(2.0));
-    EXPECT_NEAR(hype::sim::nuplan_idm_accel(c, 5.0, 10.0, 10.0, 15.0), 1.0 - 0.0625 - (s_star / 10.0) * (s_star / 10.0), 1e-12);
+    EXPECT_NEAR(hype::nuplan_idm_accel(c.idm(), 5.0, 10.0, 10.0, 15.0), 1.0 - 0.0625 - (s_star / 10.0) * (s_star / 10.0), 1e-12);
     // The gap is floored at s0: standing 0.5 m behind a standing leader, s* = s0 = the floored gap.
-    EXPECT_NEAR(hype::sim::nuplan_idm_accel(c, 0.0, 10.0, 0.5, 0.0), 0.0, 1e-12);
+    EXPECT_NEAR(hype::nuplan_idm_accel(c.idm(), 0.0, 10.0, 0.5, 0.0), 0.0, 1e-12);
     // Clipped to [-decel_max, accel_max].
-    EXPECT_EQ(hype::sim::nuplan_idm_accel(c, 10.0, 10.0, 2.0, 0.0), -2.0);
+    EXPECT_EQ(hype::nuplan_idm_accel(c.idm(), 10.0, 10.0, 2.0, 0.0), -2.0);
     idm_traffic_config fast = c;
     fast.accel_max = 3.0;
-    EXPECT_EQ(hype::sim::nuplan_idm_accel(fast, 0.0, 10.0, 1e12, 0.0), 3.0);
+    EXPECT_EQ(hype::nuplan_idm_accel(fast.idm(), 0.0, 10.0, 1e12, 0.0), 3.0);
 }
 
 TEST(RectDistance, ZeroWhenTouchingElseTheGapBetweenCornersAndEdges) {
-    using hype::sim::rect;
-    const rect a = rect::of({0.0, 0.0, 0.0}, 2.0, 1.0);
-    EXPECT_NEAR(hype::sim::rect_distance(a, rect::of({5.0, 0.0, 0.0}, 2.0, 1.0)), 3.0, 1e-12);
-    EXPECT_NEAR(hype::sim::rect_distance(a, rect::of({0.0, 4.0, 0.0}, 2.0, 1.0)), 3.0, 1e-12);
-    EXPECT_EQ(hype::sim::rect_distance(a, rect::of({1.5, 0.2, 0.3}, 2.0, 1.0)), 0.0);
-    EXPECT_TRUE(hype::sim::rects_intersect(a, rect::of({1.5, 0.2, 0.3}, 2.0, 1.0)));
-    // A unit square turned 45 degrees, centred at x = 3: its corner towards a is at x = 3 - sqrt(1/2),
+    using hype::oriented_box;
+    const oriented_box a = oriented_box::of({0.0, 0.0, 0.0}, 2.0, 1.0);
+    EXPECT_NEAR(hype::box_distance(a, oriented_box::of({5.0, 0.0, 0.0}, 2.0, 1.0)), 3.0, 1e-12);
+    EXPECT_NEAR(hype::box_distance(a, oriented_box::of({0.0, 4.0, 0.0}, 2.0, 1.0)), 3.0, 1e-12);
+    EXPECT_EQ(hype::box_distance(a, oriented_box::of({1.5, 0.2, 0.3}, 2.0, 1.0)), 0.0);
+    EXPECT_TRUE(hype::boxes_intersect(a, oriented_box::of({1.5, 0.2, 0.3}, 2.0, 1.0)));
+    // A unit square turned 45 degrees, centered at x = 3: its corner towards a is at x = 3 - sqrt(1/2),
     // a's edge at x = 1.
-    const rect d = rect::of({3.0, 0.0, std::numbers::pi / 4}, 1.0, 1.0);
-    EXPECT_NEAR(hype::sim::rect_distance(a, d), 3.0 - std::sqrt(0.5) - 1.0, 1e-12);
-    EXPECT_NEAR(hype::sim::rect_distance(d, a), 3.0 - std::sqrt(0.5) - 1.0, 1e-12);
+    const oriented_box d = oriented_box::of({3.0, 0.0, std::numbers::pi / 4}, 1.0, 1.0);
+    EXPECT_NEAR(hype::box_distance(a, d), 3.0 - std::sqrt(0.5) - 1.0, 1e-12);
+    EXPECT_NEAR(hype::box_distance(d, a), 3.0 - std::sqrt(0.5) - 1.0, 1e-12);
     // Bounds that overlap while the rectangles do not: the separating axis decides.
     // A thin strip along x + y = 1.7 from (1.7, 0) to (0, 1.7), 0.1 wide, passes a's corner (1, 0.5).
-    const rect e = rect::of({0.85, 0.85, -std::numbers::pi / 4}, 1.7 * std::sqrt(2.0), 0.1);
-    EXPECT_TRUE(hype::sim::aabbs_overlap(a.box, e.box));
-    EXPECT_FALSE(hype::sim::aabbs_overlap(a.box, hype::aabb{}));
-    EXPECT_FALSE(hype::sim::rects_intersect(a, e));
-    EXPECT_NEAR(hype::sim::rect_distance(a, e), 0.2 / std::sqrt(2.0) - 0.05, 1e-12);
+    const oriented_box e = oriented_box::of({0.85, 0.85, -std::numbers::pi / 4}, 1.7 * std::sqrt(2.0), 0.1);
+    EXPECT_TRUE(hype::aabbs_overlap(a.box, e.box));
+    EXPECT_FALSE(hype::aabbs_overlap(a.box, hype::aabb{}));
+    EXPECT_FALSE(hype::boxes_intersect(a, e));
+    EXPECT_NEAR(hype::box_distance(a, e), 0.2 / std::sqrt(2.0) - 0.05, 1e-12);
 }
 
 TEST(IdmTraffic, ConfigIsValidated) {
@@ -96,7 +95,7 @@ TEST(IdmTraffic, ConfigIsValidated) {
     idm_traffic t;
     EXPECT_THROW(t.reset(sc, 5, 0, far_ego()), hype::invalid_argument);
     traffic_ego nan_ego = far_ego();
-    nan_ego.centre.x = std::nan("");
+    nan_ego.center.x = std::nan("");
     EXPECT_THROW(t.reset(sc, 0, 0, nan_ego), hype::invalid_argument);
     t.reset(sc, 0, 0, far_ego());
     EXPECT_THROW(t.step(sc, 0, nan_ego), hype::invalid_argument);
@@ -171,8 +170,8 @@ TEST(IdmTraffic, FollowsTheLeaderMeasuringBetweenProjectedFootprints) {
     t.reset(sc, 0, 0, far_ego());
     ASSERT_EQ(t.agents().size(), 2u);
     t.step(sc, 0, far_ego());
-    // The follower's footprint reaches 2.25 + 10 x 1.5 = 17.25 m ahead of its centre, the leader's starts
-    // 2.25 m behind its centre: the gap is 40 - 2.25 - 17.25 = 20.5 m, the leader as fast: s* = 16.
+    // The follower's footprint reaches 2.25 + 10 x 1.5 = 17.25 m ahead of its center, the leader's starts
+    // 2.25 m behind its center: the gap is 40 - 2.25 - 17.25 = 20.5 m, the leader as fast: s* = 16.
     const double follower = 1.0 - std::pow(10.0 / 15.0, 4) - std::pow(16.0 / 20.5, 2);
     EXPECT_NEAR(sc.agents[1].track[1].accel, follower, 1e-9);
     // The leader has the free road (the path's end 300 - 40 - 2.25 m away).

@@ -1,7 +1,7 @@
 """The reference ego proposal network of hype, in plain PyTorch: a HiVT-style vectorized encoder (local
 agent-agent interaction per history step, a temporal transformer, agent-lane interaction, global
 interaction) with the HYPE paper's route embedding, and a multimodal decoder. The C++ inference code in
-include/hype/models/nn/proposal_net.hpp computes the same function from the same state_dict().
+include/hype/nn/proposal_net.hpp computes the same function from the same state_dict().
 
 Inputs (one batch of B scenes, padded to N agents and M lane segments; float32 unless noted):
     pos         [B, N, T+1, 2]  agents' positions at the history steps 0..T (T = the current step), in

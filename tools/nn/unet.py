@@ -1,5 +1,5 @@
 """The ego-conditioned occupancy U-Net of HYPE ("Ego-Conditioned Occupancy Prediction"), in plain PyTorch.
-It is the reference for hype's C++ inference (include/hype/models/nn/unet.hpp), which loads the
+It is the reference for hype's C++ inference (include/hype/nn/unet.hpp), which loads the
 state_dict() of this module from a safetensors file (tools/nn/safetensors_io.py).
 
 Tensors (batch B, grid H x W, the layout of hype::raster_tensor):

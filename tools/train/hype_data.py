@@ -1,4 +1,4 @@
-"""Reading hype_export's training shards (the format: include/hype/models/training_sample.hpp and
+"""Reading hype_export's training shards (the format: include/hype/data/training_sample.hpp and
 docs/training.md) as a PyTorch Dataset. Needs numpy and torch only (Debian's python3-numpy and
 python3-torch on /usr/bin/python3).
 

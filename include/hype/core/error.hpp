@@ -21,7 +21,7 @@ public:
     using std::runtime_error::runtime_error;
 };
 
-namespace detail {
+// The argument checks every module uses (public: any module may call them).
 
 /// Throws hype::invalid_argument with `what` unless `ok` (a literal: nothing is built when `ok`).
 inline void require(bool ok, const char* what) {
@@ -47,5 +47,4 @@ inline void require_non_negative(double v, const char* name) {
         throw invalid_argument(std::string(name) + " must be non-negative and finite, got " + std::to_string(v));
 }
 
-}  // namespace detail
 }  // namespace hype

@@ -69,6 +69,21 @@ private:
     return out;
 }
 
+/// The poses of `states` (in `ego_frame`, e.g. a plan in its case's ego frame) in the world frame, each
+/// through frame2::to_world (heading wrapped to (-pi, pi]); one per state, same order. world_states keeps
+/// the speeds too.
+[[nodiscard]] inline std::vector<pose2> world_poses(std::span<const ego_state> states, const frame2& ego_frame) {
+    std::vector<pose2> out;
+    out.reserve(states.size());
+    for (const ego_state& s : states) out.push_back(ego_frame.to_world(s.pose()));
+    return out;
+}
+
+/// The poses of the states of `plan` (in `ego_frame`) in the world frame: world_poses(plan.states, ego_frame).
+[[nodiscard]] inline std::vector<pose2> world_poses(const trajectory& plan, const frame2& ego_frame) {
+    return world_poses(std::span<const ego_state>(plan.states), ego_frame);
+}
+
 /// Where a point projects onto a polyline.
 struct polyline_projection {
     std::size_t segment = 0;  ///< index of the segment [i, i+1]
@@ -111,6 +126,14 @@ struct polyline_projection {
         }
     }
     return best;
+}
+
+/// Progress along a polyline (vertices `pts`, cumulative arc lengths `s`) from `from` to `to`: the arc
+/// length of to's projection (project_onto) minus from's; negative when `to` projects behind `from`.
+/// E.g. along (0, 0) -> (10, 0), from (2, 1) to (7, -3): 5.
+[[nodiscard]] inline double progress_along(std::span<const vec2> pts, std::span<const double> s, const vec2& from,
+                                           const vec2& to) noexcept {
+    return project_onto(pts, s, to).s - project_onto(pts, s, from).s;
 }
 
 /// Point and heading at arc length `at` along the polyline (clamped to its ends). Needs two vertices.
@@ -163,14 +186,11 @@ struct polyline_projection {
     return {o - u - v, o + u - v, o + u + v, o - u + v};
 }
 
-/// True if the closed oriented boxes intersect (separating axis test on the four edge normals).
-[[nodiscard]] inline bool boxes_intersect(const pose2& a, double la, double wa, const pose2& b, double lb,
-                                          double wb) noexcept {
-    const auto ca = box_corners(a, la, wa), cb = box_corners(b, lb, wb);
-    const vec2 axes[4] = {{std::cos(a.heading), std::sin(a.heading)},
-                          {-std::sin(a.heading), std::cos(a.heading)},
-                          {std::cos(b.heading), std::sin(b.heading)},
-                          {-std::sin(b.heading), std::cos(b.heading)}};
+namespace detail {
+/// Whether the corners of two rectangles overlap in their projections onto each of the four axes (the
+/// separating axis test: false when one of the axes separates them).
+[[nodiscard]] inline bool overlap_on_axes(const std::array<vec2, 4>& ca, const std::array<vec2, 4>& cb,
+                                          const std::array<vec2, 4>& axes) noexcept {
     for (const vec2& ax : axes) {
         double amin = std::numeric_limits<double>::infinity(), amax = -amin, bmin = amin, bmax = -amin;
         for (const vec2& p : ca) {
@@ -186,6 +206,32 @@ struct polyline_projection {
         if (amax < bmin || bmax < amin) return false;
     }
     return true;
+}
+}  // namespace detail
+
+/// True if the closed oriented boxes intersect (separating axis test on the four edge normals).
+[[nodiscard]] inline bool boxes_intersect(const pose2& a, double la, double wa, const pose2& b, double lb,
+                                          double wb) noexcept {
+    return detail::overlap_on_axes(box_corners(a, la, wa), box_corners(b, lb, wb),
+                                   {vec2{std::cos(a.heading), std::sin(a.heading)}, vec2{-std::sin(a.heading), std::cos(a.heading)},
+                                    vec2{std::cos(b.heading), std::sin(b.heading)}, vec2{-std::sin(b.heading), std::cos(b.heading)}});
+}
+
+/// The squared distance from p to the segment u-v (to u when the segment is a point).
+[[nodiscard]] inline double point_segment_distance_squared(const vec2& p, const vec2& u, const vec2& v) noexcept {
+    const vec2 d = v - u;
+    const double l2 = d.squaredNorm();
+    const double t = l2 > 0.0 ? std::clamp((p - u).dot(d) / l2, 0.0, 1.0) : 0.0;
+    return (p - (u + t * d)).squaredNorm();
+}
+
+/// Distance from p to the closed polygon's boundary (0 inside).
+[[nodiscard]] inline double polygon_distance(std::span<const vec2> poly, const vec2& p) noexcept {
+    if (contains(poly, p)) return 0.0;
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < poly.size(); ++i)
+        best = std::min(best, point_segment_distance_squared(p, poly[i], poly[(i + 1) % poly.size()]));
+    return std::sqrt(best);
 }
 
 /// Axis-aligned bounding box.
@@ -204,5 +250,56 @@ struct aabb {
         return !(o.min.x() > max.x() || o.max.x() < min.x() || o.min.y() > max.y() || o.max.y() < min.y());
     }
 };
+
+/// Whether two aabbs overlap (closed; false if either is empty).
+[[nodiscard]] inline bool aabbs_overlap(const aabb& a, const aabb& b) noexcept {
+    return !a.empty() && !b.empty() && a.min.x() <= b.max.x() && b.min.x() <= a.max.x() && a.min.y() <= b.max.y() &&
+           b.min.y() <= a.max.y();
+}
+
+/// Distance from p to an axis-aligned box (0 inside).
+[[nodiscard]] inline double aabb_distance(const aabb& b, const vec2& p) noexcept {
+    const double dx = std::max({b.min.x() - p.x(), 0.0, p.x() - b.max.x()});
+    const double dy = std::max({b.min.y() - p.y(), 0.0, p.y() - b.max.y()});
+    return std::hypot(dx, dy);
+}
+
+/// An oriented box with its corners, axes and bounds computed once, for repeated tests against others.
+struct oriented_box {
+    std::array<vec2, 4> corners{};           ///< counter-clockwise, from rear right (box_corners)
+    vec2 along{1.0, 0.0}, across{0.0, 1.0};  ///< unit vectors along the length and the width
+    aabb box{};                              ///< bounds of the corners
+    double heading = 0.0;                    ///< rad
+
+    /// The box centered at `center`, `length` along its heading and `width` across.
+    [[nodiscard]] static oriented_box of(const pose2& center, double length, double width) noexcept {
+        oriented_box r;
+        r.corners = box_corners(center, length, width);
+        r.along = {std::cos(center.heading), std::sin(center.heading)};
+        r.across = {-r.along.y(), r.along.x()};
+        for (const vec2& c : r.corners) r.box.extend(c);
+        r.heading = center.heading;
+        return r;
+    }
+};
+
+/// Whether two closed oriented boxes intersect: their bounds first, then the separating axis test on
+/// the four edge directions.
+[[nodiscard]] inline bool boxes_intersect(const oriented_box& a, const oriented_box& b) noexcept {
+    return aabbs_overlap(a.box, b.box) && detail::overlap_on_axes(a.corners, b.corners, {a.along, a.across, b.along, b.across});
+}
+
+/// Distance between two closed oriented boxes: 0 when they intersect, else the least distance between a
+/// corner of one and an edge of the other.
+[[nodiscard]] inline double box_distance(const oriented_box& a, const oriented_box& b) noexcept {
+    if (boxes_intersect(a, b)) return 0.0;
+    double best = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < 4; ++k)
+        for (int e = 0; e < 4; ++e) {
+            best = std::min(best, point_segment_distance_squared(a.corners[k], b.corners[e], b.corners[(e + 1) % 4]));
+            best = std::min(best, point_segment_distance_squared(b.corners[k], a.corners[e], a.corners[(e + 1) % 4]));
+        }
+    return std::sqrt(best);
+}
 
 }  // namespace hype

@@ -28,9 +28,9 @@ struct grid_spec {
         if (rows <= 0 || cols <= 0)
             throw invalid_argument("grid_spec: rows and cols must be positive, got " + std::to_string(rows) + " x " +
                                    std::to_string(cols));
-        detail::require_positive(resolution, "grid_spec.resolution");
-        detail::require_finite(x_min, "grid_spec.x_min");
-        detail::require_finite(y_min, "grid_spec.y_min");
+        require_positive(resolution, "grid_spec.resolution");
+        require_finite(x_min, "grid_spec.x_min");
+        require_finite(y_min, "grid_spec.y_min");
     }
 
     [[nodiscard]] std::size_t cells() const noexcept {

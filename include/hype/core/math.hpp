@@ -6,6 +6,17 @@
 
 namespace hype {
 
+/// floor / ceil for |x| < 2^31 without a libm call (std::floor is a call on baseline x86-64).
+[[nodiscard]] inline int floor_to_int(double x) noexcept {
+    const int i = static_cast<int>(x);
+    return i - (static_cast<double>(i) > x);
+}
+/// See floor_to_int.
+[[nodiscard]] inline int ceil_to_int(double x) noexcept {
+    const int i = static_cast<int>(x);
+    return i + (static_cast<double>(i) < x);
+}
+
 /// sin and cos of x together, accurate to a few units in the last place.
 ///
 /// For |x| < 1e4 the argument is reduced by the nearest multiple k of pi/2, with pi/2 split in three

@@ -1,7 +1,7 @@
 #pragma once
 /// \file
 /// hype::thread_pool: a small fixed pool of worker threads with a blocking parallel_for. The networks
-/// (hype/models/nn) split their rows over one; it has no dependency on them, so any module can use it.
+/// (hype/nn) split their rows over one; it has no dependency on them, so any module can use it.
 /// With one thread everything runs on the caller; parallel_for hands its callable out by reference
 /// (std::function), so a lambda capturing one pointer makes a call allocation-free.
 

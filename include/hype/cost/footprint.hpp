@@ -28,9 +28,9 @@ struct vehicle_footprint {
     double center_offset = 0.0;  ///< m, box center ahead of the reference point
 
     void validate() const {
-        detail::require_positive(length, "vehicle_footprint.length");
-        detail::require_positive(width, "vehicle_footprint.width");
-        detail::require_finite(center_offset, "vehicle_footprint.center_offset");
+        require_positive(length, "vehicle_footprint.length");
+        require_positive(width, "vehicle_footprint.width");
+        require_finite(center_offset, "vehicle_footprint.center_offset");
     }
 
     /// Pose of the box center for a reference pose.
@@ -80,18 +80,18 @@ public:
     /// side (same quantized center and heading, so its cells are a subset of the pattern's); < 0: none.
     footprint_table(double length, double width, double resolution, int heading_bins = 256, int subcells = 4,
                     double inner_inset = -1.0) {
-        detail::require_positive(length, "footprint_table: length");
-        detail::require_positive(width, "footprint_table: width");
-        detail::require_positive(resolution, "footprint_table: resolution");
-        detail::require(std::hypot(length, width) / resolution < 16000.0,
-                        "footprint_table: the footprint spans too many cells");
-        detail::require(heading_bins >= 4 && heading_bins <= 4096 && (heading_bins & (heading_bins - 1)) == 0,
-                        "footprint_table: heading_bins must be a power of two in [4, 4096]");
-        detail::require(subcells >= 1 && subcells <= 16 && (subcells & (subcells - 1)) == 0,
-                        "footprint_table: subcells must be a power of two in [1, 16]");
-        detail::require(std::isfinite(inner_inset) && (inner_inset < 0.0 || (length - 2.0 * inner_inset > 0.0 &&
+        require_positive(length, "footprint_table: length");
+        require_positive(width, "footprint_table: width");
+        require_positive(resolution, "footprint_table: resolution");
+        require(std::hypot(length, width) / resolution < 16000.0,
+                "footprint_table: the footprint spans too many cells");
+        require(heading_bins >= 4 && heading_bins <= 4096 && (heading_bins & (heading_bins - 1)) == 0,
+                "footprint_table: heading_bins must be a power of two in [4, 4096]");
+        require(subcells >= 1 && subcells <= 16 && (subcells & (subcells - 1)) == 0,
+                "footprint_table: subcells must be a power of two in [1, 16]");
+        require(std::isfinite(inner_inset) && (inner_inset < 0.0 || (length - 2.0 * inner_inset > 0.0 &&
                                                                              width - 2.0 * inner_inset > 0.0)),
-                        "footprint_table: inner_inset must leave a box");
+                "footprint_table: inner_inset must leave a box");
         inner_inset_ = inner_inset < 0.0 ? -1.0 : inner_inset;
         res_ = resolution;
         inv_res_ = 1.0 / resolution;
@@ -165,10 +165,10 @@ public:
         if (!(std::abs(fx) < max_cells_ && std::abs(fy) < max_cells_ && std::abs(hb) < 1e9)) [[unlikely]]
             bad_pose(c);
         // Quarter cells (for subcells = 4): one floor gives the anchor cell and the sub-cell offset.
-        const int qx = detail::floor_to_int(fx * sub_), qy = detail::floor_to_int(fy * sub_);
+        const int qx = floor_to_int(fx * sub_), qy = floor_to_int(fy * sub_);
         const int col = qx >> log2_sub_, row = qy >> log2_sub_;  // arithmetic shift: floor for negatives too
         const int sx = qx & (sub_ - 1), sy = qy & (sub_ - 1);
-        const int h = detail::floor_to_int(hb + 0.5) & (bins_ - 1);  // bins_ is a power of two
+        const int h = floor_to_int(hb + 0.5) & (bins_ - 1);  // bins_ is a power of two
         lookup out;
         out.row = row;
         out.col = col;

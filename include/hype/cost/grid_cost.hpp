@@ -85,18 +85,18 @@ struct grid_cost_config {
     double contact_inset = 0.0;
 
     void validate() const {
-        detail::require_non_negative(alpha, "grid_cost_config.alpha");
-        detail::require_non_negative(beta, "grid_cost_config.beta");
+        require_non_negative(alpha, "grid_cost_config.alpha");
+        require_non_negative(beta, "grid_cost_config.beta");
         footprint.validate();
-        detail::require(outside_occupancy >= 0.0f && outside_occupancy <= 1.0f,
-                        "grid_cost_config.outside_occupancy must be in [0, 1]");
-        detail::require(!std::isnan(deviation_cap) && deviation_cap >= 0.0,
-                        "grid_cost_config.deviation_cap must be >= 0 (infinity: no cap)");
-        detail::require_non_negative(off_road_weight, "grid_cost_config.off_road_weight");
-        detail::require_non_negative(contact_weight, "grid_cost_config.contact_weight");
-        detail::require_non_negative(contact_inset, "grid_cost_config.contact_inset");
-        detail::require(footprint.length - 2.0 * contact_inset >= 0.1 && footprint.width - 2.0 * contact_inset >= 0.1,
-                        "grid_cost_config.contact_inset must leave a box at least 0.1 m long and wide");
+        require(outside_occupancy >= 0.0f && outside_occupancy <= 1.0f,
+                "grid_cost_config.outside_occupancy must be in [0, 1]");
+        require(!std::isnan(deviation_cap) && deviation_cap >= 0.0,
+                "grid_cost_config.deviation_cap must be >= 0 (infinity: no cap)");
+        require_non_negative(off_road_weight, "grid_cost_config.off_road_weight");
+        require_non_negative(contact_weight, "grid_cost_config.contact_weight");
+        require_non_negative(contact_inset, "grid_cost_config.contact_inset");
+        require(footprint.length - 2.0 * contact_inset >= 0.1 && footprint.width - 2.0 * contact_inset >= 0.1,
+                "grid_cost_config.contact_inset must leave a box at least 0.1 m long and wide");
     }
 };
 
@@ -162,10 +162,10 @@ public:
 protected:
     void set_occupancy_base(const occupancy_view& occ) {
         occ.grid().validate();
-        detail::require(occ.data() != nullptr || occ.steps() == 0, "grid cost: occupancy data is null");
+        require(occ.data() != nullptr || occ.steps() == 0, "grid cost: occupancy data is null");
         // A box at least 1.5 cells wide always covers a cell center, whatever its pose.
-        detail::require(std::min(p_.footprint.length, p_.footprint.width) >= 1.5 * occ.grid().resolution,
-                        "grid cost: the footprint must be at least 1.5 cells long and wide");
+        require(std::min(p_.footprint.length, p_.footprint.width) >= 1.5 * occ.grid().resolution,
+                "grid cost: the footprint must be at least 1.5 cells long and wide");
         occ_ = occ;
     }
 
@@ -336,10 +336,10 @@ public:
 
     explicit fast_grid_cost(const grid_cost_config& p = {}, int heading_bins = 256, int subcells = 4)
         : grid_cost_base(p), heading_bins_(heading_bins), subcells_(subcells) {
-        detail::require(heading_bins >= 4 && heading_bins <= 4096 && (heading_bins & (heading_bins - 1)) == 0,
-                        "fast_grid_cost: heading_bins must be a power of two in [4, 4096]");
-        detail::require(subcells >= 1 && subcells <= 16 && (subcells & (subcells - 1)) == 0,
-                        "fast_grid_cost: subcells must be a power of two in [1, 16]");
+        require(heading_bins >= 4 && heading_bins <= 4096 && (heading_bins & (heading_bins - 1)) == 0,
+                "fast_grid_cost: heading_bins must be a power of two in [4, 4096]");
+        require(subcells >= 1 && subcells <= 16 && (subcells & (subcells - 1)) == 0,
+                "fast_grid_cost: subcells must be a power of two in [1, 16]");
     }
 
     /// Uses `table` (for example one built by another cost volume) if it fits this volume's footprint;
@@ -365,7 +365,8 @@ public:
         if (!same_box) table_.reset();
     }
 
-    /// Binds an occupancy volume (not copied) and invalidates the prefix cache. The cache buffers are
+    /// Binds an occupancy volume (not copied: it must outlive the uses of this object) and invalidates
+    /// the prefix cache. The cache buffers are
     /// (re)allocated only when the volume is larger than any seen before, and the footprint table only
     /// when the resolution changes.
     void set_occupancy(const occupancy_view& occ) {

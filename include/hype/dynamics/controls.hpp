@@ -21,9 +21,9 @@ namespace hype {
 /// (0,0), (0,+0.1), (0,-0.1), (-0.5,0), (+0.5,0), then the four diagonals.
 [[nodiscard]] inline std::vector<control> control_perturbations(double accel_step = 0.5, double steer_step = 0.1,
                                                                 int levels = 1) {
-    detail::require_positive(accel_step, "control_perturbations: accel_step");
-    detail::require_positive(steer_step, "control_perturbations: steer_step");
-    detail::require(levels >= 0 && levels <= 10, "control_perturbations: levels must be in [0, 10]");
+    require_positive(accel_step, "control_perturbations: accel_step");
+    require_positive(steer_step, "control_perturbations: steer_step");
+    require(levels >= 0 && levels <= 10, "control_perturbations: levels must be in [0, 10]");
     struct item {
         int i, j;
     };

@@ -47,19 +47,19 @@ struct kinematic_bicycle_config {
 
     /// Throws hype::invalid_argument naming the first bad field.
     void validate() const {
-        detail::require_positive(wheelbase, "kinematic_bicycle.wheelbase");
-        detail::require_non_negative(rear_to_reference, "kinematic_bicycle.rear_to_reference");
-        detail::require(rear_to_reference <= wheelbase,
-                        "kinematic_bicycle.rear_to_reference must not exceed the wheelbase");
-        detail::require_finite(accel_min, "kinematic_bicycle.accel_min");
-        detail::require_finite(accel_max, "kinematic_bicycle.accel_max");
-        detail::require(accel_min <= 0.0 && accel_max >= 0.0,
-                        "kinematic_bicycle: need accel_min <= 0 <= accel_max");
-        detail::require(max_steer > 0.0 && max_steer < 1.5,
-                        "kinematic_bicycle.max_steer must be in (0, 1.5) rad");
-        detail::require_positive(max_steer_rate, "kinematic_bicycle.max_steer_rate");
-        detail::require_positive(max_jerk, "kinematic_bicycle.max_jerk");
-        detail::require_positive(max_speed, "kinematic_bicycle.max_speed");
+        require_positive(wheelbase, "kinematic_bicycle.wheelbase");
+        require_non_negative(rear_to_reference, "kinematic_bicycle.rear_to_reference");
+        require(rear_to_reference <= wheelbase,
+                "kinematic_bicycle.rear_to_reference must not exceed the wheelbase");
+        require_finite(accel_min, "kinematic_bicycle.accel_min");
+        require_finite(accel_max, "kinematic_bicycle.accel_max");
+        require(accel_min <= 0.0 && accel_max >= 0.0,
+                "kinematic_bicycle: need accel_min <= 0 <= accel_max");
+        require(max_steer > 0.0 && max_steer < 1.5,
+                "kinematic_bicycle.max_steer must be in (0, 1.5) rad");
+        require_positive(max_steer_rate, "kinematic_bicycle.max_steer_rate");
+        require_positive(max_jerk, "kinematic_bicycle.max_jerk");
+        require_positive(max_speed, "kinematic_bicycle.max_speed");
     }
 };
 
@@ -201,7 +201,7 @@ template <Dynamics D>
 /// controls are not clipped to the limits: pass them through `constrain` (or `step`) for that.
 [[nodiscard]] inline std::vector<control> controls_from_states(const kinematic_bicycle& model,
                                                                std::span<const ego_state> states, double dt) {
-    detail::require_positive(dt, "controls_from_states: dt");
+    require_positive(dt, "controls_from_states: dt");
     std::vector<control> out;
     if (states.size() < 2) return out;
     out.reserve(states.size() - 1);
@@ -243,7 +243,7 @@ template <Dynamics D>
 /// the re-simulated position error).
 [[nodiscard]] inline std::vector<ego_state> states_from_positions(std::span<const pose2> positions,
                                                                   const ego_state& initial, double dt) {
-    detail::require_positive(dt, "states_from_positions: dt");
+    require_positive(dt, "states_from_positions: dt");
     validate(initial, "states_from_positions: initial");
     const std::size_t n = positions.size();
     std::vector<ego_state> out(n);

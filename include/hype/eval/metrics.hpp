@@ -44,6 +44,7 @@
 
 #include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
+#include "hype/eval/collision.hpp"
 #include "hype/scene/lane_map.hpp"
 #include "hype/scene/scene.hpp"
 
@@ -77,21 +78,9 @@ struct open_loop_config {
     double stopped_speed = 5e-2;       ///< m/s: nuPlan's "stopped" threshold for the ego and the agents
     double rear_angle = 150.0 * std::numbers::pi / 180.0;  ///< rad: an agent farther off the heading is behind
     double rear_axle_offset = 0.28;    ///< rear axle behind the box center, as a share of the ego length
+    /// The collision classification's part.
+    [[nodiscard]] collision_config collision() const noexcept { return {stopped_speed, rear_angle, rear_axle_offset}; }
 };
-
-/// nuPlan's collision classes (no_ego_at_fault_collisions).
-enum class collision_type { stopped_ego, stopped_track, active_rear, active_front, active_lateral };
-
-[[nodiscard]] inline const char* to_string(collision_type t) noexcept {
-    switch (t) {
-        case collision_type::stopped_ego: return "stopped_ego";
-        case collision_type::stopped_track: return "stopped_track";
-        case collision_type::active_rear: return "active_rear";
-        case collision_type::active_front: return "active_front";
-        case collision_type::active_lateral: return "active_lateral";
-    }
-    return "unknown";
-}
 
 /// One agent touched by the plan, at the first step of contact.
 struct collision_event {
@@ -102,60 +91,6 @@ struct collision_event {
     bool in_recording = false;    ///< the logged ego overlaps the same agent at the same step
     [[nodiscard]] bool charged() const noexcept { return at_fault && !in_recording; }
 };
-
-/// True if the segment a-b meets the closed oriented box: the separating axis test of a box of zero
-/// width along the segment.
-[[nodiscard]] inline bool segment_meets_box(const vec2& a, const vec2& b, const pose2& box, double length,
-                                            double width) noexcept {
-    const vec2 d = b - a, mid = 0.5 * (a + b);
-    return boxes_intersect({mid.x(), mid.y(), std::atan2(d.y(), d.x())}, d.norm(), 0.0, box, length, width);
-}
-
-/// True if the ego box lies within one lane or a chain of connected lanes (every corner in some lane,
-/// and the lanes of every two corners equal or predecessor / successor of each other). False when a
-/// corner is off the lanes or the corners straddle lanes that are not connected (a lane change).
-[[nodiscard]] inline bool ego_within_connected_lanes(const lane_map& map, const pose2& ego, double length,
-                                                     double width) {
-    const auto corners = box_corners(ego, length, width);
-    std::array<std::vector<std::size_t>, 4> in;
-    for (std::size_t k = 0; k < 4; ++k) {
-        in[k] = map.lanes_containing(corners[k]);
-        if (in[k].empty()) return false;
-    }
-    const auto linked = [&](std::size_t i, std::size_t j) {
-        if (i == j) return true;
-        const lane& a = map[i];
-        const std::int64_t bid = map[j].id;
-        return std::find(a.successors.begin(), a.successors.end(), bid) != a.successors.end() ||
-               std::find(a.predecessors.begin(), a.predecessors.end(), bid) != a.predecessors.end();
-    };
-    for (std::size_t k = 0; k < 4; ++k)
-        for (std::size_t m = k + 1; m < 4; ++m) {
-            bool ok = false;
-            for (std::size_t i : in[k])
-                for (std::size_t j : in[m]) ok = ok || linked(i, j);
-            if (!ok) return false;
-        }
-    return true;
-}
-
-/// The class of a collision between the ego (box `ego`, `ego_length` x `ego_width`, speed `ego_speed`)
-/// and an agent (box `other`, logged speed `other_speed`), as nuPlan's _get_collision_type.
-[[nodiscard]] inline collision_type classify_collision(const pose2& ego, double ego_length, double ego_width,
-                                                       double ego_speed, const pose2& other, double other_length,
-                                                       double other_width, double other_speed,
-                                                       const open_loop_config& opt = {}) noexcept {
-    if (ego_speed <= opt.stopped_speed) return collision_type::stopped_ego;
-    if (other_speed <= opt.stopped_speed) return collision_type::stopped_track;
-    const double ch = std::cos(ego.heading), sh = std::sin(ego.heading);
-    const double back = opt.rear_axle_offset * ego_length;
-    const double ax = ego.x - back * ch, ay = ego.y - back * sh;
-    const double bearing = std::atan2(other.y - ay, other.x - ax);
-    if (std::abs(wrap_angle(bearing - ego.heading)) > opt.rear_angle) return collision_type::active_rear;
-    const auto corners = box_corners(ego, ego_length, ego_width);  // rear-right, front-right, front-left, rear-left
-    if (segment_meets_box(corners[1], corners[2], other, other_length, other_width)) return collision_type::active_front;
-    return collision_type::active_lateral;
-}
 
 struct open_loop_metrics {
     bool collision = false;
@@ -220,13 +155,11 @@ struct open_loop_metrics {
             collision_event e;
             e.step = static_cast<int>(t);
             e.agent = a.id;
-            e.type = classify_collision(p, ego.length, ego.width, ego_speed, s->pose(), a.length, a.width, s->speed, opt);
-            if (e.type == collision_type::active_lateral) {
+            e.type = classify_collision(p, ego.length, ego.width, ego_speed, s->pose(), a.length, a.width, s->speed, opt.collision());
+            e.at_fault = collision_at_fault(e.type, [&] {
                 if (lanes_ok < 0) lanes_ok = ego_within_connected_lanes(sc.map, p, ego.length, ego.width) ? 1 : 0;
-                e.at_fault = lanes_ok == 0;
-            } else {
-                e.at_fault = e.type == collision_type::active_front || e.type == collision_type::stopped_track;
-            }
+                return lanes_ok == 0;
+            });
             e.in_recording = boxes_intersect(logged_ego, ego.length, ego.width, s->pose(), a.length, a.width);
             if (!m.collision) {
                 m.collision = true;

@@ -54,13 +54,13 @@ template <class Trajectory>
 [[nodiscard]] displacement_metrics score_proposals(std::span<const Trajectory> proposals, std::span<const double> scores,
                                                    std::span<const vec2> truth, std::size_t k,
                                                    double miss_threshold = 2.0) {
-    detail::require(!proposals.empty(), "score_proposals: no proposal");
-    detail::require(scores.size() == proposals.size(), "score_proposals: one score per proposal is needed");
-    detail::require(k >= 1, "score_proposals: k must be at least 1");
-    detail::require(!truth.empty(), "score_proposals: the logged future is empty");
-    detail::require(std::isfinite(miss_threshold) && miss_threshold >= 0.0, "score_proposals: bad miss threshold");
+    require(!proposals.empty(), "score_proposals: no proposal");
+    require(scores.size() == proposals.size(), "score_proposals: one score per proposal is needed");
+    require(k >= 1, "score_proposals: k must be at least 1");
+    require(!truth.empty(), "score_proposals: the logged future is empty");
+    require(std::isfinite(miss_threshold) && miss_threshold >= 0.0, "score_proposals: bad miss threshold");
     for (const vec2& p : truth)
-        detail::require(std::isfinite(p.x()) && std::isfinite(p.y()), "score_proposals: the logged future is not finite");
+        require(std::isfinite(p.x()) && std::isfinite(p.y()), "score_proposals: the logged future is not finite");
     // The proposals by descending score (ties: the earlier first).
     std::vector<std::size_t> order(proposals.size());
     for (std::size_t i = 0; i < order.size(); ++i) {
@@ -124,7 +124,7 @@ public:
     static constexpr std::size_t ece_bins = 15;
 
     explicit occupancy_metrics(std::size_t steps) : acc_(steps) {
-        detail::require(steps >= 1 && steps <= 10000, "occupancy_metrics: steps must be in [1, 10000]");
+        require(steps >= 1 && steps <= 10000, "occupancy_metrics: steps must be in [1, 10000]");
     }
 
     [[nodiscard]] std::size_t steps() const noexcept { return acc_.size(); }
@@ -141,8 +141,8 @@ public:
     /// same layout). Throws hype::invalid_argument for a step out of range, sizes that differ, or a
     /// probability that is not finite or outside [0, 1].
     void add(std::size_t step, std::span<const float> predicted, std::span<const float> truth) {
-        detail::require(step >= 1 && step <= acc_.size(), "occupancy_metrics::add: step out of range");
-        detail::require(predicted.size() == truth.size(), "occupancy_metrics::add: prediction and truth differ in size");
+        require(step >= 1 && step <= acc_.size(), "occupancy_metrics::add: step out of range");
+        require(predicted.size() == truth.size(), "occupancy_metrics::add: prediction and truth differ in size");
         step_acc& a = acc_[step - 1];
         for (std::size_t c = 0; c < predicted.size(); ++c) {
             const double p = predicted[c];
@@ -171,7 +171,7 @@ public:
 
     /// The metrics of one step (1-based). Zero for a step without cells.
     [[nodiscard]] occupancy_step_metrics step(std::size_t step) const {
-        detail::require(step >= 1 && step <= acc_.size(), "occupancy_metrics::step: step out of range");
+        require(step >= 1 && step <= acc_.size(), "occupancy_metrics::step: step out of range");
         const step_acc& a = acc_[step - 1];
         occupancy_step_metrics m;
         m.cells = a.cells;

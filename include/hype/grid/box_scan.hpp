@@ -15,19 +15,6 @@
 
 namespace hype {
 
-namespace detail {
-
-/// floor / ceil for |x| < 2^31 without a libm call (std::floor is a call on baseline x86-64).
-[[nodiscard]] inline int floor_to_int(double x) noexcept {
-    const int i = static_cast<int>(x);
-    return i - (static_cast<double>(i) > x);
-}
-[[nodiscard]] inline int ceil_to_int(double x) noexcept {
-    const int i = static_cast<int>(x);
-    return i + (static_cast<double>(i) < x);
-}
-
-}  // namespace detail
 
 /// Largest distance (m) between a box center and the grid origin that the footprint functions accept;
 /// farther poses (or NaN) are rejected with hype::invalid_argument instead of overflowing cell indices.
@@ -58,8 +45,8 @@ void for_each_box_row(const grid_spec& g, const pose2& c, double length, double 
     const double ey = hl * asn + hw * acs;  // half extent of the box along y
     const double inv_res = 1.0 / g.resolution;
     // Rows whose center y_r = y_min + (r + 0.5) res lies in [c.y - ey, c.y + ey].
-    const int r0 = detail::ceil_to_int((rel_y - ey) * inv_res - 0.5);
-    const int r1 = detail::floor_to_int((rel_y + ey) * inv_res - 0.5);
+    const int r0 = ceil_to_int((rel_y - ey) * inv_res - 0.5);
+    const int r1 = floor_to_int((rel_y + ey) * inv_res - 0.5);
     if (r1 < r0) return;
     // dy(k) = dy0 + k res for row r0 + k. Column position of x: (x - x_min) / res - 0.5.
     const double dy0 = g.row_center(r0) - c.y;
@@ -89,8 +76,8 @@ void for_each_box_row(const grid_spec& g, const pose2& c, double length, double 
         const double lo = std::max(lo1 + k * s1, lo2 + k * s2);
         const double hi = std::min(hi1 + k * s1, hi2 + k * s2);
         if (lo > hi) continue;
-        const int c0 = detail::ceil_to_int(std::max(lo, -big));
-        const int c1 = detail::floor_to_int(std::min(hi, big));
+        const int c0 = ceil_to_int(std::max(lo, -big));
+        const int c1 = floor_to_int(std::min(hi, big));
         if (c1 >= c0) fn(r, c0, c1 + 1);
     }
 }

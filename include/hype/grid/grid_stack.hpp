@@ -27,7 +27,8 @@
 
 namespace hype {
 
-/// A read-only view of a stack of grids: `layers` grids of `grid`, layer-major then row-major.
+/// A read-only view of a stack of grids: `layers` grids of `grid`, layer-major then row-major. It does
+/// not own `data`, which must outlive it.
 struct grid_stack_view {
     const float* data = nullptr;
     std::size_t layers = 0;

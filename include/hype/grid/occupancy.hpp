@@ -19,7 +19,8 @@
 namespace hype {
 
 /// A non-owning view of an occupancy volume: `steps()` grids of `grid()`, step-major then row-major:
-/// cell (r, c) of future step t is at data()[((t - 1) * rows + r) * cols + c].
+/// cell (r, c) of future step t is at data()[((t - 1) * rows + r) * cols + c]. The data must outlive
+/// the view and its copies (e.g. one bound to a grid cost).
 class occupancy_view {
 public:
     occupancy_view() = default;

@@ -677,8 +677,7 @@ struct pending_lane {
 }
 
 /// The CommonRoad files of a directory: its regular files (not subdirectories) whose extension is ".xml"
-/// (any letter case), sorted by path.
-/// \throws hype::parse_error if `dir` is not a directory or cannot be listed.
+/// (any letter case), sorted by path. \throws hype::parse_error if `dir` is not a directory or cannot be listed.
 [[nodiscard]] inline std::vector<std::filesystem::path> list_commonroad_files(const std::filesystem::path& dir) {
     std::error_code ec;
     if (!std::filesystem::is_directory(dir, ec)) throw parse_error(dir.string() + ": not a directory");

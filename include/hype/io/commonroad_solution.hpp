@@ -20,11 +20,11 @@
 /// from the problem's initial step, the first being the problem's initial state.
 ///
 /// Conventions (those of the CommonRoad vehicle models and the drivability checker's feasibility check):
-/// - x, y are the vehicle's centre. The KS model is the kinematic single-track model at the rear axle,
-///   rear = centre - b (cos psi, sin psi), with x' = v cos psi, y' = v sin psi, psi' = v tan(delta) / (a + b),
+/// - x, y are the vehicle's center. The KS model is the kinematic single-track model at the rear axle,
+///   rear = center - b (cos psi, sin psi), with x' = v cos psi, y' = v sin psi, psi' = v tan(delta) / (a + b),
 ///   delta' = steering velocity, v' = acceleration, where v is the rear axle's speed.
 /// - hype's kinematic bicycle with wheelbase a + b and rear_to_reference b (commonroad_bicycle) has its
-///   states at the centre and follows the KS model: its reference point moves at `speed` in the direction
+///   states at the center and follows the KS model: its reference point moves at `speed` in the direction
 ///   heading + beta, tan(beta) = b tan(delta) / (a + b), and its heading turns at speed cos(beta) tan(delta)
 ///   / (a + b). So the velocity written is the rear axle's, speed cos(beta); orientation is the heading
 ///   and steeringAngle the steering angle of the state.
@@ -77,7 +77,7 @@ struct commonroad_vehicle {
     int type;               ///< CommonRoad vehicle type id (1, 2, 3)
     const char* name;       ///< CommonRoad's name of the type ("FORD_ESCORT", "BMW_320i", "VW_VANAGON")
     double length, width;   ///< the vehicle's box
-    double a, b;            ///< distances from the centre to the front and to the rear axle
+    double a, b;            ///< distances from the center to the front and to the rear axle
     double max_steer;       ///< steering angle limit, |delta| <= max_steer
     double max_steer_rate;  ///< steering velocity limit, |delta'| <= max_steer_rate
     double v_min, v_max;    ///< longitudinal speed range (v_min < 0: reversing)
@@ -105,7 +105,7 @@ struct commonroad_vehicle {
 inline constexpr double commonroad_held_steer_rate = 0.2;
 
 /// hype's kinematic bicycle for CommonRoad vehicle type `type`, so that a plan made with it is a KS
-/// trajectory of that vehicle at its centre (see the file comment): `base` with wheelbase a + b,
+/// trajectory of that vehicle at its center (see the file comment): `base` with wheelbase a + b,
 /// rear_to_reference b, max_steer = min(base's, the vehicle's), max_steer_rate = min(base's,
 /// `max_steer_rate`), max_speed = min(base's, v_max) and accel_min, accel_max clipped into [-a_max,
 /// a_max]. The jerk limit is base's. `max_steer_rate` (default commonroad_held_steer_rate) must be in
@@ -148,7 +148,7 @@ struct solution_options {
 struct solution_trajectory {
     std::int64_t planning_problem = 0;  ///< the planning problem's id (planning_problem::id)
     int initial_step = 0;               ///< the time step of states[0]: the problem's initial step
-    /// World-frame states at the vehicle's centre, one per scenario step (the scene's dt) from initial_step;
+    /// World-frame states at the vehicle's center, one per scenario step (the scene's dt) from initial_step;
     /// states[0] is the problem's initial state. E.g. hype::world_states(plan, case.ego_frame) of a plan made
     /// with commonroad_bicycle (the plan's dt must be the scene's). Headings are written as they are: the
     /// checker compares the first orientation with the problem's as numbers (within 0.1, not modulo 2 pi),

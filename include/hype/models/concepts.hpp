@@ -44,7 +44,8 @@ concept ProposalModel = requires(M& m, const planning_case& c, const route& r, s
 
 /// What an occupancy model may read: the planning case (world-frame tracks, map and the ego frame),
 /// the rasterized inputs X = [P | S] of the case (null for models that do not read rasters), the grid
-/// and the number of future steps to predict.
+/// and the number of future steps to predict. The pointers are not owned: what they point to must stay
+/// valid for the call the context is passed to.
 struct occupancy_context {
     const planning_case* scene_case = nullptr;
     const raster_tensor* inputs = nullptr;

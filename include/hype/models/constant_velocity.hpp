@@ -61,19 +61,19 @@ struct constant_velocity_config {
     idm_config idm{};
 
     void validate() const {
-        detail::require_non_negative(reaction_time, "constant_velocity_config.reaction_time");
-        detail::require_positive(max_yield_decel, "constant_velocity_config.max_yield_decel");
-        detail::require_positive(sigma0_long, "constant_velocity_config.sigma0_long");
-        detail::require_non_negative(sigma_rate_long, "constant_velocity_config.sigma_rate_long");
-        detail::require_positive(sigma0_lat, "constant_velocity_config.sigma0_lat");
-        detail::require_non_negative(sigma_rate_lat, "constant_velocity_config.sigma_rate_lat");
-        detail::require(yaw_rate_window >= 1 && yaw_rate_window <= 100,
-                        "constant_velocity_config.yaw_rate_window must be in [1, 100]");
-        detail::require_non_negative(max_yaw_rate, "constant_velocity_config.max_yaw_rate");
-        detail::require_non_negative(min_speed_for_yaw, "constant_velocity_config.min_speed_for_yaw");
-        detail::require_non_negative(yield_margin, "constant_velocity_config.yield_margin");
-        detail::require_positive(ego_length, "constant_velocity_config.ego_length");
-        detail::require_positive(ego_width, "constant_velocity_config.ego_width");
+        require_non_negative(reaction_time, "constant_velocity_config.reaction_time");
+        require_positive(max_yield_decel, "constant_velocity_config.max_yield_decel");
+        require_positive(sigma0_long, "constant_velocity_config.sigma0_long");
+        require_non_negative(sigma_rate_long, "constant_velocity_config.sigma_rate_long");
+        require_positive(sigma0_lat, "constant_velocity_config.sigma0_lat");
+        require_non_negative(sigma_rate_lat, "constant_velocity_config.sigma_rate_lat");
+        require(yaw_rate_window >= 1 && yaw_rate_window <= 100,
+                "constant_velocity_config.yaw_rate_window must be in [1, 100]");
+        require_non_negative(max_yaw_rate, "constant_velocity_config.max_yaw_rate");
+        require_non_negative(min_speed_for_yaw, "constant_velocity_config.min_speed_for_yaw");
+        require_non_negative(yield_margin, "constant_velocity_config.yield_margin");
+        require_positive(ego_length, "constant_velocity_config.ego_length");
+        require_positive(ego_width, "constant_velocity_config.ego_width");
         idm.validate();
     }
 };

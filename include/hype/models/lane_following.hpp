@@ -76,27 +76,27 @@ struct lane_following_config {
     idm_config idm{};
 
     void validate() const {
-        detail::require(steps >= 1 && steps <= 10000, "lane_following_config.steps must be in [1, 10000]");
-        detail::require_positive(dt, "lane_following_config.dt");
-        detail::require(!speed_fractions.empty(), "lane_following_config.speed_fractions is empty");
+        require(steps >= 1 && steps <= 10000, "lane_following_config.steps must be in [1, 10000]");
+        require_positive(dt, "lane_following_config.dt");
+        require(!speed_fractions.empty(), "lane_following_config.speed_fractions is empty");
         for (double f : speed_fractions)
-            detail::require(std::isfinite(f) && f >= 0.0 && f <= 2.0,
-                            "lane_following_config.speed_fractions must be in [0, 2]");
-        detail::require_positive(default_speed_limit, "lane_following_config.default_speed_limit");
-        detail::require(std::isfinite(traffic_radius) && traffic_radius > 0.0 && traffic_radius <= 1000.0,
-                        "lane_following_config.traffic_radius must be in (0, 1000] m");
-        detail::require(std::isfinite(min_traffic_speed) && min_traffic_speed > 0.0 && min_traffic_speed <= 100.0,
-                        "lane_following_config.min_traffic_speed must be in (0, 100] m/s");
-        detail::require_positive(lane_change_time, "lane_following_config.lane_change_time");
-        detail::require_positive(max_lateral_slope, "lane_following_config.max_lateral_slope");
-        detail::require_non_negative(lane_change_penalty, "lane_following_config.lane_change_penalty");
-        detail::require_positive(score_temperature, "lane_following_config.score_temperature");
-        detail::require_non_negative(max_route_distance, "lane_following_config.max_route_distance");
-        detail::require_non_negative(lead_margin, "lane_following_config.lead_margin");
-        detail::require_positive(ego_length, "lane_following_config.ego_length");
-        detail::require_positive(ego_width, "lane_following_config.ego_width");
-        detail::require_non_negative(safety_margin, "lane_following_config.safety_margin");
-        detail::require_non_negative(unsafe_penalty, "lane_following_config.unsafe_penalty");
+            require(std::isfinite(f) && f >= 0.0 && f <= 2.0,
+                    "lane_following_config.speed_fractions must be in [0, 2]");
+        require_positive(default_speed_limit, "lane_following_config.default_speed_limit");
+        require(std::isfinite(traffic_radius) && traffic_radius > 0.0 && traffic_radius <= 1000.0,
+                "lane_following_config.traffic_radius must be in (0, 1000] m");
+        require(std::isfinite(min_traffic_speed) && min_traffic_speed > 0.0 && min_traffic_speed <= 100.0,
+                "lane_following_config.min_traffic_speed must be in (0, 100] m/s");
+        require_positive(lane_change_time, "lane_following_config.lane_change_time");
+        require_positive(max_lateral_slope, "lane_following_config.max_lateral_slope");
+        require_non_negative(lane_change_penalty, "lane_following_config.lane_change_penalty");
+        require_positive(score_temperature, "lane_following_config.score_temperature");
+        require_non_negative(max_route_distance, "lane_following_config.max_route_distance");
+        require_non_negative(lead_margin, "lane_following_config.lead_margin");
+        require_positive(ego_length, "lane_following_config.ego_length");
+        require_positive(ego_width, "lane_following_config.ego_width");
+        require_non_negative(safety_margin, "lane_following_config.safety_margin");
+        require_non_negative(unsafe_penalty, "lane_following_config.unsafe_penalty");
         idm.validate();
     }
 };

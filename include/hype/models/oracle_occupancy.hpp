@@ -29,9 +29,9 @@ struct oracle_occupancy_config {
     float value = 1.0f;   ///< occupancy written inside the boxes, in (0, 1]
 
     void validate() const {
-        detail::require(std::isfinite(margin) && margin >= 0.0 && margin <= 10.0,
-                        "oracle_occupancy_config.margin must be in [0, 10] m");
-        detail::require(value > 0.0f && value <= 1.0f, "oracle_occupancy_config.value must be in (0, 1]");
+        require(std::isfinite(margin) && margin >= 0.0 && margin <= 10.0,
+                "oracle_occupancy_config.margin must be in [0, 10] m");
+        require(value > 0.0f && value <= 1.0f, "oracle_occupancy_config.value must be in (0, 1]");
     }
 };
 

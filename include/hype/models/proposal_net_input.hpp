@@ -15,7 +15,7 @@
 #include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
 #include "hype/core/types.hpp"
-#include "hype/models/nn/proposal_net_config.hpp"
+#include "hype/nn/proposal_net_config.hpp"
 #include "hype/scene/agent.hpp"
 #include "hype/scene/lane_map.hpp"
 #include "hype/scene/route.hpp"
@@ -38,12 +38,12 @@ struct proposal_net_model_config {
     std::size_t smoothing_degree = 4;
 
     void validate() const {
-        detail::require(smoothing_degree <= 8, "proposal_net_model_config.smoothing_degree must be in [0, 8]");
-        detail::require(max_agents >= 1, "proposal_net_model_config.max_agents must be at least 1 (the ego)");
-        detail::require_positive(lane_segment_length, "proposal_net_model_config.lane_segment_length");
-        detail::require_positive(route_spacing, "proposal_net_model_config.route_spacing");
-        detail::require_positive(dt, "proposal_net_model_config.dt");
-        detail::require(threads >= 1 && threads <= 256, "proposal_net_model_config.threads must be in [1, 256]");
+        require(smoothing_degree <= 8, "proposal_net_model_config.smoothing_degree must be in [0, 8]");
+        require(max_agents >= 1, "proposal_net_model_config.max_agents must be at least 1 (the ego)");
+        require_positive(lane_segment_length, "proposal_net_model_config.lane_segment_length");
+        require_positive(route_spacing, "proposal_net_model_config.route_spacing");
+        require_positive(dt, "proposal_net_model_config.dt");
+        require(threads >= 1 && threads <= 256, "proposal_net_model_config.threads must be in [1, 256]");
     }
 };
 
@@ -109,7 +109,7 @@ public:
         segments_.clear();
         for (std::size_t li = 0; li < sc.map.size(); ++li) {
             const lane& l = sc.map[li];
-            if (l.box.empty() || box_distance(l.box, e.position()) > cfg.radius) continue;
+            if (l.box.empty() || aabb_distance(l.box, e.position()) > cfg.radius) continue;
             for (std::size_t k = 0; k + 1 < l.center.size(); ++k) {
                 const vec2 a = l.center[k], b = l.center[k + 1];
                 const double len = (b - a).norm();
@@ -170,12 +170,6 @@ private:
         in.headings[n * T1 + t] = static_cast<float>(p.heading);
         in.valid[n * T1 + t] = 1;
     }
-    static double box_distance(const aabb& b, const vec2& p) noexcept {
-        const double dx = std::max({b.min.x() - p.x(), 0.0, p.x() - b.max.x()});
-        const double dy = std::max({b.min.y() - p.y(), 0.0, p.y() - b.max.y()});
-        return std::hypot(dx, dy);
-    }
-
     struct near_agent {
         double distance;
         std::int64_t id;

@@ -1,6 +1,6 @@
 #pragma once
 /// \file
-/// hype::proposal_net_model: the ego proposal network (hype/models/nn/proposal_net.hpp) as a
+/// hype::proposal_net_model: the ego proposal network (hype/nn/proposal_net.hpp) as a
 /// hype::ProposalModel. It builds the network's vectorized input from a planning case and a route in
 /// the ego frame, and returns the most likely modes as proposals.
 
@@ -21,8 +21,8 @@
 #include "hype/core/types.hpp"
 #include "hype/dynamics/kinematic_bicycle.hpp"
 #include "hype/models/concepts.hpp"
-#include "hype/models/nn/proposal_net.hpp"
-#include "hype/models/nn/proposal_net_config.hpp"
+#include "hype/nn/proposal_net.hpp"
+#include "hype/nn/proposal_net_config.hpp"
 #include "hype/models/proposal_net_input.hpp"
 #include "hype/scene/agent.hpp"
 #include "hype/scene/lane_map.hpp"

@@ -1,6 +1,6 @@
 #pragma once
 /// \file
-/// hype::unet_occupancy: the ego-conditioned U-Net (hype/models/nn/unet.hpp) as hype's occupancy model,
+/// hype::unet_occupancy: the ego-conditioned U-Net (hype/nn/unet.hpp) as hype's occupancy model,
 /// a SplitOccupancyModel that reads the planner's raster inputs and writes occupancy volumes.
 
 #include <cstddef>
@@ -17,15 +17,15 @@
 #include "hype/grid/occupancy.hpp"
 #include "hype/models/concepts.hpp"
 #include "hype/models/constant_velocity.hpp"
-#include "hype/models/nn/safetensors.hpp"
-#include "hype/models/nn/simd_x86.hpp"
-#include "hype/models/nn/tensor.hpp"
-#include "hype/models/nn/unet.hpp"
+#include "hype/nn/safetensors.hpp"
+#include "hype/nn/simd_x86.hpp"
+#include "hype/nn/tensor.hpp"
+#include "hype/nn/unet.hpp"
 #include "hype/raster/inputs.hpp"
 
 namespace hype {
 
-// It holds an nn::ego_unet: the kernel dispatch's ABI namespace (hype/models/nn/simd_x86.hpp).
+// It holds an nn::ego_unet: the kernel dispatch's ABI namespace (hype/nn/simd_x86.hpp).
 inline namespace HYPE_NN_KERNELS_ABI {
 
 /// How a prior network's correction may change its prior (unet_occupancy::set_prior_correction).

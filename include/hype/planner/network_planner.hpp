@@ -21,11 +21,11 @@
 #include "hype/cost/grid_cost.hpp"
 #include "hype/models/lane_following.hpp"
 #include "hype/models/mixed_proposals.hpp"
-#include "hype/models/nn/proposal_net.hpp"
-#include "hype/models/nn/proposal_net_config.hpp"
-#include "hype/models/nn/safetensors.hpp"
-#include "hype/models/nn/simd_x86.hpp"
-#include "hype/models/nn/unet.hpp"
+#include "hype/nn/proposal_net.hpp"
+#include "hype/nn/proposal_net_config.hpp"
+#include "hype/nn/safetensors.hpp"
+#include "hype/nn/simd_x86.hpp"
+#include "hype/nn/unet.hpp"
 #include "hype/models/proposal_net_model.hpp"
 #include "hype/models/unet_occupancy.hpp"
 #include "hype/planner/planner.hpp"
@@ -39,6 +39,20 @@ using network_planner = planner<proposal_net_model, unet_occupancy, fast_grid_co
 /// make_mixed_network_planner.
 using mixed_network_planner =
     planner<mixed_proposals<proposal_net_model, lane_following_proposals>, unet_occupancy, fast_grid_cost>;
+
+/// The file names of the trained networks in a weight folder, as tools/train writes them and
+/// models/ngsim-realtime ships them.
+struct network_files {
+    /// The shipped weights' folder, under the source tree's models/ (the tools' HYPE_MODELS_DIR).
+    static constexpr const char* shipped_folder = "ngsim-realtime";
+    static constexpr const char* proposal_file = "proposal-realtime.safetensors";
+    static constexpr const char* proposal_noroute_file = "proposal-realtime-noroute.safetensors";
+    static constexpr const char* unet_file = "unet-realtime.safetensors";
+    static constexpr const char* unet_unconditioned_file = "unet-realtime-unconditioned.safetensors";
+    static constexpr const char* unet_prior_file = "unet-realtime-prior.safetensors";
+    static constexpr const char* unet_prior_unconditioned_file = "unet-realtime-prior-unconditioned.safetensors";
+
+};
 
 /// Threads of each network's forward pass (the planner's own searches use planner_config::threads).
 struct network_threads {
@@ -83,7 +97,7 @@ inline void check_network_config(const planner_config& cfg, const nn::proposal_n
     check_unet_config(cfg, un);
 }
 
-// It builds a unet_occupancy: the kernel dispatch's ABI namespace (hype/models/nn/simd_x86.hpp).
+// It builds a unet_occupancy: the kernel dispatch's ABI namespace (hype/nn/simd_x86.hpp).
 inline namespace HYPE_NN_KERNELS_ABI {
 
 /// The proposal network of a weight file as a ProposalModel, with the input limits it was trained with
@@ -96,22 +110,47 @@ inline namespace HYPE_NN_KERNELS_ABI {
     return proposal_net_model(std::move(net), with_trained_limits(base, f.metadata(), f.name()));
 }
 
+/// A U-Net weight file as read_unet_weights reads it: the validated file and the network's configuration
+/// from its metadata, the weights not yet loaded into a network (so that a caller checks the
+/// configuration first: check_unet_config).
+struct unet_weights {
+    nn::safetensors_file file;
+    nn::unet_config config;
+    /// The U-Net over these weights as an occupancy model (unet_occupancy; hype::parse_error for weights
+    /// that do not match the configuration).
+    [[nodiscard]] unet_occupancy occupancy(unsigned threads = 1) const { return unet_occupancy(config, file, threads); }
+};
+
+/// Reads a U-Net weight file and its configuration (nn::unet_config::from_metadata): the loader of the
+/// network planners, the Python module and hype_predict. Throws hype::parse_error for an unreadable file or
+/// metadata.
+[[nodiscard]] inline unet_weights read_unet_weights(const std::filesystem::path& weights) {
+    nn::safetensors_file f = nn::safetensors_file::read(weights);
+    nn::unet_config cfg = nn::unet_config::from_metadata(f);
+    return {std::move(f), std::move(cfg)};
+}
+
+/// The proposal network of a weight file for a planner of configuration `cfg`: make_proposal_net_model
+/// with `base` at the planner's time step (base.dt = cfg.search.dt). Not checked against `cfg` (see
+/// check_proposal_net_config). Throws hype::parse_error for an unreadable or mismatched file.
+[[nodiscard]] inline proposal_net_model make_proposal_net_model(const std::filesystem::path& weights, const planner_config& cfg,
+                                                                proposal_net_model_config base = {}) {
+    base.dt = cfg.search.dt;
+    return make_proposal_net_model(weights, std::move(base));
+}
+
 namespace network_planner_detail {
 // (Not hype::detail: this is inside the kernels ABI namespace.) The two networks of
 // make_network_planner and make_mixed_network_planner, read from their files.
 struct network_pair {
     proposal_net_model proposals;
-    nn::safetensors_file unet_file;
-    nn::unet_config unet;
+    unet_weights unet;
 };
 inline network_pair read_network_pair(const std::filesystem::path& proposal_weights, const std::filesystem::path& unet_weights,
                                       const planner_config& cfg, proposal_net_model_config proposal_cfg, const network_threads& threads) {
     proposal_cfg.threads = threads.proposal;
-    proposal_cfg.dt = cfg.search.dt;
-    proposal_net_model pm = make_proposal_net_model(proposal_weights, proposal_cfg);
-    nn::safetensors_file uf = nn::safetensors_file::read(unet_weights);
-    nn::unet_config ucfg = nn::unet_config::from_metadata(uf);
-    return {std::move(pm), std::move(uf), std::move(ucfg)};
+    proposal_net_model pm = make_proposal_net_model(proposal_weights, cfg, std::move(proposal_cfg));
+    return {std::move(pm), read_unet_weights(unet_weights)};
 }
 }  // namespace network_planner_detail
 
@@ -125,8 +164,8 @@ inline network_pair read_network_pair(const std::filesystem::path& proposal_weig
                                                           network_threads threads = {}) {
     network_planner_detail::network_pair n =
         network_planner_detail::read_network_pair(proposal_weights, unet_weights, cfg, std::move(proposal_cfg), threads);
-    check_network_config(cfg, n.proposals.network().config(), n.unet);
-    return network_planner(std::move(cfg), std::move(n.proposals), unet_occupancy(n.unet, n.unet_file, threads.occupancy));
+    check_network_config(cfg, n.proposals.network().config(), n.unet.config);
+    return network_planner(std::move(cfg), std::move(n.proposals), n.unet.occupancy(threads.occupancy));
 }
 
 /// make_network_planner's planner with `lane_following` lane-following proposals (cfg.proposals
@@ -145,7 +184,7 @@ inline network_pair read_network_pair(const std::filesystem::path& proposal_weig
     const std::size_t modes = n.proposals.network().config().modes;
     planner_config net_cfg = cfg;
     net_cfg.proposals = modes;
-    check_network_config(net_cfg, n.proposals.network().config(), n.unet);
+    check_network_config(net_cfg, n.proposals.network().config(), n.unet.config);
     const std::size_t lanes = lane_following == 0 ? cfg.proposals : lane_following;
     if (modes + lanes > 64)
         throw invalid_argument("mixed network planner: " + std::to_string(modes) + " + " + std::to_string(lanes) +
@@ -154,7 +193,7 @@ inline network_pair read_network_pair(const std::filesystem::path& proposal_weig
     return mixed_network_planner(std::move(cfg),
                                  mixed_proposals<proposal_net_model, lane_following_proposals>(
                                      std::move(n.proposals), lane_following_proposals(std::move(lane_cfg)), modes),
-                                 unet_occupancy(n.unet, n.unet_file, threads.occupancy));
+                                 n.unet.occupancy(threads.occupancy));
 }
 
 }  // namespace HYPE_NN_KERNELS_ABI

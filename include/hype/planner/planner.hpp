@@ -27,6 +27,7 @@
 #include <span>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "hype/core/error.hpp"
@@ -162,39 +163,48 @@ struct planner_config {
         return c;
     }
 
+    /// The preset named `name`: "hype" (the defaults) or "paper" (paper()). Throws
+    /// hype::invalid_argument for another name.
+    [[nodiscard]] static planner_config preset(std::string_view name) {
+        if (name == "hype") return planner_config{};
+        if (name == "paper") return paper();
+        throw invalid_argument("planner_config::preset: unknown preset '" + std::string(name) + "' (hype, paper)");
+    }
+
+    /// Throws hype::invalid_argument naming the first bad field.
     void validate() const {
-        detail::require_non_negative(footprint_margin, "planner_config.footprint_margin");
-        detail::require(footprint_margin <= 5.0, "planner_config.footprint_margin must be at most 5 m");
-        detail::require(contact_clearance >= 0.0 && contact_clearance <= 5.0,
-                        "planner_config.contact_clearance must be in [0, 5] m");
-        detail::require(brake_offsets.size() <= 16, "planner_config.brake_offsets has more than 16 entries");
+        require_non_negative(footprint_margin, "planner_config.footprint_margin");
+        require(footprint_margin <= 5.0, "planner_config.footprint_margin must be at most 5 m");
+        require(contact_clearance >= 0.0 && contact_clearance <= 5.0,
+                "planner_config.contact_clearance must be in [0, 5] m");
+        require(brake_offsets.size() <= 16, "planner_config.brake_offsets has more than 16 entries");
         for (double b : brake_offsets)
-            detail::require(std::isfinite(b) && b < 0.0 && b >= -20.0, "planner_config.brake_offsets must be in [-20, 0) m/s^2");
-        detail::require(stop_decels.size() <= 16, "planner_config.stop_decels has more than 16 entries");
+            require(std::isfinite(b) && b < 0.0 && b >= -20.0, "planner_config.brake_offsets must be in [-20, 0) m/s^2");
+        require(stop_decels.size() <= 16, "planner_config.stop_decels has more than 16 entries");
         for (double b : stop_decels)
-            detail::require(std::isfinite(b) && b < 0.0 && b >= -20.0, "planner_config.stop_decels must be in [-20, 0) m/s^2");
-        detail::require(std::isfinite(stop_jerk) && stop_jerk >= 0.0 && stop_jerk <= 100.0,
-                        "planner_config.stop_jerk must be in [0, 100] m/s^3");
-        detail::require(std::isfinite(refine_margin) && refine_margin >= 0.0,
-                        "planner_config.refine_margin must be finite and >= 0");
-        detail::require(lane_change_margin >= 0.0 && !std::isnan(lane_change_margin),
-                        "planner_config.lane_change_margin must be >= 0 (infinity: never change lanes by cost)");
-        detail::require(proposals >= 1 && proposals <= 64, "planner_config.proposals must be in [1, 64]");
+            require(std::isfinite(b) && b < 0.0 && b >= -20.0, "planner_config.stop_decels must be in [-20, 0) m/s^2");
+        require(std::isfinite(stop_jerk) && stop_jerk >= 0.0 && stop_jerk <= 100.0,
+                "planner_config.stop_jerk must be in [0, 100] m/s^3");
+        require(std::isfinite(refine_margin) && refine_margin >= 0.0,
+                "planner_config.refine_margin must be finite and >= 0");
+        require(lane_change_margin >= 0.0 && !std::isnan(lane_change_margin),
+                "planner_config.lane_change_margin must be >= 0 (infinity: never change lanes by cost)");
+        require(proposals >= 1 && proposals <= 64, "planner_config.proposals must be in [1, 64]");
         search.validate();
         cost.validate();
         vehicle.validate();
-        detail::require_positive(accel_step, "planner_config.accel_step");
-        detail::require_positive(steer_step, "planner_config.steer_step");
-        detail::require(perturbation_levels >= 0 && perturbation_levels <= 10,
-                        "planner_config.perturbation_levels must be in [0, 10]");
+        require_positive(accel_step, "planner_config.accel_step");
+        require_positive(steer_step, "planner_config.steer_step");
+        require(perturbation_levels >= 0 && perturbation_levels <= 10,
+                "planner_config.perturbation_levels must be in [0, 10]");
         layout.validate();
-        detail::require(static_cast<std::size_t>(layout.future_steps) >= search.horizon,
-                        "planner_config: layout.future_steps must cover the search horizon");
-        detail::require_positive(max_map_distance, "planner_config.max_map_distance");
-        detail::require_non_negative(tie_margin, "planner_config.tie_margin");
-        detail::require(threads >= 1 && threads <= 256, "planner_config.threads must be in [1, 256]");
-        detail::require(std::isfinite(cycle_budget_s) && cycle_budget_s >= 0.0,
-                        "planner_config.cycle_budget_s must be finite and >= 0");
+        require(static_cast<std::size_t>(layout.future_steps) >= search.horizon,
+                "planner_config: layout.future_steps must cover the search horizon");
+        require_positive(max_map_distance, "planner_config.max_map_distance");
+        require_non_negative(tie_margin, "planner_config.tie_margin");
+        require(threads >= 1 && threads <= 256, "planner_config.threads must be in [1, 256]");
+        require(std::isfinite(cycle_budget_s) && cycle_budget_s >= 0.0,
+                "planner_config.cycle_budget_s must be finite and >= 0");
     }
 };
 
@@ -224,32 +234,19 @@ struct plan_result {
     stage_timings timings;
 
     /// The plan's states in the world frame of the case.
-    [[nodiscard]] std::vector<pose2> world_poses(const planning_case& c) const {
-        std::vector<pose2> out;
-        out.reserve(plan.states.size());
-        for (const ego_state& s : plan.states) out.push_back(c.ego_frame.to_world(s.pose()));
-        return out;
-    }
+    [[nodiscard]] std::vector<pose2> world_poses(const planning_case& c) const { return hype::world_poses(plan, c.ego_frame); }
 };
 
 /// The ego's current bicycle state in its own frame, from the case: speed and acceleration from the
 /// log (acceleration from the last two speeds when the file has none), steering from the curvature of
 /// the last second of history (atan(L kappa), clipped to the steering limit).
 [[nodiscard]] inline ego_state current_ego_state(const planning_case& c, const kinematic_bicycle& bicycle) {
-    const agent_state& now = c.current();
-    ego_state s{0.0, 0.0, 0.0, std::max(0.0, now.speed), 0.0, 0.0};
-    const double dt = c.source ? c.source->dt : 0.1;
-    if (now.has_accel)
-        s.accel = now.accel;
-    else if (c.history.size() >= 2)
-        s.accel = (now.speed - c.history[c.history.size() - 2].speed) / dt;
-    s.accel = std::clamp(s.accel, bicycle.config().accel_min, bicycle.config().accel_max);
-    // Curvature over the history: heading change per meter travelled.
-    double dist = 0.0;
-    for (std::size_t k = 1; k < c.history.size(); ++k)
-        dist += std::hypot(c.history[k].x - c.history[k - 1].x, c.history[k].y - c.history[k - 1].y);
-    if (dist > 1.0) {
-        const double kappa = wrap_angle(now.heading - c.history.front().heading) / dist;
+    // The whole history is the curvature's window.
+    const recent_motion m = recent_motion_of(c.history, c.source ? c.source->dt : 0.1, {c.history.size() - 1, false});
+    ego_state s{0.0, 0.0, 0.0, m.speed, 0.0, 0.0};
+    s.accel = std::clamp(m.accel, bicycle.config().accel_min, bicycle.config().accel_max);
+    if (m.distance > 1.0) {
+        const double kappa = m.heading_change / m.distance;
         s.steer = std::clamp(bicycle.steer_for_curvature(kappa), -bicycle.config().max_steer,
                              bicycle.config().max_steer);
     }

@@ -89,7 +89,7 @@ struct input_layout {
                                    std::to_string(history_steps));
         if (future_steps < 1 || future_steps > 1000)
             throw invalid_argument("input_layout: future_steps must be in [1, 1000], got " + std::to_string(future_steps));
-        detail::require_positive(marking_width, "input_layout.marking_width");
+        require_positive(marking_width, "input_layout.marking_width");
     }
 
     friend bool operator==(const input_layout&, const input_layout&) = default;
@@ -439,8 +439,8 @@ inline void build_ego_proposal(std::span<const pose2> poses_ego_frame, double le
     if (poses_ego_frame.size() != static_cast<std::size_t>(layout.future_steps))
         throw invalid_argument("build_ego_proposal: " + std::to_string(poses_ego_frame.size()) +
                                " poses given, the layout has " + std::to_string(layout.future_steps) + " future steps");
-    detail::require_positive(length, "build_ego_proposal: length");
-    detail::require_positive(width, "build_ego_proposal: width");
+    require_positive(length, "build_ego_proposal: length");
+    require_positive(width, "build_ego_proposal: width");
     e.clear();
     for (int i = 0; i < layout.future_steps; ++i)
         detail::draw_box_channel(e, layout.proposal_channel(i + 1), poses_ego_frame[static_cast<std::size_t>(i)],

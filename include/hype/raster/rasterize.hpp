@@ -39,6 +39,7 @@
 #include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
 #include "hype/core/grid.hpp"
+#include "hype/core/math.hpp"
 #include "hype/core/types.hpp"
 #include "hype/grid/box_scan.hpp"
 
@@ -80,10 +81,10 @@ struct row_span {
 
 /// Converts a column or row coordinate to an int, clamped to [lo, hi] first (the value is finite).
 [[nodiscard]] inline int ceil_clamped(double v, int lo, int hi) noexcept {
-    return detail::ceil_to_int(std::clamp(v, static_cast<double>(lo), static_cast<double>(hi)));
+    return ceil_to_int(std::clamp(v, static_cast<double>(lo), static_cast<double>(hi)));
 }
 [[nodiscard]] inline int floor_clamped(double v, int lo, int hi) noexcept {
-    return detail::floor_to_int(std::clamp(v, static_cast<double>(lo), static_cast<double>(hi)));
+    return floor_to_int(std::clamp(v, static_cast<double>(lo), static_cast<double>(hi)));
 }
 
 /// Applies `op` with `value` to n consecutive cells starting at p.
@@ -427,8 +428,8 @@ void for_each_box_span(const grid_spec& g, const pose2& center, double length, d
     if (!center.is_finite()) [[unlikely]]
         throw invalid_argument("for_each_box_span: the pose (" + std::to_string(center.x) + ", " +
                                std::to_string(center.y) + ", " + std::to_string(center.heading) + ") is not finite");
-    detail::require_non_negative(length, "for_each_box_span: length");
-    detail::require_non_negative(width, "for_each_box_span: width");
+    require_non_negative(length, "for_each_box_span: length");
+    require_non_negative(width, "for_each_box_span: width");
     const double rad = 0.5 * std::sqrt(length * length + width * width);  // may be inf: no cull then
     if (center.x + rad < g.x_min || center.x - rad > g.x_max() || center.y + rad < g.y_min ||
         center.y - rad > g.y_max())
@@ -453,7 +454,7 @@ void for_each_polyline_span(const grid_spec& g, std::span<const vec2> points, do
                             scanline_scratch& s) {
     g.validate();
     if (points.empty()) throw invalid_argument("for_each_polyline_span: the polyline has no points");
-    detail::require_non_negative(width, "for_each_polyline_span: width");
+    require_non_negative(width, "for_each_polyline_span: width");
     for (const vec2& p : points) detail::check_vertex(g, p, "for_each_polyline_span");
     const double rad = 0.5 * width;
     s.spans.clear();
@@ -485,7 +486,7 @@ template <class Fn>
 void for_each_polyline_span_overlapping(const grid_spec& g, std::span<const vec2> points, double width, Fn&& fn) {
     g.validate();
     if (points.empty()) throw invalid_argument("for_each_polyline_span: the polyline has no points");
-    detail::require_non_negative(width, "for_each_polyline_span: width");
+    require_non_negative(width, "for_each_polyline_span: width");
     for (const vec2& p : points) detail::check_vertex(g, p, "for_each_polyline_span");
     const double rad = 0.5 * width;
     if (points.size() == 1) detail::capsule_rows(g, points[0], points[0], rad, fn);

@@ -2,13 +2,16 @@
 /// \file
 /// Road users and their recorded tracks.
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
 #include "hype/core/types.hpp"
 
@@ -68,5 +71,49 @@ struct agent {
         return &track[static_cast<std::size_t>(step - first_step())];
     }
 };
+
+/// Which recent states recent_motion_of measures the heading change and the distance over.
+struct recent_motion_options {
+    /// Steps back from the current state (the window has window_steps + 1 states); clipped to the states
+    /// there are unless `require_full_window`.
+    std::size_t window_steps = 10;
+    /// With fewer than window_steps + 1 states: no window at all (heading change and distance 0, so a
+    /// caller's `distance > 1` test gives no steering) instead of the states there are.
+    bool require_full_window = false;
+};
+
+/// What an initial ego state takes from a road user's recent states: its speed, its acceleration, and the
+/// heading change and distance over a window of its last steps (the curvature heading_change / distance,
+/// from which a caller derives the steering atan(L kappa)). Callers keep their own clamps and frames.
+struct recent_motion {
+    double speed = 0.0;           ///< m/s: the current speed, clipped at 0
+    double accel = 0.0;           ///< m/s^2: logged, else (v_now - v_prev) / dt, else 0; not clamped, maybe not finite
+    double heading_change = 0.0;  ///< rad: wrap_angle(current heading - the window's first state's heading)
+    double distance = 0.0;        ///< m: the path length over the window (sum of the steps' straight lengths)
+};
+
+/// The recent motion of `states` (consecutive states, oldest first; the last is the current one, so
+/// `states` must not be empty) at time step `dt` s: speed and acceleration from the last one or two
+/// states, heading change and distance over the last `opt.window_steps` steps (recent_motion_options).
+/// E.g. states at (0, 0), (3, 4), (6, 8) with headings 0, 0.1, 0.3: distance 10 and heading change 0.3 over
+/// the window of 2 steps (or more), 5 and 0.2 over 1 step.
+[[nodiscard]] inline recent_motion recent_motion_of(std::span<const agent_state> states, double dt,
+                                                     const recent_motion_options& opt = {}) {
+    if (states.empty()) throw invalid_argument("recent_motion_of: no states");
+    const std::size_t n = states.size();
+    const agent_state& now = states[n - 1];
+    recent_motion m;
+    m.speed = std::max(0.0, now.speed);
+    if (now.has_accel)
+        m.accel = now.accel;
+    else if (n >= 2)
+        m.accel = (now.speed - states[n - 2].speed) / dt;
+    if (opt.require_full_window && n - 1 < opt.window_steps) return m;
+    const std::size_t back = std::min(opt.window_steps, n - 1);
+    for (std::size_t k = n - 1 - back; k + 1 < n; ++k)
+        m.distance += std::hypot(states[k + 1].x - states[k].x, states[k + 1].y - states[k].y);
+    m.heading_change = wrap_angle(now.heading - states[n - 1 - back].heading);
+    return m;
+}
 
 }  // namespace hype

@@ -48,12 +48,12 @@ struct problem_agent_options {
 
     /// Throws hype::invalid_argument naming the first bad field.
     void validate() const {
-        detail::require(history_steps >= 0 && history_steps <= 1'000'000,
-                        "problem_agent_options.history_steps must be in [0, 1e6]");
-        detail::require(future_steps >= 0 && future_steps <= 1'000'000,
-                        "problem_agent_options.future_steps must be in [0, 1e6]");
-        detail::require_positive(length, "problem_agent_options.length");
-        detail::require_positive(width, "problem_agent_options.width");
+        require(history_steps >= 0 && history_steps <= 1'000'000,
+                "problem_agent_options.history_steps must be in [0, 1e6]");
+        require(future_steps >= 0 && future_steps <= 1'000'000,
+                "problem_agent_options.future_steps must be in [0, 1e6]");
+        require_positive(length, "problem_agent_options.length");
+        require_positive(width, "problem_agent_options.width");
     }
 };
 
@@ -81,7 +81,7 @@ struct problem_agent_options {
     const agent_state& s0 = pp.initial;
     if (!s0.is_finite())
         throw invalid_argument("add_problem_agent: planning problem " + std::to_string(pp.id) + ": the initial state is not finite");
-    detail::require_positive(sc.dt, "add_problem_agent: scene dt");
+    require_positive(sc.dt, "add_problem_agent: scene dt");
     const long long first = static_cast<long long>(s0.step) - options.history_steps;
     const long long last = static_cast<long long>(s0.step) + options.future_steps;
     if (first < std::numeric_limits<int>::min() || last > std::numeric_limits<int>::max())

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -87,7 +88,7 @@ struct scene {
 /// One planning problem taken from a recording: the ego agent at step `step`, its logged history
 /// (oldest first, ending with the current state) and logged future, and the other agents as traffic.
 struct planning_case {
-    const scene* source = nullptr;
+    const scene* source = nullptr;  ///< the recording (not owned: it must outlive the case; see make_case)
     std::size_t ego = 0;  ///< index into source->agents
     int step = 0;         ///< the current step
     std::vector<agent_state> history;  ///< history_steps + 1 states, history.back() is the current state
@@ -124,6 +125,39 @@ struct planning_case {
 }
 /// A case points at its scene: building one from a temporary scene would dangle, so it does not compile.
 planning_case make_case(const scene&& sc, std::size_t ego, int step, int history_steps = 10, int future_steps = 30) = delete;
+
+/// How logged_future_trajectory turns a case's logged future into a trajectory.
+struct logged_future_options {
+    /// Future states taken (clipped to those the case has): the trajectory has steps + 1 states.
+    std::size_t steps = std::numeric_limits<std::size_t>::max();
+    double dt = 0.1;                ///< s, the trajectory's time step
+    bool nonnegative_speed = true;  ///< speeds (the current one too) clipped at 0, max(0, v); else as logged
+};
+
+/// The logged ego future of `c` as a trajectory in the ego frame, as a proposal model returns one (e.g.
+/// the truth that proposals are scored against, or the proposal an occupancy model is conditioned on):
+/// states[0] is the ego now (origin, heading 0, the current speed), states[t] the future state t's pose
+/// through c.ego_frame.to_local with its speed; acceleration and steering 0; t0 0 and no controls. Writes
+/// into `out`, keeping its capacity.
+inline void logged_future_trajectory(const planning_case& c, const logged_future_options& opt, trajectory& out) {
+    const auto speed = [&opt](double v) { return opt.nonnegative_speed ? std::max(0.0, v) : v; };
+    const std::size_t steps = std::min(opt.steps, c.future.size());
+    out.t0 = 0.0;
+    out.dt = opt.dt;
+    out.controls.clear();
+    out.states.assign(1, ego_state{0.0, 0.0, 0.0, speed(c.current().speed), 0.0, 0.0});
+    for (std::size_t t = 0; t < steps; ++t) {
+        const pose2 q = c.ego_frame.to_local(c.future[t].pose());
+        out.states.push_back({q.x, q.y, q.heading, speed(c.future[t].speed), 0.0, 0.0});
+    }
+}
+
+/// logged_future_trajectory into a new trajectory.
+[[nodiscard]] inline trajectory logged_future_trajectory(const planning_case& c, const logged_future_options& opt = {}) {
+    trajectory out;
+    logged_future_trajectory(c, opt, out);
+    return out;
+}
 
 /// The steps at which agent `ego` can be planned for with the given history and future, every `stride`.
 [[nodiscard]] inline std::vector<int> planning_steps(const scene& sc, std::size_t ego, int history_steps = 10,

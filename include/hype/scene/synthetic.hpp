@@ -18,7 +18,7 @@ namespace hype {
 [[nodiscard]] inline scene synthetic_town(int half_streets = 3, int agents = 30, double spacing = 30.0,
                                           double agent_gap = 2.5, int steps = 61) {
     if (half_streets < 0 || agents < 0 || steps < 1) throw invalid_argument("synthetic_town: negative size");
-    detail::require_positive(spacing, "synthetic_town: spacing");
+    require_positive(spacing, "synthetic_town: spacing");
     scene sc;
     sc.id = "synthetic-town";
     std::int64_t id = 1;

@@ -86,19 +86,19 @@ struct mcts_config {
     void validate() const {
         if (iterations < 1 || iterations > 10'000'000)
             throw invalid_argument("mcts_config.iterations must be in [1, 1e7], got " + std::to_string(iterations));
-        detail::require_non_negative(time_budget_s, "mcts_config.time_budget_s");
+        require_non_negative(time_budget_s, "mcts_config.time_budget_s");
         if (horizon < 1 || horizon > 100'000)
             throw invalid_argument("mcts_config.horizon must be in [1, 1e5], got " + std::to_string(horizon));
-        detail::require_positive(dt, "mcts_config.dt");
+        require_positive(dt, "mcts_config.dt");
         if (steps_per_level < 1 || steps_per_level > horizon)
             throw invalid_argument("mcts_config.steps_per_level must be in [1, horizon], got " +
                                    std::to_string(steps_per_level));
-        detail::require_non_negative(exploration, "mcts_config.exploration");
-        detail::require_positive(widening_k, "mcts_config.widening_k");
-        detail::require(std::isfinite(widening_gamma) && widening_gamma >= 0.0 && widening_gamma <= 1.0,
-                        "mcts_config.widening_gamma must be in [0, 1]");
-        detail::require_positive(cost_scale, "mcts_config.cost_scale");
-        detail::require_non_negative(mean_weight, "mcts_config.mean_weight");
+        require_non_negative(exploration, "mcts_config.exploration");
+        require_positive(widening_k, "mcts_config.widening_k");
+        require(std::isfinite(widening_gamma) && widening_gamma >= 0.0 && widening_gamma <= 1.0,
+                "mcts_config.widening_gamma must be in [0, 1]");
+        require_positive(cost_scale, "mcts_config.cost_scale");
+        require_non_negative(mean_weight, "mcts_config.mean_weight");
     }
 
     /// The cost of a complete trajectory from the maximum and the sum of its step costs over the horizon.

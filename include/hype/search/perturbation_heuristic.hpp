@@ -39,7 +39,7 @@ public:
     }
 
     void set_offsets(std::span<const Action> offsets) {
-        detail::require(!offsets.empty(), "perturbation_heuristic: the offset list is empty");
+        require(!offsets.empty(), "perturbation_heuristic: the offset list is empty");
         offsets_.assign(offsets.begin(), offsets.end());
     }
 

@@ -32,6 +32,8 @@ template <RolloutGuide Guide, class Noise>
     requires RolloutNoise<Noise, Guide>
 class structured_rollout {
 public:
+    /// A rollout guided by `guide`, kept by pointer (not copied): it must outlive the rollout and its
+    /// copies. `noise` is copied.
     structured_rollout(const Guide& guide, Noise noise) : guide_(&guide), noise_(noise) {}
     /// The rollout points at its guide, so the guide cannot be a temporary.
     structured_rollout(const Guide&& guide, Noise noise) = delete;

@@ -150,9 +150,9 @@ struct animation_track {
     if (n > max_animation_steps)
         throw invalid_argument("episode picture: the history has " + std::to_string(n) + " steps, at most " +
                                std::to_string(max_animation_steps) + " are drawn");
-    hype::detail::require_positive(h.dt, "episode picture: history.dt");
-    hype::detail::require_positive(h.ego_length, "episode picture: history.ego_length");
-    hype::detail::require_positive(h.ego_width, "episode picture: history.ego_width");
+    hype::require_positive(h.dt, "episode picture: history.dt");
+    hype::require_positive(h.ego_length, "episode picture: history.ego_length");
+    hype::require_positive(h.ego_width, "episode picture: history.ego_width");
     if (h.traffic.size() != n)
         throw invalid_argument("episode picture: history.traffic has " + std::to_string(h.traffic.size()) +
                                " steps, history.ego " + std::to_string(n));
@@ -277,7 +277,7 @@ private:
         s_ << "<svg xmlns=\"http://www.w3.org/2000/svg\" xmlns:xlink=\"http://www.w3.org/1999/xlink\" width=\"" << lay_.width_px
            << "\" height=\"" << lay_.height_px << "\" viewBox=\"0 0 " << lay_.width_px << " " << lay_.height_px << "\">\n";
         s_ << "<title>" << viz::xml_escape(caption()) << "</title>\n";
-        // The box shapes (metres, heading along +x, a tick from the centre to the front).
+        // The box shapes (metres, heading along +x, a tick from the center to the front).
         std::vector<std::pair<double, double>> sizes{{h_.ego_length, h_.ego_width}};
         for (const auto& [id, t] : tracks_)
             if (t.drawn) sizes.emplace_back(t.length, t.width);

@@ -66,8 +66,8 @@ namespace hype {
 /// nuPlan's ego, a Chrysler Pacifica (nuplan/common/actor_state/vehicle_parameters.py,
 /// get_pacifica_parameters): wheelbase, m.
 inline constexpr double pacifica_wheelbase = 3.089;
-/// The Pacifica's rear axle to box centre distance, m (the rear axle lies behind the centre).
-inline constexpr double pacifica_rear_axle_to_centre = 1.461;
+/// The Pacifica's rear axle to box center distance, m (the rear axle lies behind the center).
+inline constexpr double pacifica_rear_axle_to_center = 1.461;
 /// The Pacifica's box length, m.
 inline constexpr double pacifica_length = 5.176;
 /// The Pacifica's box width, m.
@@ -76,7 +76,7 @@ inline constexpr double pacifica_width = 2.297;
 /// The geometry the controller needs: wheelbase, where the rear axle lies, and the box.
 struct vehicle_geometry {
     double wheelbase = pacifica_wheelbase;               ///< L, m
-    double rear_to_centre = pacifica_rear_axle_to_centre; ///< rear axle to box centre along the axis, m
+    double rear_to_center = pacifica_rear_axle_to_center; ///< rear axle to box center along the axis, m
     double length = pacifica_length;                     ///< box length, m
     double width = pacifica_width;                       ///< box width, m
 
@@ -84,15 +84,15 @@ struct vehicle_geometry {
     [[nodiscard]] static vehicle_geometry pacifica() noexcept { return {}; }
 
     /// The Pacifica scaled to a box of `length` x `width` (hype's egos are recorded NGSIM vehicles with
-    /// their own boxes): wheelbase = 3.089 / 5.176 length, rear_to_centre = 1.461 / 5.176 length (the
+    /// their own boxes): wheelbase = 3.089 / 5.176 length, rear_to_center = 1.461 / 5.176 length (the
     /// Pacifica's proportions along the axis; the width does not change them). Throws
     /// hype::invalid_argument unless both are positive and finite.
     [[nodiscard]] static vehicle_geometry scaled_for_box(double length, double width) {
-        detail::require_positive(length, "vehicle_geometry::scaled_for_box: length");
-        detail::require_positive(width, "vehicle_geometry::scaled_for_box: width");
+        require_positive(length, "vehicle_geometry::scaled_for_box: length");
+        require_positive(width, "vehicle_geometry::scaled_for_box: width");
         vehicle_geometry g;
         g.wheelbase = pacifica_wheelbase / pacifica_length * length;
-        g.rear_to_centre = pacifica_rear_axle_to_centre / pacifica_length * length;
+        g.rear_to_center = pacifica_rear_axle_to_center / pacifica_length * length;
         g.length = length;
         g.width = width;
         return g;
@@ -100,10 +100,10 @@ struct vehicle_geometry {
 
     /// Throws hype::invalid_argument naming the first bad field.
     void validate() const {
-        detail::require_positive(wheelbase, "vehicle_geometry.wheelbase");
-        detail::require_finite(rear_to_centre, "vehicle_geometry.rear_to_centre");
-        detail::require_positive(length, "vehicle_geometry.length");
-        detail::require_positive(width, "vehicle_geometry.width");
+        require_positive(wheelbase, "vehicle_geometry.wheelbase");
+        require_finite(rear_to_center, "vehicle_geometry.rear_to_center");
+        require_positive(length, "vehicle_geometry.length");
+        require_positive(width, "vehicle_geometry.width");
     }
 };
 
@@ -119,32 +119,32 @@ struct sim_ego_state {
     /// The rear-axle pose.
     [[nodiscard]] pose2 rear_axle() const noexcept { return {x, y, heading}; }
 
-    /// The box centre, `rear_to_centre` ahead of the rear axle along the heading.
-    [[nodiscard]] pose2 centre(double rear_to_centre) const noexcept {
-        return {x + rear_to_centre * std::cos(heading), y + rear_to_centre * std::sin(heading), heading};
+    /// The box center, `rear_to_center` ahead of the rear axle along the heading.
+    [[nodiscard]] pose2 center(double rear_to_center) const noexcept {
+        return {x + rear_to_center * std::cos(heading), y + rear_to_center * std::sin(heading), heading};
     }
 
-    /// The state at the box centre as hype's ego_state (speed, acceleration and steering copied: the
-    /// planner applies the rear-axle model at the centre, docs/architecture.md).
-    [[nodiscard]] ego_state to_ego_state(double rear_to_centre) const noexcept {
-        const pose2 c = centre(rear_to_centre);
+    /// The state at the box center as hype's ego_state (speed, acceleration and steering copied: the
+    /// planner applies the rear-axle model at the center, docs/architecture.md).
+    [[nodiscard]] ego_state to_ego_state(double rear_to_center) const noexcept {
+        const pose2 c = center(rear_to_center);
         return {c.x, c.y, c.heading, speed, accel, steer};
     }
 
-    /// The state whose box centre is `centre` (the inverse of `centre`).
-    [[nodiscard]] static sim_ego_state from_centre(const pose2& centre, double speed, double accel, double steer,
-                                                   double rear_to_centre) noexcept {
-        return {centre.x - rear_to_centre * std::cos(centre.heading),
-                centre.y - rear_to_centre * std::sin(centre.heading),
-                centre.heading,
+    /// The state whose box center is `center` (the inverse of `center`).
+    [[nodiscard]] static sim_ego_state from_center(const pose2& center, double speed, double accel, double steer,
+                                                   double rear_to_center) noexcept {
+        return {center.x - rear_to_center * std::cos(center.heading),
+                center.y - rear_to_center * std::sin(center.heading),
+                center.heading,
                 speed,
                 accel,
                 steer};
     }
 
-    /// The state of a box-centre ego_state (the inverse of `to_ego_state`).
-    [[nodiscard]] static sim_ego_state from_ego_state(const ego_state& s, double rear_to_centre) noexcept {
-        return from_centre(s.pose(), s.speed, s.accel, s.steer, rear_to_centre);
+    /// The state of a box-center ego_state (the inverse of `to_ego_state`).
+    [[nodiscard]] static sim_ego_state from_ego_state(const ego_state& s, double rear_to_center) noexcept {
+        return from_center(s.pose(), s.speed, s.accel, s.steer, rear_to_center);
     }
 
     /// True when every field is finite.
@@ -201,21 +201,21 @@ struct tracker_config {
     /// Throws hype::invalid_argument naming the first bad field (nuPlan's asserts: q >= 0, r > 0,
     /// dt > 0, horizon > 1, penalties > 0, gain and stopping velocity > 0).
     void validate() const {
-        detail::require_non_negative(q_longitudinal, "tracker.q_longitudinal");
-        detail::require_positive(r_longitudinal, "tracker.r_longitudinal");
-        detail::require_non_negative(q_lateral_error, "tracker.q_lateral_error");
-        detail::require_non_negative(q_heading_error, "tracker.q_heading_error");
-        detail::require_non_negative(q_steering_angle, "tracker.q_steering_angle");
-        detail::require_positive(r_lateral, "tracker.r_lateral");
-        detail::require_positive(discretization_time, "tracker.discretization_time");
-        detail::require(tracking_horizon > 1 && tracking_horizon <= 1000,
-                        "tracker.tracking_horizon must be in [2, 1000] (nuPlan: > 1)");
-        detail::require_positive(jerk_penalty, "tracker.jerk_penalty");
-        detail::require_positive(curvature_rate_penalty, "tracker.curvature_rate_penalty");
-        detail::require_positive(initial_curvature_penalty, "tracker.initial_curvature_penalty");
-        detail::require_positive(stopping_proportional_gain, "tracker.stopping_proportional_gain");
-        detail::require_positive(stopping_velocity, "tracker.stopping_velocity");
-        detail::require_positive(wheelbase, "tracker.wheelbase");
+        require_non_negative(q_longitudinal, "tracker.q_longitudinal");
+        require_positive(r_longitudinal, "tracker.r_longitudinal");
+        require_non_negative(q_lateral_error, "tracker.q_lateral_error");
+        require_non_negative(q_heading_error, "tracker.q_heading_error");
+        require_non_negative(q_steering_angle, "tracker.q_steering_angle");
+        require_positive(r_lateral, "tracker.r_lateral");
+        require_positive(discretization_time, "tracker.discretization_time");
+        require(tracking_horizon > 1 && tracking_horizon <= 1000,
+                "tracker.tracking_horizon must be in [2, 1000] (nuPlan: > 1)");
+        require_positive(jerk_penalty, "tracker.jerk_penalty");
+        require_positive(curvature_rate_penalty, "tracker.curvature_rate_penalty");
+        require_positive(initial_curvature_penalty, "tracker.initial_curvature_penalty");
+        require_positive(stopping_proportional_gain, "tracker.stopping_proportional_gain");
+        require_positive(stopping_velocity, "tracker.stopping_velocity");
+        require_positive(wheelbase, "tracker.wheelbase");
     }
 };
 
@@ -230,12 +230,12 @@ struct bicycle_lag_config {
 
     /// Throws hype::invalid_argument naming the first bad field.
     void validate() const {
-        detail::require_positive(tau_acc, "bicycle_lag.tau_acc");
-        detail::require_positive(tau_steer, "bicycle_lag.tau_steer");
-        detail::require(max_steer > 0.0 && max_steer < std::numbers::pi / 2,
-                        "bicycle_lag.max_steer must be in (0, pi/2) rad");
-        detail::require_positive(wheelbase, "bicycle_lag.wheelbase");
-        detail::require_positive(dt, "bicycle_lag.dt");
+        require_positive(tau_acc, "bicycle_lag.tau_acc");
+        require_positive(tau_steer, "bicycle_lag.tau_steer");
+        require(max_steer > 0.0 && max_steer < std::numbers::pi / 2,
+                "bicycle_lag.max_steer must be in (0, pi/2) rad");
+        require_positive(wheelbase, "bicycle_lag.wheelbase");
+        require_positive(dt, "bicycle_lag.dt");
     }
 };
 
@@ -515,9 +515,9 @@ public:
     /// hype::invalid_argument for a bad state, a NaN command or dt <= 0.
     [[nodiscard]] sim_ego_state step(const sim_ego_state& s, const tracker_command& u, double dt) const {
         validate(s, "lagged_bicycle::step: state");
-        detail::require_finite(u.accel, "lagged_bicycle::step: command accel");
-        detail::require_finite(u.steer_rate, "lagged_bicycle::step: command steer_rate");
-        detail::require_positive(dt, "lagged_bicycle::step: dt");
+        require_finite(u.accel, "lagged_bicycle::step: command accel");
+        require_finite(u.steer_rate, "lagged_bicycle::step: command steer_rate");
+        require_positive(dt, "lagged_bicycle::step: dt");
         const double accel = s.accel + dt / (dt + c_.tau_acc) * (u.accel - s.accel);
         const double target = s.steer + u.steer_rate * dt;
         const double steer = s.steer + dt / (dt + c_.tau_steer) * (target - s.steer);

@@ -28,9 +28,9 @@ struct episode_rule {
 
     /// Throws hype::invalid_argument naming the first bad field.
     void validate() const {
-        detail::require(history_steps >= 1 && history_steps <= 1000, "episode_rule.history_steps must be in [1, 1000]");
-        detail::require(min_steps >= 1 && min_steps <= max_steps, "episode_rule: need 1 <= min_steps <= max_steps");
-        detail::require(max_steps <= 100000, "episode_rule.max_steps must be at most 100000");
+        require(history_steps >= 1 && history_steps <= 1000, "episode_rule.history_steps must be in [1, 1000]");
+        require(min_steps >= 1 && min_steps <= max_steps, "episode_rule: need 1 <= min_steps <= max_steps");
+        require(max_steps <= 100000, "episode_rule.max_steps must be at most 100000");
     }
 };
 

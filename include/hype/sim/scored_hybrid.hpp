@@ -17,7 +17,7 @@
 /// So with keep_margin 0 the hybrid's choice is never worse, by PDM's own score, than PDM-Closed's in the
 /// same state (max_end_offset only removes HYPE's candidates), and
 /// HYPE's refinements win where they score higher: where its ego-conditioned prediction found a plan
-/// that PDM's 15 centreline profiles do not hold (a lane change, a swerve, a stop behind a merging car).
+/// that PDM's 15 centerline profiles do not hold (a lane change, a swerve, a stop behind a merging car).
 ///
 /// State across calls: PDM-Closed's collided-track list (cleared when a case does not continue the
 /// previous one). Deterministic for the planner's seed. last_result() is the HYPE planner's last
@@ -33,7 +33,7 @@
 
 #include "hype/core/error.hpp"
 #include "hype/core/types.hpp"
-#include "hype/planner/methods.hpp"
+#include "hype/planner/method.hpp"
 #include "hype/planner/planner.hpp"
 #include "hype/scene/route.hpp"
 #include "hype/scene/scene.hpp"
@@ -49,15 +49,15 @@ struct scored_hybrid_config {
     /// by more than this (scores are in [0, 1]; 0: the best score wins, 1: HYPE's plan always, so the
     /// scorer only adds its emergency brake). Needs `refined`.
     double keep_margin = 0.0;
-    /// m: a candidate of HYPE's whose simulated box centre ends farther than this from its lane's
+    /// m: a candidate of HYPE's whose simulated box center ends farther than this from its lane's
     /// centerline (straddling two lanes) scores 0 (pdm_preference::max_end_offset); infinity: no check.
     double max_end_offset = std::numeric_limits<double>::infinity();
 
     void validate() const {
-        detail::require(refined || proposals, "scored_hybrid_config: neither the refined candidates nor the proposals are scored");
-        detail::require(keep_margin >= 0.0 && keep_margin <= 1.0, "scored_hybrid_config.keep_margin must be in [0, 1]");
-        detail::require(refined || keep_margin == 0.0, "scored_hybrid_config.keep_margin needs the refined candidates");
-        detail::require(max_end_offset > 0.0, "scored_hybrid_config.max_end_offset must be > 0");
+        require(refined || proposals, "scored_hybrid_config: neither the refined candidates nor the proposals are scored");
+        require(keep_margin >= 0.0 && keep_margin <= 1.0, "scored_hybrid_config.keep_margin must be in [0, 1]");
+        require(refined || keep_margin == 0.0, "scored_hybrid_config.keep_margin needs the refined candidates");
+        require(max_end_offset > 0.0, "scored_hybrid_config.max_end_offset must be > 0");
     }
 };
 
@@ -79,6 +79,8 @@ public:
     }
 
     [[nodiscard]] std::string name() const override { return name_; }
+    /// A new episode: PDM-Closed's collided tracks are forgotten.
+    void reset(const scene& sc, std::size_t ego) override { pdm_.reset(sc, ego); }
 
     [[nodiscard]] method_output plan(const planning_case& c, const route& r) override {
         const auto t0 = std::chrono::steady_clock::now();

@@ -21,6 +21,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <exception>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -28,7 +29,7 @@
 #include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
 #include "hype/eval/closed_loop.hpp"
-#include "hype/planner/methods.hpp"
+#include "hype/planner/method.hpp"
 #include "hype/scene/route.hpp"
 #include "hype/scene/scene.hpp"
 #include "hype/sim/controller.hpp"
@@ -70,7 +71,7 @@ struct episode_result {
     double planner_s = 0.0;       ///< wall-clock time in the planner, summed over the steps
     double simulator_s = 0.0;     ///< wall-clock time of everything else (controller, traffic, bookkeeping)
     /// With simulation_config::record_plans: the plan of each simulated step (plans[k] was planned at step
-    /// ep.start_step + k), its states' box centre poses in the world frame; else empty.
+    /// ep.start_step + k), its states' box center poses in the world frame; else empty.
     std::vector<std::vector<pose2>> plans;
 };
 
@@ -79,10 +80,11 @@ struct episode_result {
 /// controller tracks the log. nuPlan's log-replay planner.
 class log_replay_method final : public planning_method {
 public:
-    /// `expert` is the ego's logged agent (outliving the method); `steps` the plan's length, `dt` its step.
-    explicit log_replay_method(const agent* expert = nullptr, std::size_t steps = 30, double dt = 0.1)
-        : expert_(expert), steps_(steps), dt_(dt) {}
-    void set_expert(const agent* expert) noexcept { expert_ = expert; }
+    /// `steps` is the plan's length, `dt` its step. The expert is the episode's ego agent, as reset()
+    /// names it (the simulator calls it); the scene must outlive the episode.
+    explicit log_replay_method(std::size_t steps = 30, double dt = 0.1) : steps_(steps), dt_(dt) {}
+    /// Follows agent `ego` of `sc` from now on (none when `ego` is out of range: plan() then throws).
+    void reset(const scene& sc, std::size_t ego) override { expert_ = ego < sc.agents.size() ? &sc.agents[ego] : nullptr; }
     [[nodiscard]] std::string name() const override { return "log-replay"; }
     [[nodiscard]] method_output plan(const planning_case& c, const route&) override {
         if (!expert_ || expert_->empty()) throw invalid_argument("log-replay: no expert track");
@@ -113,7 +115,7 @@ public:
     }
 
 private:
-    const agent* expert_;
+    const agent* expert_ = nullptr;
     std::size_t steps_;
     double dt_;
 };
@@ -125,8 +127,8 @@ public:
 
     [[nodiscard]] const simulation_config& config() const noexcept { return cfg_; }
 
-    /// Simulates episode `ep` of scene `sc` with `method` (a log_replay_method is pointed at the episode's
-    /// expert) in traffic `mode`. Throws hype::invalid_argument for an episode that does not fit the scene;
+    /// Simulates episode `ep` of scene `sc` with `method` (reset for the episode first: a
+    /// log_replay_method then follows the episode's expert) in traffic `mode`. Throws hype::invalid_argument for an episode that does not fit the scene;
     /// a failing planner is reported in the result, not thrown.
     [[nodiscard]] episode_result run(const scene& sc, const episode& ep, planning_method& method,
                                      traffic_mode mode = traffic_mode::non_reactive) {
@@ -141,7 +143,7 @@ public:
         if (std::abs(sc.dt - cfg_.controller.bicycle.dt) > 1e-9)
             throw invalid_argument("simulator: the scene's time step " + std::to_string(sc.dt) + " s is not the controller's " +
                                    std::to_string(cfg_.controller.bicycle.dt) + " s");
-        if (auto* replay = dynamic_cast<log_replay_method*>(&method)) replay->set_expert(&expert);
+        method.reset(sc, ep.ego);
 
         episode_result res;
         res.ep = ep;
@@ -172,7 +174,7 @@ public:
         h.ego_length = expert.length;
         h.ego_width = expert.width;
         auto record = [&](int step, const sim_ego_state& s) {
-            h.ego.push_back(s.centre(geo.rear_to_centre));
+            h.ego.push_back(s.center(geo.rear_to_center));
             h.ego_speed.push_back(s.speed);
             h.ego_accel.push_back(s.accel);
             h.expert.push_back(expert.state_at(step)->pose());
@@ -186,7 +188,7 @@ public:
         };
         const bool reactive = mode == traffic_mode::reactive;
         auto ego_for_traffic = [&](const sim_ego_state& s) {
-            return traffic_ego{s.centre(geo.rear_to_centre), expert.length, expert.width, s.speed};
+            return traffic_ego{s.center(geo.rear_to_center), expert.length, expert.width, s.speed};
         };
         if (reactive) traffic_.reset(sim, ep.ego, ep.start_step, ego_for_traffic(state));
         record(ep.start_step, state);
@@ -215,14 +217,13 @@ public:
             // The plan's reference for the tracker: rear-axle poses in the world, one per plan step.
             reference.clear();
             if (cfg_.record_plans) res.plans.emplace_back();
-            for (const ego_state& s : plan.plan.states) {
-                const pose2 w = pc.ego_frame.to_world(s.pose());
+            for (const pose2& w : world_poses(plan.plan, pc.ego_frame)) {
                 if (cfg_.record_plans) res.plans.back().push_back(w);
-                reference.push_back({w.x - geo.rear_to_centre * std::cos(w.heading), w.y - geo.rear_to_centre * std::sin(w.heading), w.heading});
+                reference.push_back({w.x - geo.rear_to_center * std::cos(w.heading), w.y - geo.rear_to_center * std::sin(w.heading), w.heading});
             }
             if (reactive) traffic_.step(sim, step, ego_for_traffic(state));  // sees the ego at `step`, as nuPlan's
             state = controller.step(state, reference_poses{reference, plan.plan.dt});
-            const pose2 c = state.centre(geo.rear_to_centre);
+            const pose2 c = state.center(geo.rear_to_center);
             ego.track.push_back({step + 1, c.x, c.y, c.heading, state.speed, state.accel, true});
             record(step + 1, state);
         }
@@ -246,21 +247,18 @@ private:
     sim_ego_state initial_state(const scene& sc, const episode& ep, const vehicle_geometry& geo) const {
         const agent& a = sc.agents[ep.ego];
         const agent_state& now = *a.state_at(ep.start_step);
+        // The track up to the start; the curvature's window is min(10, planner_history_steps) steps, none
+        // when the track is shorter.
+        const std::span<const agent_state> track(a.track.data(), static_cast<std::size_t>(ep.start_step - a.first_step()) + 1);
+        const recent_motion m = recent_motion_of(
+            track, sc.dt, {static_cast<std::size_t>(std::min(10, cfg_.planner_history_steps)), true});
         sim_ego_state s;
-        s.x = now.x - geo.rear_to_centre * std::cos(now.heading);
-        s.y = now.y - geo.rear_to_centre * std::sin(now.heading);
+        s.x = now.x - geo.rear_to_center * std::cos(now.heading);
+        s.y = now.y - geo.rear_to_center * std::sin(now.heading);
         s.heading = now.heading;
-        s.speed = std::max(0.0, now.speed);
-        const agent_state* prev = a.state_at(ep.start_step - 1);
-        s.accel = now.has_accel ? now.accel : (prev ? (now.speed - prev->speed) / sc.dt : 0.0);
-        const agent_state* back = a.state_at(ep.start_step - std::min(10, cfg_.planner_history_steps));
-        double dist = 0.0;
-        for (int k = back ? back->step : ep.start_step; k < ep.start_step; ++k) {
-            const agent_state& p = *a.state_at(k);
-            const agent_state& q = *a.state_at(k + 1);
-            dist += std::hypot(q.x - p.x, q.y - p.y);
-        }
-        if (back && dist > 1.0) s.steer = std::atan(geo.wheelbase * wrap_angle(now.heading - back->heading) / dist);
+        s.speed = m.speed;
+        s.accel = m.accel;
+        if (m.distance > 1.0) s.steer = std::atan(geo.wheelbase * m.heading_change / m.distance);
         return s;
     }
 

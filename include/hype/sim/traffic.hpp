@@ -6,7 +6,7 @@
 /// their logs.
 ///
 /// What each IDM agent does, as nuPlan's does:
-/// - **Start.** A vehicle present at the start step is snapped to the lane containing its centre whose
+/// - **Start.** A vehicle present at the start step is snapped to the lane containing its center whose
 ///   centerline heading is closest to its own: its position becomes the projection onto that centerline,
 ///   its heading the centerline's, its speed the logged one. Its path is that lane's centerline.
 /// - **Route.** Before each step the path is extended while the path left ahead of the agent is shorter
@@ -17,7 +17,7 @@
 ///   at the start (see the deviations).
 /// - **Leader.** The obstacles whose footprint intersects the path ahead of the agent buffered by half its
 ///   width (flat ends): the ego's box, the other IDM agents' projected footprints (their box joined to
-///   their path from half a length behind the centre to half a length plus speed x headway ahead of it),
+///   their path from half a length behind the center to half a length plus speed x headway ahead of it),
 ///   and the boxes of the road users that replay. The leader is the nearest of them to the agent's own
 ///   projected footprint; the gap is that distance. Its speed is projected on the agent's heading: the
 ///   ego's rear-axle speed, an IDM agent's speed, a replaying road user's logged speed (see the
@@ -27,7 +27,7 @@
 ///   at s0), the acceleration clipped to [-decel_max, accel_max], one forward-Euler step of dt, the speed
 ///   floored at 0. The agents move one after the other in scene order, each seeing the footprints the
 ///   earlier ones have after their move, and the ego's state at the step's start.
-/// - **Range.** An agent whose centre is more than `radius` from the ego's centre leaves for good.
+/// - **Range.** An agent whose center is more than `radius` from the ego's center leaves for good.
 ///
 /// Where this deviates from nuPlan, forced by the scenes or chosen (each documented in docs/closed-loop.md):
 /// - nuPlan drops a vehicle it cannot snap (no lane contains it within a heading error of pi/2, or its
@@ -62,6 +62,7 @@
 #include "hype/core/error.hpp"
 #include "hype/core/geometry.hpp"
 #include "hype/core/types.hpp"
+#include "hype/models/idm.hpp"
 #include "hype/scene/agent.hpp"
 #include "hype/scene/lane_map.hpp"
 #include "hype/scene/scene.hpp"
@@ -91,103 +92,28 @@ struct idm_traffic_config {
     bool open_map_ends = true;
     double max_heading_error = std::numbers::pi / 2;  ///< rad: a vehicle more across its lane is not snapped
 
+    /// The IDM's constants (nuPlan's form: hype::nuplan_idm_accel).
+    [[nodiscard]] nuplan_idm_params idm() const noexcept { return {min_gap, headway, accel_max, decel_max, exponent}; }
+
     /// Throws hype::invalid_argument naming the first bad field.
     void validate() const {
-        detail::require_positive(target_velocity, "idm_traffic_config.target_velocity");
-        detail::require_non_negative(min_gap, "idm_traffic_config.min_gap");
-        detail::require_non_negative(headway, "idm_traffic_config.headway");
-        detail::require_positive(accel_max, "idm_traffic_config.accel_max");
-        detail::require_positive(decel_max, "idm_traffic_config.decel_max");
-        detail::require_positive(exponent, "idm_traffic_config.exponent");
-        detail::require_non_negative(minimum_path_length, "idm_traffic_config.minimum_path_length");
-        detail::require_positive(radius, "idm_traffic_config.radius");
-        detail::require(std::isfinite(max_heading_error) && max_heading_error >= 0.0 && max_heading_error <= std::numbers::pi,
-                        "idm_traffic_config.max_heading_error must be in [0, pi]");
-        detail::require(min_gap > 0.0, "idm_traffic_config.min_gap must be positive (it floors the gap IDM divides by)");
+        require_positive(target_velocity, "idm_traffic_config.target_velocity");
+        require_non_negative(min_gap, "idm_traffic_config.min_gap");
+        require_non_negative(headway, "idm_traffic_config.headway");
+        require_positive(accel_max, "idm_traffic_config.accel_max");
+        require_positive(decel_max, "idm_traffic_config.decel_max");
+        require_positive(exponent, "idm_traffic_config.exponent");
+        require_non_negative(minimum_path_length, "idm_traffic_config.minimum_path_length");
+        require_positive(radius, "idm_traffic_config.radius");
+        require(std::isfinite(max_heading_error) && max_heading_error >= 0.0 && max_heading_error <= std::numbers::pi,
+                "idm_traffic_config.max_heading_error must be in [0, pi]");
+        require(min_gap > 0.0, "idm_traffic_config.min_gap must be positive (it floors the gap IDM divides by)");
     }
 };
-
-/// nuPlan's IDM acceleration (observation/idm/idm_policy.py) at speed v towards `target` behind a leader
-/// at bumper-to-bumper gap `gap` moving at `lead_speed`: a (1 - (v / target)^delta - (s* / max(gap, s0))^2)
-/// with s* = s0 + v T + v (v - lead_speed) / (2 sqrt(a b)), clipped to [-decel_max, accel_max]. Unlike
-/// hype::idm_accel, s* is not floored at s0 (nuPlan's form).
-[[nodiscard]] inline double nuplan_idm_accel(const idm_traffic_config& c, double v, double target, double gap,
-                                             double lead_speed) noexcept {
-    const double s_star = c.min_gap + v * c.headway + v * (v - lead_speed) / (2.0 * std::sqrt(c.accel_max * c.decel_max));
-    const double s = std::max(gap, c.min_gap);
-    const double a = c.accel_max * (1.0 - std::pow(v / target, c.exponent) - (s_star / s) * (s_star / s));
-    return std::clamp(a, -c.decel_max, c.accel_max);
-}
-
-/// An oriented rectangle with its corners, edge directions and bounds computed once (the traffic tests
-/// thousands of pairs per step; no trigonometry in the pair tests).
-struct rect {
-    std::array<vec2, 4> corners{};                     ///< counter-clockwise, from rear right (box_corners)
-    vec2 along{1.0, 0.0}, across{0.0, 1.0};            ///< unit vectors along the length and the width
-    aabb box{};                                        ///< bounds of the corners
-    double heading = 0.0;                              ///< rad
-
-    /// The rectangle of a box centred at `centre`, `length` along its heading and `width` across.
-    [[nodiscard]] static rect of(const pose2& centre, double length, double width) noexcept {
-        rect r;
-        r.corners = box_corners(centre, length, width);
-        r.along = {std::cos(centre.heading), std::sin(centre.heading)};
-        r.across = {-r.along.y(), r.along.x()};
-        for (const vec2& c : r.corners) r.box.extend(c);
-        r.heading = centre.heading;
-        return r;
-    }
-};
-
-/// Whether two aabbs overlap (closed; false if either is empty).
-[[nodiscard]] inline bool aabbs_overlap(const aabb& a, const aabb& b) noexcept {
-    return !a.empty() && !b.empty() && a.min.x() <= b.max.x() && b.min.x() <= a.max.x() && a.min.y() <= b.max.y() &&
-           b.min.y() <= a.max.y();
-}
-
-/// Whether two closed rectangles intersect: their bounds first, then the separating axis test on the
-/// four edge directions.
-[[nodiscard]] inline bool rects_intersect(const rect& a, const rect& b) noexcept {
-    if (!aabbs_overlap(a.box, b.box)) return false;
-    for (const vec2* ax : {&a.along, &a.across, &b.along, &b.across}) {
-        double amin = std::numeric_limits<double>::infinity(), amax = -amin, bmin = amin, bmax = -amin;
-        for (const vec2& p : a.corners) {
-            const double d = p.dot(*ax);
-            amin = std::min(amin, d);
-            amax = std::max(amax, d);
-        }
-        for (const vec2& p : b.corners) {
-            const double d = p.dot(*ax);
-            bmin = std::min(bmin, d);
-            bmax = std::max(bmax, d);
-        }
-        if (amax < bmin || bmax < amin) return false;
-    }
-    return true;
-}
-
-/// Distance between two closed rectangles: 0 when they intersect, else the least distance between a
-/// corner of one and an edge of the other.
-[[nodiscard]] inline double rect_distance(const rect& a, const rect& b) noexcept {
-    if (rects_intersect(a, b)) return 0.0;
-    auto point_segment = [](const vec2& p, const vec2& u, const vec2& v) {
-        const vec2 d = v - u;
-        const double l2 = d.squaredNorm();
-        const double t = l2 > 0.0 ? std::clamp((p - u).dot(d) / l2, 0.0, 1.0) : 0.0;
-        return (p - (u + t * d)).squaredNorm();
-    };
-    double best = std::numeric_limits<double>::infinity();
-    for (int k = 0; k < 4; ++k)
-        for (int e = 0; e < 4; ++e) {
-            best = std::min(best, point_segment(a.corners[k], b.corners[e], b.corners[(e + 1) % 4]));
-            best = std::min(best, point_segment(b.corners[k], a.corners[e], a.corners[(e + 1) % 4]));
-        }
-    return std::sqrt(best);
-}
 
 /// The ego as the IDM agents see it: its box and its rear-axle speed and heading.
 struct traffic_ego {
-    pose2 centre;          ///< box centre
+    pose2 center;          ///< box center
     double length = 4.5;   ///< m
     double width = 1.8;    ///< m
     double speed = 0.0;    ///< rear-axle speed, m/s
@@ -201,7 +127,7 @@ struct idm_agent {
     std::vector<std::size_t> lanes;   ///< the path's lanes, in order
     std::vector<vec2> path;           ///< their centerlines joined
     std::vector<double> path_s;       ///< arc length along `path`
-    double progress = 0.0;            ///< m along `path` (its centre)
+    double progress = 0.0;            ///< m along `path` (its center)
     double speed = 0.0;               ///< m/s, along the path
     double logged_speed = 0.0;        ///< m/s, its logged speed at the start
     double accel = 0.0;               ///< m/s^2, of the last step
@@ -209,7 +135,7 @@ struct idm_agent {
 
     /// Arc length of the path's end.
     [[nodiscard]] double path_end() const noexcept { return path_s.empty() ? 0.0 : path_s.back(); }
-    /// Its box centre pose (the progress clamped to the path).
+    /// Its box center pose (the progress clamped to the path).
     [[nodiscard]] pose2 pose() const noexcept { return interpolate(path, path_s, std::clamp(progress, 0.0, path_end())); }
 };
 
@@ -289,7 +215,7 @@ public:
             idm_agent& g = agents_[k];
             if (!g.active) continue;
             const pose2 p = g.pose();
-            if (std::hypot(p.x - ego_now.centre.x, p.y - ego_now.centre.y) > cfg_.radius) {
+            if (std::hypot(p.x - ego_now.center.x, p.y - ego_now.center.y) > cfg_.radius) {
                 g.active = false;
                 footprints_[k].clear();
                 footprint_box_[k] = {};
@@ -297,13 +223,13 @@ public:
         }
         // The obstacles that do not move with IDM: the ego and the road users that replay.
         fixed_.clear();
-        fixed_.push_back({rect::of(ego_now.centre, ego_now.length, ego_now.width), ego_now.speed});
+        fixed_.push_back({oriented_box::of(ego_now.center, ego_now.length, ego_now.width), ego_now.speed});
         for (std::size_t i = 0; i < sim.agents.size(); ++i) {
             if (managed_[i]) continue;
             const agent& a = sim.agents[i];
             const agent_state* s = a.state_at(step);
             if (!s) continue;
-            fixed_.push_back({rect::of(s->pose(), a.length, a.width), cfg_.replayed_leader_speed ? std::max(0.0, s->speed) : 0.0});
+            fixed_.push_back({oriented_box::of(s->pose(), a.length, a.width), cfg_.replayed_leader_speed ? std::max(0.0, s->speed) : 0.0});
         }
 
         for (std::size_t k = 0; k < agents_.size(); ++k) {
@@ -320,7 +246,7 @@ public:
             const pose2 here = g.pose();
             double gap = std::numeric_limits<double>::infinity();
             double lead = 0.0;
-            auto consider = [&](std::span<const rect> parts, const aabb& box, double heading, double speed) {
+            auto consider = [&](std::span<const oriented_box> parts, const aabb& box, double heading, double speed) {
                 if (!aabbs_overlap(cbox, box) || !intersects(corridor_, parts)) return;
                 const double d = distance(footprints_[k], parts);
                 if (d < gap) {
@@ -328,7 +254,7 @@ public:
                     lead = speed * std::cos(wrap_angle(heading - here.heading));
                 }
             };
-            for (const obstacle& o : fixed_) consider(std::span<const rect>(&o.part, 1), o.part.box, o.part.heading, o.speed);
+            for (const obstacle& o : fixed_) consider(std::span<const oriented_box>(&o.part, 1), o.part.box, o.part.heading, o.speed);
             for (std::size_t j = 0; j < agents_.size(); ++j) {
                 if (j == k || !agents_[j].active) continue;
                 consider(footprints_[j], footprint_box_[j], agents_[j].pose().heading, agents_[j].speed);
@@ -338,7 +264,7 @@ public:
                 gap = g.path_end() - g.progress - 0.5 * g.length;
                 lead = 0.0;
             }
-            const double a = nuplan_idm_accel(cfg_, g.speed, target_after, gap, lead);
+            const double a = nuplan_idm_accel(cfg_.idm(), g.speed, target_after, gap, lead);
             g.progress += dt * g.speed;
             const double v = std::max(0.0, g.speed + dt * a);
             g.accel = (v - g.speed) / dt;
@@ -363,12 +289,12 @@ public:
 
 private:
     struct obstacle {
-        rect part;           // its box
+        oriented_box part;           // its box
         double speed = 0.0;  // as a leader, along its heading
     };
 
     static void check(const traffic_ego& e) {
-        if (!std::isfinite(e.centre.x) || !std::isfinite(e.centre.y) || !std::isfinite(e.centre.heading) || !std::isfinite(e.speed) ||
+        if (!std::isfinite(e.center.x) || !std::isfinite(e.center.y) || !std::isfinite(e.center.heading) || !std::isfinite(e.speed) ||
             !(e.length > 0.0) || !(e.width > 0.0) || !std::isfinite(e.length) || !std::isfinite(e.width))
             throw invalid_argument("idm_traffic: the ego's state is not finite or its box not positive");
     }
@@ -377,31 +303,31 @@ private:
         if (a.present_at(step)) a.track.erase(a.track.begin() + (step - a.first_step() + 1), a.track.end());
     }
 
-    static aabb bounds(std::span<const rect> parts) noexcept {
+    static aabb bounds(std::span<const oriented_box> parts) noexcept {
         aabb b;
-        for (const rect& r : parts) {
+        for (const oriented_box& r : parts) {
             b.extend(r.box.min);
             b.extend(r.box.max);
         }
         return b;
     }
 
-    static bool intersects(std::span<const rect> a, std::span<const rect> b) noexcept {
-        for (const rect& p : a)
-            for (const rect& q : b)
-                if (rects_intersect(p, q)) return true;
+    static bool intersects(std::span<const oriented_box> a, std::span<const oriented_box> b) noexcept {
+        for (const oriented_box& p : a)
+            for (const oriented_box& q : b)
+                if (boxes_intersect(p, q)) return true;
         return false;
     }
 
-    static double distance(std::span<const rect> a, std::span<const rect> b) noexcept {
+    static double distance(std::span<const oriented_box> a, std::span<const oriented_box> b) noexcept {
         double d = std::numeric_limits<double>::infinity();
-        for (const rect& p : a)
-            for (const rect& q : b) d = std::min(d, rect_distance(p, q));
+        for (const oriented_box& p : a)
+            for (const oriented_box& q : b) d = std::min(d, box_distance(p, q));
         return d;
     }
 
     // One rectangle per path segment between arc lengths lo and hi, as wide as the agent.
-    static void segments(const idm_agent& g, double lo, double hi, std::vector<rect>& out) {
+    static void segments(const idm_agent& g, double lo, double hi, std::vector<oriented_box>& out) {
         if (g.path.size() < 2 || hi <= lo) return;
         auto at = [&](double s) {
             const pose2 p = interpolate(g.path, g.path_s, s);
@@ -414,19 +340,19 @@ private:
             const double len = d.norm();
             if (len < 1e-6) return;
             const vec2 mid = 0.5 * (prev + next);
-            out.push_back(rect::of({mid.x(), mid.y(), std::atan2(d.y(), d.x())}, len, g.width));
+            out.push_back(oriented_box::of({mid.x(), mid.y(), std::atan2(d.y(), d.x())}, len, g.width));
             prev = next;
         };
         for (std::size_t i = first; i < g.path.size() && g.path_s[i] < hi; ++i) add(g.path[i]);
         add(at(hi));
     }
 
-    // The agent's box and its path from half a length behind its centre to half a length plus speed x
+    // The agent's box and its path from half a length behind its center to half a length plus speed x
     // headway ahead of it (nuPlan's projected footprint).
-    void footprint(const idm_agent& g, std::vector<rect>& out) const {
+    void footprint(const idm_agent& g, std::vector<oriented_box>& out) const {
         out.clear();
         if (!g.active) return;
-        out.push_back(rect::of(g.pose(), g.length, g.width));
+        out.push_back(oriented_box::of(g.pose(), g.length, g.width));
         const double lo = std::clamp(g.progress - 0.5 * g.length, 0.0, g.path_end());
         const double hi = std::clamp(g.progress + 0.5 * g.length + g.speed * cfg_.headway, 0.0, g.path_end());
         segments(g, lo, hi, out);
@@ -501,7 +427,7 @@ private:
         g.speed = std::max(0.0, s.speed);
         g.logged_speed = g.speed;
         const pose2 p = g.pose();
-        if (boxes_intersect(p, g.length, g.width, ego_now.centre, ego_now.length, ego_now.width)) return std::nullopt;
+        if (boxes_intersect(p, g.length, g.width, ego_now.center, ego_now.length, ego_now.width)) return std::nullopt;
         for (const idm_agent& o : agents_)
             if (boxes_intersect(p, g.length, g.width, o.pose(), o.length, o.width)) return std::nullopt;
         return g;
@@ -510,10 +436,10 @@ private:
     idm_traffic_config cfg_;
     std::vector<idm_agent> agents_;
     std::vector<bool> managed_;                  // per scene agent: moved by IDM (or dropped), not replayed
-    std::vector<std::vector<rect>> footprints_;  // per IDM agent: its projected footprint
+    std::vector<std::vector<oriented_box>> footprints_;  // per IDM agent: its projected footprint
     std::vector<aabb> footprint_box_;            // and its bounds
     std::vector<obstacle> fixed_;                // the ego and the replaying road users at this step
-    std::vector<rect> corridor_;                 // scratch
+    std::vector<oriented_box> corridor_;                 // scratch
     std::size_t unsnapped_ = 0;
 };
 

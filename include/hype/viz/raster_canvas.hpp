@@ -29,7 +29,7 @@ public:
     /// An image of the metric rectangle `view` at `pixels_per_meter`, white (at most 4096 pixels a side).
     explicit raster_canvas(const aabb& view, double pixels_per_meter = 8.0) : view_(view) {
         if (view.empty()) throw invalid_argument("raster_canvas: empty view");
-        hype::detail::require_positive(pixels_per_meter, "raster_canvas: pixels_per_meter");
+        hype::require_positive(pixels_per_meter, "raster_canvas: pixels_per_meter");
         const double w = std::ceil((view.max.x() - view.min.x()) * pixels_per_meter);
         const double h = std::ceil((view.max.y() - view.min.y()) * pixels_per_meter);
         if (!(w >= 1.0 && h >= 1.0 && w <= 4096.0 && h <= 4096.0))

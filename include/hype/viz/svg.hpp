@@ -106,7 +106,7 @@ public:
     [[nodiscard]] const aabb& view() const noexcept { return view_; }
 
 private:
-    static void detail_require_positive(double v) { hype::detail::require_positive(v, "svg_canvas: pixels_per_meter"); }
+    static void detail_require_positive(double v) { hype::require_positive(v, "svg_canvas: pixels_per_meter"); }
     [[nodiscard]] double px(double x) const noexcept { return (x - view_.min.x()) * scale_; }
     [[nodiscard]] double py(double y) const noexcept { return (view_.max.y() - y) * scale_; }
     void shape(const char* tag, std::span<const vec2> pts, const style& s) {

@@ -66,9 +66,9 @@
 #include "hype/grid/occupancy.hpp"
 #include "hype/models/concepts.hpp"
 #include "hype/models/constant_velocity.hpp"
-#include "hype/models/nn/conv.hpp"
-#include "hype/models/nn/proposal_net_config.hpp"
-#include "hype/models/nn/safetensors.hpp"
+#include "hype/nn/conv.hpp"
+#include "hype/nn/proposal_net_config.hpp"
+#include "hype/nn/safetensors.hpp"
 #include "hype/models/oracle_occupancy.hpp"
 #include "hype/models/proposal_net_input.hpp"
 #include "hype/raster/inputs.hpp"
@@ -106,14 +106,14 @@ struct training_sample_config {
         layout.validate();
         proposal.validate();
         vector.validate();
-        detail::require(downsample == 1 || downsample == 2 || downsample == 4, "training_sample_config.downsample must be 1, 2 or 4");
-        detail::require(layout.grid.rows % static_cast<int>(downsample) == 0 && layout.grid.cols % static_cast<int>(downsample) == 0,
-                        "training_sample_config: the grid's rows and cols must be multiples of downsample");
-        detail::require(pooled_cells() % 8 == 0, "training_sample_config: the pooled grid's cell count must be a multiple of 8");
-        detail::require(static_cast<std::size_t>(layout.future_steps) == proposal.future_steps,
-                        "training_sample_config: layout.future_steps and proposal.future_steps must agree");
-        detail::require(vector.max_agents <= 10000 && vector.max_lane_segments <= 100000,
-                        "training_sample_config: at most 10000 agents and 100000 lane segments");
+        require(downsample == 1 || downsample == 2 || downsample == 4, "training_sample_config.downsample must be 1, 2 or 4");
+        require(layout.grid.rows % static_cast<int>(downsample) == 0 && layout.grid.cols % static_cast<int>(downsample) == 0,
+                "training_sample_config: the grid's rows and cols must be multiples of downsample");
+        require(pooled_cells() % 8 == 0, "training_sample_config: the pooled grid's cell count must be a multiple of 8");
+        require(static_cast<std::size_t>(layout.future_steps) == proposal.future_steps,
+                "training_sample_config: layout.future_steps and proposal.future_steps must agree");
+        require(vector.max_agents <= 10000 && vector.max_lane_segments <= 100000,
+                "training_sample_config: at most 10000 agents and 100000 lane segments");
     }
 
     /// The configuration as shard metadata.
@@ -275,10 +275,7 @@ public:
         if (cfg_.prior) {
             // The constant-velocity prior, conditioned on the logged future as the planner passes a
             // proposal (ego frame, states[0] = now), and unconditioned.
-            logged_.traj.dt = ctx.dt;
-            logged_.traj.states.assign(1, ego_state{0.0, 0.0, 0.0, c.current().speed, 0.0, 0.0});
-            for (std::size_t t = 0; t < steps(); ++t)
-                logged_.traj.states.push_back({poses_[t].x, poses_[t].y, poses_[t].heading, c.future[t].speed, 0.0, 0.0});
+            logged_future_trajectory(c, {steps(), ctx.dt, false}, logged_.traj);
             auto quantized = [&](constant_velocity_occupancy& m, std::vector<std::uint8_t>& dst) {
                 m.predict(ctx, logged_, nullptr, prior_volume_);
                 pool(prior_volume_.data().data(), steps(), H, W);

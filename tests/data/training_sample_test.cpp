@@ -1,4 +1,4 @@
-// Training samples (hype/models/training_sample.hpp): what hype_export writes must be what the planner
+// Training samples (hype/data/training_sample.hpp): what hype_export writes must be what the planner
 // and the proposal network see for the same case (no drift between training and inference).
 #include <gtest/gtest.h>
 
@@ -11,9 +11,9 @@
 #include <vector>
 
 #include <hype/models/constant_velocity.hpp>
-#include <hype/models/nn/proposal_net.hpp>
+#include <hype/nn/proposal_net.hpp>
 #include <hype/models/proposal_net_model.hpp>
-#include <hype/models/training_sample.hpp>
+#include <hype/data/training_sample.hpp>
 #include <hype/planner/planner.hpp>
 
 #if __has_include(<hype/io/commonroad.hpp>) && __has_include(<pugixml.hpp>)

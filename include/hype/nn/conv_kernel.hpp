@@ -15,7 +15,7 @@
 
 #include "hype/core/eigen.hpp"
 #include "hype/core/error.hpp"
-#include "hype/models/nn/simd_x86.hpp"
+#include "hype/nn/simd_x86.hpp"
 
 namespace hype::nn {
 

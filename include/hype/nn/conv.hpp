@@ -21,10 +21,10 @@
 #include "hype/core/eigen.hpp"
 #include "hype/core/error.hpp"
 #include "hype/core/thread_pool.hpp"
-#include "hype/models/nn/conv_kernel.hpp"
-#include "hype/models/nn/dense.hpp"
-#include "hype/models/nn/safetensors.hpp"
-#include "hype/models/nn/tensor.hpp"
+#include "hype/nn/conv_kernel.hpp"
+#include "hype/nn/dense.hpp"
+#include "hype/nn/safetensors.hpp"
+#include "hype/nn/tensor.hpp"
 
 namespace hype::nn {
 
@@ -33,7 +33,8 @@ using ::hype::thread_pool;
 
 /// One block of channels of a convolution's input: `channels` planes of H x W floats at `data` (CHW).
 /// A list of parts is their concatenation along channels, in order, read in place (no copy of the
-/// concatenation is ever made: a U-Net decoder passes [upsampled, skip, E] this way).
+/// concatenation is ever made: a U-Net decoder passes [upsampled, skip, E] this way). The data is not
+/// owned: it must stay valid for the call the part is passed to.
 struct conv_part {
     const float* data = nullptr;
     std::size_t channels = 0;

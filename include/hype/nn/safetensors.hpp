@@ -6,8 +6,9 @@
 ///             and optionally "__metadata__": {string: string};
 ///   the rest  the tensors' raw little-endian bytes; offsets are relative to its start.
 /// Every structural problem is a hype::parse_error naming the file and what is wrong: a truncated file, a
-/// header that is not JSON or not of that form, an unknown dtype, offsets out of range or not matching the
-/// shape, overlapping tensors or holes between them (the format allows neither).
+/// header that is not JSON or not of that form (it is read with hype::nn::json_reader, hype/nn/json.hpp),
+/// an unknown dtype, offsets out of range or not matching the shape, overlapping tensors or holes between
+/// them (the format allows neither).
 ///
 /// Limits (past one, a hype::parse_error): the file at most `safetensors_limits::max_file_bytes` (4 GiB),
 /// the header at most `max_header_bytes` (100 MB, as the safetensors library), JSON nested at most
@@ -20,7 +21,6 @@
 
 #include <algorithm>
 #include <bit>
-#include <cctype>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -40,7 +40,8 @@
 #include <vector>
 
 #include "hype/core/error.hpp"
-#include "hype/models/nn/tensor.hpp"
+#include "hype/nn/json.hpp"
+#include "hype/nn/tensor.hpp"
 
 namespace hype::nn {
 
@@ -48,155 +49,11 @@ namespace hype::nn {
 struct safetensors_limits {
     static constexpr std::uint64_t max_file_bytes = std::uint64_t{1} << 32;
     static constexpr std::uint64_t max_header_bytes = 100'000'000;
-    static constexpr int max_json_depth = 64;
+    static constexpr int max_json_depth = json_reader::max_depth;
     static constexpr std::uint64_t max_tensor_elements = std::uint64_t{1} << 40;
 };
 
 namespace detail {
-
-// A minimal JSON reader for safetensors headers: objects, arrays, strings, numbers, true/false/null.
-class json_reader {
-public:
-    json_reader(std::string_view text, const std::string& name) : s_(text), name_(name) {}
-
-    void skip_ws() {
-        while (pos_ < s_.size() && (s_[pos_] == ' ' || s_[pos_] == '\n' || s_[pos_] == '\r' || s_[pos_] == '\t')) ++pos_;
-    }
-    bool peek(char c) {
-        skip_ws();
-        return pos_ < s_.size() && s_[pos_] == c;
-    }
-    void expect(char c) {
-        skip_ws();
-        if (pos_ >= s_.size() || s_[pos_] != c) fail(std::string("expected '") + c + "'");
-        ++pos_;
-    }
-    [[nodiscard]] bool at_end() {
-        skip_ws();
-        return pos_ >= s_.size();
-    }
-    std::string string() {
-        expect('"');
-        std::string out;
-        while (true) {
-            if (pos_ >= s_.size()) fail("unterminated string");
-            const char c = s_[pos_++];
-            if (c == '"') break;
-            if (static_cast<unsigned char>(c) < 0x20) fail("control character in a string");
-            if (c != '\\') {
-                out += c;
-                continue;
-            }
-            if (pos_ >= s_.size()) fail("unterminated escape");
-            const char e = s_[pos_++];
-            switch (e) {
-                case '"': out += '"'; break;
-                case '\\': out += '\\'; break;
-                case '/': out += '/'; break;
-                case 'b': out += '\b'; break;
-                case 'f': out += '\f'; break;
-                case 'n': out += '\n'; break;
-                case 'r': out += '\r'; break;
-                case 't': out += '\t'; break;
-                case 'u': {
-                    if (pos_ + 4 > s_.size()) fail("short \\u escape");
-                    unsigned v = 0;
-                    for (int k = 0; k < 4; ++k) {
-                        const char h = s_[pos_++];
-                        v <<= 4;
-                        if (h >= '0' && h <= '9') v |= static_cast<unsigned>(h - '0');
-                        else if (h >= 'a' && h <= 'f') v |= static_cast<unsigned>(h - 'a' + 10);
-                        else if (h >= 'A' && h <= 'F') v |= static_cast<unsigned>(h - 'A' + 10);
-                        else fail("bad \\u escape");
-                    }
-                    // UTF-8 encode (surrogate pairs are kept as two code units; names are ASCII in practice).
-                    if (v < 0x80) out += static_cast<char>(v);
-                    else if (v < 0x800) {
-                        out += static_cast<char>(0xc0 | (v >> 6));
-                        out += static_cast<char>(0x80 | (v & 0x3f));
-                    } else {
-                        out += static_cast<char>(0xe0 | (v >> 12));
-                        out += static_cast<char>(0x80 | ((v >> 6) & 0x3f));
-                        out += static_cast<char>(0x80 | (v & 0x3f));
-                    }
-                    break;
-                }
-                default: fail("bad escape");
-            }
-        }
-        return out;
-    }
-    std::uint64_t integer() {
-        skip_ws();
-        const std::size_t start = pos_;
-        while (pos_ < s_.size() && s_[pos_] >= '0' && s_[pos_] <= '9') ++pos_;
-        if (pos_ == start) fail("expected a non-negative integer");
-        if (pos_ < s_.size() && (s_[pos_] == '.' || s_[pos_] == 'e' || s_[pos_] == 'E')) fail("expected an integer");
-        if (pos_ - start > 19) fail("integer too large");
-        std::uint64_t v = 0;
-        for (std::size_t i = start; i < pos_; ++i) v = v * 10 + static_cast<std::uint64_t>(s_[i] - '0');
-        return v;
-    }
-    /// Skips any JSON value (used for unknown keys), nested at most safetensors_limits::max_json_depth deep.
-    void skip_value(int depth = 1) {
-        skip_ws();
-        if (pos_ >= s_.size()) fail("unexpected end");
-        if (depth > safetensors_limits::max_json_depth)
-            fail("nested deeper than " + std::to_string(safetensors_limits::max_json_depth) + " levels");
-        const char c = s_[pos_];
-        if (c == '"') {
-            (void)string();
-        } else if (c == '{') {
-            expect('{');
-            if (peek('}')) {
-                expect('}');
-                return;
-            }
-            do {
-                (void)string();
-                expect(':');
-                skip_value(depth + 1);
-            } while (comma());
-            expect('}');
-        } else if (c == '[') {
-            expect('[');
-            if (peek(']')) {
-                expect(']');
-                return;
-            }
-            do skip_value(depth + 1);
-            while (comma());
-            expect(']');
-        } else if (s_.substr(pos_, 4) == "true" || s_.substr(pos_, 4) == "null") {
-            pos_ += 4;
-        } else if (s_.substr(pos_, 5) == "false") {
-            pos_ += 5;
-        } else if (c == '-' || (c >= '0' && c <= '9')) {
-            ++pos_;
-            while (pos_ < s_.size() && (std::isdigit(static_cast<unsigned char>(s_[pos_])) || s_[pos_] == '.' ||
-                                        s_[pos_] == 'e' || s_[pos_] == 'E' || s_[pos_] == '+' || s_[pos_] == '-'))
-                ++pos_;
-        } else {
-            fail("unexpected character");
-        }
-    }
-    bool comma() {
-        if (peek(',')) {
-            expect(',');
-            return true;
-        }
-        return false;
-    }
-    [[noreturn]] void fail(const std::string& what) const {
-        throw parse_error(name_ + ": safetensors header is not valid JSON of the expected form: " + what + " at byte " +
-                          std::to_string(pos_));
-    }
-
-private:
-    std::string_view s_;
-    const std::string& name_;
-    std::size_t pos_ = 0;
-};
 
 inline float half_to_float(std::uint16_t h) noexcept {
     const std::uint32_t sign = (h >> 15) & 1u, exp = (h >> 10) & 0x1fu, man = h & 0x3ffu;
@@ -254,7 +111,7 @@ public:
         const std::string_view header(reinterpret_cast<const char*>(bytes.data() + 8), static_cast<std::size_t>(n));
         out.data_offset_ = 8 + static_cast<std::size_t>(n);
         const std::size_t data_size = bytes.size() - out.data_offset_;
-        detail::json_reader j(header, nm);
+        json_reader j(header, nm, "safetensors header");
         j.expect('{');
         if (!j.peek('}')) {
             do {
@@ -453,7 +310,8 @@ private:
 
 /// One tensor of any safetensors dtype for write_safetensors: its dtype name ("F32", "U8", "I32", "I64",
 /// ...), its shape (any rank; empty: a scalar) and its data as little-endian bytes, which must be
-/// exactly the shape's element count times the dtype's width.
+/// exactly the shape's element count times the dtype's width. The bytes are viewed, not copied: they
+/// must outlive the write_safetensors call.
 struct raw_tensor {
     std::string dtype;
     std::vector<std::size_t> shape;

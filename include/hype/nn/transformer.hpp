@@ -22,9 +22,9 @@
 
 #include "hype/core/eigen.hpp"
 #include "hype/core/error.hpp"
-#include "hype/models/nn/dense.hpp"
-#include "hype/models/nn/safetensors.hpp"
-#include "hype/models/nn/tensor.hpp"
+#include "hype/nn/dense.hpp"
+#include "hype/nn/safetensors.hpp"
+#include "hype/nn/tensor.hpp"
 
 namespace hype::nn {
 

@@ -36,17 +36,17 @@ struct proposal_net_config {
 
     /// Throws hype::invalid_argument naming the first bad field.
     void validate() const {
-        ::hype::detail::require(embed >= 1 && embed <= 4096, "proposal_net_config.embed must be in [1, 4096]");
-        ::hype::detail::require(heads >= 1 && embed % heads == 0, "proposal_net_config.heads must divide embed");
-        ::hype::detail::require(history_steps >= 1 && history_steps <= 1000, "proposal_net_config.history_steps must be in [1, 1000]");
-        ::hype::detail::require(future_steps >= 1 && future_steps <= 10000, "proposal_net_config.future_steps must be in [1, 10000]");
-        ::hype::detail::require(modes >= 1 && modes <= 1000, "proposal_net_config.modes must be in [1, 1000]");
-        ::hype::detail::require_positive(radius, "proposal_net_config.radius");
-        ::hype::detail::require(temporal_layers >= 1 && temporal_layers <= 64, "proposal_net_config.temporal_layers must be in [1, 64]");
-        ::hype::detail::require(global_layers >= 1 && global_layers <= 64, "proposal_net_config.global_layers must be in [1, 64]");
-        ::hype::detail::require(!route_embedding || (route_waypoints >= 1 && route_waypoints <= 10000),
+        ::hype::require(embed >= 1 && embed <= 4096, "proposal_net_config.embed must be in [1, 4096]");
+        ::hype::require(heads >= 1 && embed % heads == 0, "proposal_net_config.heads must divide embed");
+        ::hype::require(history_steps >= 1 && history_steps <= 1000, "proposal_net_config.history_steps must be in [1, 1000]");
+        ::hype::require(future_steps >= 1 && future_steps <= 10000, "proposal_net_config.future_steps must be in [1, 10000]");
+        ::hype::require(modes >= 1 && modes <= 1000, "proposal_net_config.modes must be in [1, 1000]");
+        ::hype::require_positive(radius, "proposal_net_config.radius");
+        ::hype::require(temporal_layers >= 1 && temporal_layers <= 64, "proposal_net_config.temporal_layers must be in [1, 64]");
+        ::hype::require(global_layers >= 1 && global_layers <= 64, "proposal_net_config.global_layers must be in [1, 64]");
+        ::hype::require(!route_embedding || (route_waypoints >= 1 && route_waypoints <= 10000),
                         "proposal_net_config.route_waypoints must be in [1, 10000] with the route embedding");
-        ::hype::detail::require(ffn_multiplier >= 1 && ffn_multiplier <= 64, "proposal_net_config.ffn_multiplier must be in [1, 64]");
+        ::hype::require(ffn_multiplier >= 1 && ffn_multiplier <= 64, "proposal_net_config.ffn_multiplier must be in [1, 64]");
     }
 
     /// The configuration stored in a weight file's metadata by tools/nn/proposal_net.py (every field,

@@ -66,140 +66,18 @@
 #include "hype/core/error.hpp"
 #include "hype/core/rng.hpp"
 #include "hype/core/thread_pool.hpp"
-#include "hype/models/nn/dense.hpp"
-#include "hype/models/nn/proposal_net_config.hpp"
-#include "hype/models/nn/safetensors.hpp"
-#include "hype/models/nn/tensor.hpp"
-#include "hype/models/nn/transformer.hpp"
+#include "hype/nn/dense.hpp"
+#include "hype/nn/proposal_net_blocks.hpp"
+#include "hype/nn/proposal_net_config.hpp"
+#include "hype/nn/safetensors.hpp"
+#include "hype/nn/tensor.hpp"
+#include "hype/nn/transformer.hpp"
 
 namespace hype::nn {
 
 /// The pool the network splits its agents over (hype::thread_pool, also known by this name).
 using ::hype::thread_pool;
 
-namespace detail_pn {
-
-/// A pre-norm cross-attention block (its input projection split into query rows and key/value rows).
-struct cross_block {
-    std::size_t embed = 0, heads = 1;
-    bool memory_norm = false;
-    layer_norm norm_q, norm_m, norm_ff;
-    multihead_attention attn;
-    linear ffn0, ffn2;
-
-    cross_block() = default;
-    cross_block(std::size_t e, std::size_t h, std::size_t f, bool mem_norm)
-        : embed(e), heads(h), memory_norm(mem_norm), norm_q(e), norm_m(e), norm_ff(e), attn(e, h),
-          ffn0(e, f * e), ffn2(f * e, e) {}
-
-    template <class Fn>
-    void visit_params(Fn&& fn, const std::string& p) {
-        norm_q.visit_params(fn, p + "norm_q.");
-        if (memory_norm) norm_m.visit_params(fn, p + "norm_m.");
-        attn.visit_params(fn, p + "attn.");
-        norm_ff.visit_params(fn, p + "norm_ff.");
-        ffn0.visit_params(fn, p + "ffn.0.");
-        ffn2.visit_params(fn, p + "ffn.2.");
-    }
-    /// The key and value rows [2E, E] of the input projection, and their biases [2E].
-    [[nodiscard]] const float* kv_weight() const noexcept { return attn.in_proj_weight.data() + embed * embed; }
-    [[nodiscard]] const float* kv_bias() const noexcept { return attn.in_proj_bias.data() + embed; }
-
-    struct workspace {
-        tensor qn, qp, ctx, a, hidden;
-        std::vector<float> scores;
-        std::vector<std::uint8_t> has_keys;
-    };
-
-    /// x [rows, E] in place; query r's keys and values are rows [key_offsets[r], key_offsets[r + 1]) of
-    /// kv [*, 2E] (keys in columns [0, E), values in [E, 2E)).
-    void apply(float* x, std::size_t rows, const float* kv, std::span<const std::size_t> key_offsets, workspace& ws) const {
-        const std::size_t E = embed;
-        if (rows == 0) return;
-        ws.qn.resize({rows, E});
-        ws.qp.resize({rows, E});
-        ws.ctx.resize({rows, E});
-        ws.a.resize({rows, E});
-        ws.has_keys.resize(rows);
-        norm_q.apply_rows(x, ws.qn.data(), rows);
-        // The query rows of the input projection.
-        linear_rows(ws.qn.data(), E, rows, attn.in_proj_weight.data(), attn.in_proj_bias.data(), E, E, ws.qp.data(), E);
-        for (std::size_t r = 0; r < rows; ++r) {
-            const std::size_t k0 = key_offsets[r], n = key_offsets[r + 1] - k0;
-            const float* base = kv + k0 * 2 * E;
-            ws.has_keys[r] = attend(ws.qp.data() + r * E, E, 1, base, 2 * E, base + E, 2 * E, n, nullptr, heads, E / heads,
-                                    ws.ctx.data() + r * E, E, ws.scores)
-                                 ? 1
-                                 : 0;
-        }
-        linear_rows(ws.ctx.data(), E, rows, attn.out_weight.data(), attn.out_bias.data(), E, E, ws.a.data(), E);
-        for (std::size_t r = 0; r < rows; ++r)
-            if (ws.has_keys[r])
-                for (std::size_t e = 0; e < E; ++e) x[r * E + e] += ws.a[r * E + e];
-        norm_ff.apply_rows(x, ws.qn.data(), rows);
-        feed_forward(ffn0, ffn2, activation::relu, ws.qn.data(), rows, ws.hidden, ws.a.data());
-        for (std::size_t i = 0; i < rows * E; ++i) x[i] += ws.a[i];
-    }
-};
-
-/// An embedding MLP (in -> E -> E) evaluated as hidden = ReLU(LN(W1 f + b1)) per row; its last layer is
-/// folded into whatever linear map consumes it (fused weights).
-struct embedding {
-    mlp m;
-    tensor w1t;  // [in, E]: the first layer, transposed for row-wise evaluation
-
-    embedding() = default;
-    embedding(std::size_t in, std::size_t e) : m({in, e, e}) {}
-    [[nodiscard]] std::size_t in() const noexcept { return m.in(); }
-    [[nodiscard]] std::size_t hidden_dim() const noexcept { return m.layers[0].out; }
-    void derive() {
-        const linear& l = m.layers[0];
-        w1t.resize({l.in, l.out});
-        for (std::size_t o = 0; o < l.out; ++o)
-            for (std::size_t i = 0; i < l.in; ++i) w1t[i * l.out + o] = l.weight[o * l.in + i];
-    }
-    /// h [hidden_dim] from features f [in].
-    void hidden(const float* f, float* h) const {
-        const std::size_t E = hidden_dim(), n = in();
-        const float* b = m.layers[0].bias.data();
-        for (std::size_t e = 0; e < E; ++e) h[e] = b[e];
-        for (std::size_t k = 0; k < n; ++k) {
-            const float fk = f[k];
-            const float* w = w1t.data() + k * E;
-            for (std::size_t e = 0; e < E; ++e) h[e] += fk * w[e];
-        }
-        m.norms[0].apply_rows(h, h, 1);
-        relu(h, E);
-    }
-    /// fused = P W2 and fused_bias = P b2 + pb for a projection P [rows, E] (row-major) with bias pb
-    /// (may be null), W2, b2 this MLP's last layer: P (W2 h + b2) + pb = fused h + fused_bias.
-    void fuse(const float* P, const float* pb, std::size_t rows, tensor& fused, tensor& fused_bias) const {
-        const linear& l2 = m.layers[1];
-        const std::size_t E = l2.in, O = l2.out;
-        fused.resize({rows, E});
-        fused_bias.resize({rows});
-        std::vector<double> acc(E);
-        for (std::size_t r = 0; r < rows; ++r) {
-            std::fill(acc.begin(), acc.end(), 0.0);
-            double bsum = pb ? pb[r] : 0.0;
-            for (std::size_t o = 0; o < O; ++o) {
-                const double p = P[r * O + o];
-                const float* w = l2.weight.data() + o * E;
-                for (std::size_t e = 0; e < E; ++e) acc[e] += p * w[e];
-                bsum += p * l2.bias[o];
-            }
-            for (std::size_t e = 0; e < E; ++e) fused[r * E + e] = static_cast<float>(acc[e]);
-            fused_bias[r] = static_cast<float>(bsum);
-        }
-    }
-};
-
-inline void rotate(float c, float s, float x, float y, float* out) noexcept {
-    out[0] = c * x + s * y;
-    out[1] = -s * x + c * y;
-}
-
-}  // namespace detail_pn
 
 /// The proposal network (see the file comment): construct with a configuration, load weights, forward.
 /// Not thread-safe itself (it keeps its workspaces); parallelism goes through the pool given to forward.
@@ -209,20 +87,20 @@ public:
         cfg_.validate();
         const std::size_t E = cfg_.embed, H = cfg_.heads, f = cfg_.ffn_multiplier, T = cfg_.history_steps;
         aa_center_ = mlp({2, E, E});
-        aa_neighbor_ = detail_pn::embedding(6, E);
-        aa_ = detail_pn::cross_block(E, H, f, false);
+        aa_neighbor_ = proposal_net_detail::embedding(6, E);
+        aa_ = proposal_net_detail::cross_block(E, H, f, false);
         cls_token_.resize({E});
         pos_embed_.resize({T + 1, E});
         for (std::size_t l = 0; l < cfg_.temporal_layers; ++l) temporal_.emplace_back(E, H, f * E, true, activation::relu);
         temporal_norm_ = layer_norm(E);
-        al_lane_ = detail_pn::embedding(4, E);
-        al_ = detail_pn::cross_block(E, H, f, false);
+        al_lane_ = proposal_net_detail::embedding(4, E);
+        al_ = proposal_net_detail::cross_block(E, H, f, false);
         if (cfg_.route_embedding) {
             route_embed_ = mlp({3, E, E});
             route_attn_ = multihead_attention(E, H);
             route_fuse_ = mlp({2 * E, E, E});
         }
-        global_edge_ = detail_pn::embedding(4, E);
+        global_edge_ = proposal_net_detail::embedding(4, E);
         for (std::size_t l = 0; l < cfg_.global_layers; ++l) global_.emplace_back(E, H, f, true);
         global_norm_ = layer_norm(E);
         mode_proj_ = linear(E, cfg_.modes * E);
@@ -314,7 +192,8 @@ public:
     /// Runs the network. Throws hype::invalid_argument without weights, for arrays whose sizes do not
     /// match `in.agents`, `in.lane_segments` and the configuration, an ego (agent 0) not observed at the
     /// current step, or a NaN or infinite value among the observed positions and headings, the lanes or
-    /// the route. `pool` (optional) splits the agents over its threads.
+    /// the route. `pool` (optional) splits the agents over its threads. Keeps no pointer or reference to
+    /// `in`, `out` or `pool` past the call (only copies of sizes, in last_stats()).
     void forward(const proposal_net_input& in, proposal_net_output& out, thread_pool* pool = nullptr) {
         if (!loaded_) throw invalid_argument("proposal_net: no weights (load() or init_random() first)");
         prepare(in);
@@ -325,11 +204,13 @@ public:
         local_.resize({n_, E});
         split(threads);
         if (threads > 1) {
-            pool->parallel_for(threads, [this](std::size_t b, std::size_t e) {
-                for (std::size_t s = b; s < e; ++s) encode_local(chunk_[s], chunk_[s + 1], ws_[s]);
-            });
+            const auto chunks = [this, &in](std::size_t b, std::size_t e) {
+                for (std::size_t s = b; s < e; ++s) encode_local(in, chunk_[s], chunk_[s + 1], ws_[s]);
+            };
+            // A callable of one reference: std::function keeps it without allocating (thread_pool.hpp).
+            pool->parallel_for(threads, [&chunks](std::size_t b, std::size_t e) { chunks(b, e); });
         } else {
-            encode_local(0, present_.size(), ws_[0]);
+            encode_local(in, 0, present_.size(), ws_[0]);
         }
         // Route embedding of the ego.
         ego_.resize({1, E});
@@ -344,8 +225,8 @@ public:
             std::copy(tmp2_.data(), tmp2_.data() + E, fuse_in_.data() + E);
             route_fuse_.forward(fuse_in_, ego_, tmp_);
         }
-        global_interaction(pool);
-        decode(out);
+        global_interaction(in, pool);
+        decode(in, out);
     }
 
 private:
@@ -355,7 +236,7 @@ private:
         tensor feat, hidden, kv, x, tokens, cls;
         std::vector<std::size_t> seq_offsets;
         std::vector<std::size_t> lane_offsets;
-        detail_pn::cross_block::workspace block;
+        proposal_net_detail::cross_block::workspace block;
         transformer_encoder_layer::workspace layer;
     };
 
@@ -374,7 +255,8 @@ private:
         loaded_ = true;
     }
 
-    // Validates the input and derives per-agent frames, displacements and neighbour lists.
+    // Validates the input and derives per-agent frames, displacements and neighbour lists. Keeps no
+    // reference to `in`: the later steps of forward() take it as an argument.
     void prepare(const proposal_net_input& in) {
         const std::size_t T = cfg_.history_steps, T1 = T + 1, N = in.agents, M = in.lane_segments;
         if (N == 0) throw invalid_argument("proposal_net: no agents (agent 0 must be the ego)");
@@ -399,7 +281,6 @@ private:
         if (cfg_.velocity_prior && !std::isfinite(in.ego_step))
             throw invalid_argument("proposal_net: the ego's step (the velocity prior's input) is NaN or infinite");
 
-        in_ = &in;
         n_ = N;
         m_ = M;
         const float r2 = static_cast<float>(cfg_.radius * cfg_.radius);
@@ -478,9 +359,8 @@ private:
     }
 
     // Steps 1-3 for present_[a0, a1): writes their local embeddings into local_.
-    void encode_local(std::size_t a0, std::size_t a1, local_workspace& w) {
+    void encode_local(const proposal_net_input& in, std::size_t a0, std::size_t a1, local_workspace& w) {
         if (a1 <= a0) return;
-        const proposal_net_input& in = *in_;
         const std::size_t T = cfg_.history_steps, T1 = T + 1, E = cfg_.embed;
         // 1. agent-agent: queries and their neighbour pairs.
         w.queries.clear();
@@ -505,15 +385,15 @@ private:
             for (std::size_t k = nbr_offsets_[slot]; k < nbr_offsets_[slot + 1]; ++k, ++row) {
                 const std::size_t j = nbr_[k];
                 const float* pj = in.positions.data() + (j * T1 + t + 1) * 2;
-                detail_pn::rotate(c, s, disp_[(j * T + t) * 2], disp_[(j * T + t) * 2 + 1], f);
-                detail_pn::rotate(c, s, pj[0] - pi[0], pj[1] - pi[1], f + 2);
+                proposal_net_detail::rotate(c, s, disp_[(j * T + t) * 2], disp_[(j * T + t) * 2 + 1], f);
+                proposal_net_detail::rotate(c, s, pj[0] - pi[0], pj[1] - pi[1], f + 2);
                 const float dth = in.headings[j * T1 + t + 1] - hi;
                 f[4] = std::cos(dth);
                 f[5] = std::sin(dth);
                 aa_neighbor_.hidden(f, w.hidden.data() + row * E);
             }
             // The query's own center embedding, first layer (into feat; second layer below).
-            detail_pn::rotate(c, s, disp_[slot * 2], disp_[slot * 2 + 1], f);
+            proposal_net_detail::rotate(c, s, disp_[slot * 2], disp_[slot * 2 + 1], f);
             center_hidden(f, w.feat.data() + qi * E);
         }
         w.kv.resize({std::max<std::size_t>(P, 1), 2 * E});
@@ -558,8 +438,8 @@ private:
             for (std::size_t k = lane_offsets_[i]; k < lane_offsets_[i + 1]; ++k, ++r) {
                 const float* l = in.lanes.data() + 4 * lane_idx_[k];
                 float f[4];
-                detail_pn::rotate(c, s, l[2] - l[0], l[3] - l[1], f);
-                detail_pn::rotate(c, s, l[0] - pc[0], l[1] - pc[1], f + 2);
+                proposal_net_detail::rotate(c, s, l[2] - l[0], l[3] - l[1], f);
+                proposal_net_detail::rotate(c, s, l[0] - pc[0], l[1] - pc[1], f + 2);
                 al_lane_.hidden(f, w.hidden.data() + r * E);
             }
         }
@@ -580,8 +460,7 @@ private:
     }
 
     // Step 5 among the present agents (row 0 = the ego, starting from F'_ego); g into g_.
-    void global_interaction(thread_pool* pool) {
-        const proposal_net_input& in = *in_;
+    void global_interaction(const proposal_net_input& in, thread_pool* pool) {
         const std::size_t T = cfg_.history_steps, T1 = T + 1, E = cfg_.embed, Np = present_.size(), nb = Np - 1;
         h_.resize({Np, E});
         std::copy(ego_.data(), ego_.data() + E, h_.data());
@@ -601,7 +480,7 @@ private:
                 const std::size_t j = present_[b];
                 const float* pj = in.positions.data() + (j * T1 + T) * 2;
                 float f[4];
-                detail_pn::rotate(c, s, pj[0] - pi[0], pj[1] - pi[1], f);
+                proposal_net_detail::rotate(c, s, pj[0] - pi[0], pj[1] - pi[1], f);
                 const float dth = in.headings[j * T1 + T] - hi;
                 f[2] = std::cos(dth);
                 f[3] = std::sin(dth);
@@ -641,7 +520,7 @@ private:
     }
 
     // Step 6.
-    void decode(proposal_net_output& out) {
+    void decode(const proposal_net_input& in, proposal_net_output& out) {
         const std::size_t E = cfg_.embed, K = cfg_.modes, F = cfg_.future_steps;
         mode_proj_.forward(g_, modes_);
         z_.resize({K, 2 * E});
@@ -654,7 +533,7 @@ private:
         out.positions.resize(K * F * 2);
         out.logits.resize(K);
         out.scores.resize(K);
-        const float v = cfg_.velocity_prior ? in_->ego_step : 0.0f;
+        const float v = cfg_.velocity_prior ? in.ego_step : 0.0f;
         for (std::size_t k = 0; k < K; ++k) {
             float x = 0.0f, y = 0.0f;
             for (std::size_t t = 0; t < F; ++t) {
@@ -675,21 +554,20 @@ private:
     bool loaded_ = false;
     // Parameters.
     mlp aa_center_;
-    detail_pn::embedding aa_neighbor_, al_lane_, global_edge_;
-    detail_pn::cross_block aa_, al_;
+    proposal_net_detail::embedding aa_neighbor_, al_lane_, global_edge_;
+    proposal_net_detail::cross_block aa_, al_;
     tensor cls_token_, pos_embed_;
     std::vector<transformer_encoder_layer> temporal_;
     layer_norm temporal_norm_, global_norm_;
     mlp route_embed_, route_fuse_;
     multihead_attention route_attn_;
-    std::vector<detail_pn::cross_block> global_;
+    std::vector<proposal_net_detail::cross_block> global_;
     linear mode_proj_;
     mlp traj_head_, score_head_;
     // Derived (fused) weights.
     tensor aa_kv_, aa_kv_bias_, al_kv_, al_kv_bias_;
     std::vector<tensor> global_kv_, global_kv_bias_;
     // Per-call state and workspaces (kept between calls).
-    const proposal_net_input* in_ = nullptr;
     proposal_net_stats stats_;
     std::size_t n_ = 0, m_ = 0;
     std::vector<float> cs_, disp_;
@@ -699,7 +577,7 @@ private:
     std::vector<local_workspace> ws_;
     tensor local_, ego_, route_in_, route_e_, fuse_in_, tmp_, tmp2_, h_, ghidden_, gnorm_, gnode_, gkv_, g_, modes_, z_,
         traj_, logit_;
-    detail_pn::cross_block::workspace gblock_;
+    proposal_net_detail::cross_block::workspace gblock_;
 };
 
 }  // namespace hype::nn

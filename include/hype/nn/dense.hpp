@@ -26,8 +26,8 @@
 
 #include "hype/core/eigen.hpp"
 #include "hype/core/error.hpp"
-#include "hype/models/nn/safetensors.hpp"
-#include "hype/models/nn/tensor.hpp"
+#include "hype/nn/safetensors.hpp"
+#include "hype/nn/tensor.hpp"
 
 namespace hype::nn {
 
