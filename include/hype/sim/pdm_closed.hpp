@@ -165,8 +165,6 @@ struct pdm_preference {
 };
 
 /// PDM-Closed as a planning method (see the file comment), named "pdm-closed".
-
-/// PDM-Closed as a planning method (see the file comment), named "pdm-closed".
 class pdm_closed_method final : public planning_method {
 public:
     /// Validates `cfg` (hype::invalid_argument naming the field) and reserves every buffer.
