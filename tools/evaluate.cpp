@@ -59,6 +59,10 @@
 #include <hype/viz/svg.hpp>
 
 #include "inputs.hpp"
+#include "text.hpp"
+
+using hype_tools::csv_field;
+using hype_tools::json_escape;
 
 namespace {
 
@@ -234,16 +238,6 @@ struct totals {
     if (n > 0) std::vsnprintf(out.data(), out.size() + 1, fmt, b);
     va_end(b);
     return out;
-}
-
-std::string json_escape(const std::string& s) {
-    std::string o;
-    for (char ch : s) {
-        if (ch == '"' || ch == '\\') o += '\\';
-        if (static_cast<unsigned char>(ch) < 0x20) continue;
-        o += ch;
-    }
-    return o;
 }
 
 // Collision classes of a case, e.g. "active_front;active_rear*" (* = the recording has it too).
@@ -457,8 +451,8 @@ int main(int argc, char** argv) {
             const std::string classes = collision_classes(m);
             if (csv) {
                 csv << format("%s,%s,%lld,%d,%s,%d,%d,%d,%d,%d,%s,%.4f,%.4f,%.3f,%.3f,%.3f,%.3f,%.5g,%.6f,%.6f,%.6f,%.6f,%.6f\n",
-                              sc.id.c_str(), site.c_str(), static_cast<long long>(sc.agents[cr.ego].id), cr.step, name.c_str(),
-                              m.collision ? 1 : 0, m.at_fault_collision ? 1 : 0, m.recorded_collision ? 1 : 0,
+                              csv_field(sc.id).c_str(), csv_field(site).c_str(), static_cast<long long>(sc.agents[cr.ego].id), cr.step,
+                              csv_field(name).c_str(), m.collision ? 1 : 0, m.at_fault_collision ? 1 : 0, m.recorded_collision ? 1 : 0,
                               m.first_collision_step, m.first_at_fault_step, classes.c_str(), m.off_road, m.progress,
                               m.planned_progress, m.logged_progress, m.ade, m.fde, cost, tm.proposal, tm.rasterization,
                               tm.occupancy, tm.mcts, tm.total);
@@ -589,13 +583,13 @@ int main(int argc, char** argv) {
                                   "\"recorded_rate\":%.5f,\"active_front\":%zu,\"active_lateral\":%zu,\"active_rear\":%zu,"
                                   "\"stopped_ego\":%zu,\"stopped_track\":%zu,\"off_road\":%.5f,\"progress\":%.5f,\"ade_m\":%.4f,"
                                   "\"fde_m\":%.4f,\"total_ms\":%.4f,\"failures\":%zu}\n",
-                                  json_escape(g).c_str(), name.c_str(), t.metrics.cases, t.metrics.collision_rate(),
+                                  json_escape(g).c_str(), json_escape(name).c_str(), t.metrics.cases, t.metrics.collision_rate(),
                                   t.metrics.at_fault_rate(), t.metrics.recorded_rate(), b[3], b[4], b[2], b[0], b[1],
                                   t.metrics.mean_off_road(), t.metrics.mean_progress(), t.metrics.mean_ade(), t.metrics.mean_fde(),
                                   1e3 * t.time.total / n, t.failures);
                 else
                     f << format("%s,%s,%zu,%.5f,%.5f,%.5f,%zu,%zu,%zu,%zu,%zu,%.5f,%.5f,%.4f,%.4f,%.4f,%zu\n",
-                                  g.c_str(), name.c_str(), t.metrics.cases, t.metrics.collision_rate(), t.metrics.at_fault_rate(),
+                                  csv_field(g).c_str(), csv_field(name).c_str(), t.metrics.cases, t.metrics.collision_rate(), t.metrics.at_fault_rate(),
                                   t.metrics.recorded_rate(), b[3], b[4], b[2], b[0], b[1], t.metrics.mean_off_road(),
                                   t.metrics.mean_progress(), t.metrics.mean_ade(), t.metrics.mean_fde(), 1e3 * t.time.total / n,
                                   t.failures);

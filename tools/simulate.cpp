@@ -31,6 +31,10 @@
 #include <hype/sim/animation.hpp>
 
 #include "inputs.hpp"
+#include "text.hpp"
+
+using hype_tools::csv_field;
+using hype_tools::json_escape;
 
 namespace {
 
@@ -191,19 +195,6 @@ struct tally {
     std::size_t steps = 0;
 };
 
-std::string json_escape(const std::string& s) {
-    std::string o;
-    for (char ch : s) {
-        if (ch == '"' || ch == '\\') o += '\\';
-        if (static_cast<unsigned char>(ch) < 0x20) {
-            o += ' ';
-            continue;
-        }
-        o += ch;
-    }
-    return o;
-}
-
 void print_table(const std::string& title, const std::map<std::string, tally>& by_method, const std::vector<std::string>& order) {
     std::printf("\n%s\n", title.c_str());
     std::printf("  %-20s %5s %5s %6s %7s | %6s %6s %6s %6s | %6s %6s %6s %6s | %8s %8s\n", "method", "eps", "fail", "score",
@@ -341,15 +332,15 @@ int main(int argc, char** argv) try {
             const auto& rep = r.report;
             const double steps = std::max<std::size_t>(1, r.history.ego.size() > 0 ? r.history.ego.size() - 1 : 0);
             if (csv)
-                std::fprintf(csv, "%s,%s,%s,%lld,%d,%d,%s,%s,%d,%.6f,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.4f,\"%s\"\n",
-                             files[jb.file].filename().string().c_str(), site.c_str(), sc.id.c_str(), static_cast<long long>(r.ego_id),
+                std::fprintf(csv, "%s,%s,%s,%lld,%d,%d,%s,%s,%d,%.6f,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.4f,%s\n",
+                             csv_field(files[jb.file].filename().string()).c_str(), csv_field(site).c_str(), csv_field(sc.id).c_str(), static_cast<long long>(r.ego_id),
                              jb.ep.start_step, jb.ep.steps, r.method.c_str(), hype::sim::to_string(r.mode), r.failed ? 1 : 0,
                              r.failed ? 0.0 : rep.score, !r.failed && rep.collisions.score < 1.0 ? 1 : 0, rep.collisions.score,
                              rep.drivable_area.score, rep.making_progress, rep.driving_direction.score, rep.progress.ratio,
                              rep.ttc.score, rep.speed_limit.score, rep.comfort.score, 1e3 * r.planner_s / steps,
-                             1e3 * r.simulator_s / steps, json_escape(r.error).c_str());
+                             1e3 * r.simulator_s / steps, csv_field(r.error, true).c_str());
             if (jsonl)
-                jsonl << "{\"file\":\"" << json_escape(files[jb.file].filename().string()) << "\",\"site\":\"" << site
+                jsonl << "{\"file\":\"" << json_escape(files[jb.file].filename().string()) << "\",\"site\":\"" << json_escape(site)
                       << "\",\"ego\":" << r.ego_id << ",\"start_step\":" << jb.ep.start_step << ",\"steps\":" << jb.ep.steps
                       << ",\"method\":\"" << r.method << "\",\"mode\":\"" << hype::sim::to_string(r.mode)
                       << "\",\"failed\":" << (r.failed ? "true" : "false") << ",\"score\":" << (r.failed ? 0.0 : rep.score)
