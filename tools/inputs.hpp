@@ -17,6 +17,8 @@
 #include <hype/io/commonroad.hpp>
 #include <hype/nn/json.hpp>
 
+#include "site.hpp"
+
 namespace hype_tools {
 
 /// A file `tool` could not read: with --strict, says so and returns true (the tool stops with exit code
@@ -86,12 +88,8 @@ inline std::optional<double> parse_number(const std::string& v) {
     return x;
 }
 
-/// The site of a file: its name up to the first '-' (USA_US101-3_3_T-1.xml -> USA_US101).
-inline std::string site_of(const std::filesystem::path& file) {
-    const std::string stem = file.stem().string();
-    const auto dash = stem.find('-');
-    return dash == std::string::npos || dash == 0 ? stem : stem.substr(0, dash);
-}
+/// The site of a file: the site of its name (hype_tools::site_of_benchmark_id, tools/site.hpp).
+inline std::string site_of(const std::filesystem::path& file) { return site_of_benchmark_id(file.stem().string()); }
 
 /// A progress bar on stderr: `done` of `total`, and what is being worked on.
 inline void progress_bar(std::size_t done, std::size_t total, const std::string& what) {
