@@ -54,6 +54,12 @@ if(HYPE_BUILD_TESTS)
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_export> -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad
             -DSPLIT=${CMAKE_CURRENT_SOURCE_DIR}/train/split.json -DOUT=${CMAKE_CURRENT_BINARY_DIR}/export
             -P ${CMAKE_CURRENT_SOURCE_DIR}/check_export.cmake)
+  # A file whose stated speeds disagree with its positions is reported in one line and used all the
+  # same (tools/inputs.hpp report_speed_mismatch), by hype_evaluate and hype_simulate.
+  add_test(NAME tool.speed_mismatch_reported
+    COMMAND ${CMAKE_COMMAND} -DEVALUATE=$<TARGET_FILE:hype_evaluate> -DSIMULATE=$<TARGET_FILE:hype_simulate>
+            -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad -DOUT=${CMAKE_CURRENT_BINARY_DIR}/speed_mismatch
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_speed_mismatch.cmake)
   # A truncated split file (tools/inputs.hpp split_part) is refused with exit code 2 and a message that
   # names the file by its path (it once printed freed memory there: the JSON reader kept a reference to
   # a temporary name).

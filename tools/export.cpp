@@ -176,6 +176,7 @@ int main(int argc, char** argv) {
     for (const auto& f : files) {
         try {
             hype::scene sc = hype::io::read_commonroad(f);
+            hype_tools::report_speed_mismatch("hype_export", f, sc);
             if (!wanted.empty()) {  // with a split: the file's stem, name or scenario id must be on the list
                 const std::string n = hype_tools::split_name(wanted, f, sc.id);
                 if (n.empty()) continue;

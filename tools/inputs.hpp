@@ -16,6 +16,7 @@
 
 #include <hype/io/commonroad.hpp>
 #include <hype/nn/json.hpp>
+#include <hype/scene/scene.hpp>
 
 #include "site.hpp"
 
@@ -86,6 +87,21 @@ inline std::optional<double> parse_number(const std::string& v) {
     }
     if (v.empty() || used != v.size() || !std::isfinite(x)) return std::nullopt;
     return x;
+}
+
+/// How far a file's positions may move from its stated speeds before a tool says so: 20 %.
+inline constexpr double speed_mismatch_tolerance = 0.2;
+
+/// One line on stderr when the positions of `sc` (read from `file`) move more than
+/// speed_mismatch_tolerance off their stated speeds (hype::speed_position_factor), with the factor; the
+/// tool then goes on with the speeds as stated. Returns whether it reported.
+inline bool report_speed_mismatch(const char* tool, const std::filesystem::path& file, const hype::scene& sc) {
+    const std::optional<double> k = hype::speed_position_factor(sc);
+    if (!k || (*k <= 1.0 + speed_mismatch_tolerance && *k >= 1.0 / (1.0 + speed_mismatch_tolerance))) return false;
+    std::fprintf(stderr, "%s: %s: the positions move %.2f x the stated speeds (median over the tracks; more than %.0f %% off): "
+                 "planned and scored with the speeds as stated\n",
+                 tool, file.string().c_str(), *k, 100.0 * speed_mismatch_tolerance);
+    return true;
 }
 
 /// The site of a file: the site of its name (hype_tools::site_of_benchmark_id, tools/site.hpp).

@@ -296,6 +296,7 @@ int main(int argc, char** argv) {
         hype::scene sc;
         try {
             sc = hype::io::read_commonroad(f);
+            hype_tools::report_speed_mismatch("hype_predict", f, sc);
         } catch (const std::exception& e) {
             if (hype_tools::stop_at_unreadable("hype_predict", f, e, strict)) return 1;
             ++unreadable;

@@ -264,6 +264,7 @@ int main(int argc, char** argv) try {
     for (std::size_t f = 0; f < files.size(); ++f) {
         try {
             scenes[f] = hype::io::read_commonroad(files[f]);
+            hype_tools::report_speed_mismatch("hype_simulate", files[f], scenes[f]);
             read[f] = true;
         } catch (const std::exception& e) {
             ++skipped;

@@ -771,3 +771,42 @@ TEST(SceneData, PlanningCasesOnRealScenes) {
 #endif  // HYPE_SCENE_TEST_HAS_IO
 
 }  // namespace
+
+// speed_position_factor: 1 where the positions move as the stated speeds say, the ratio where they do
+// not; nothing from slow or too few states, and a gap in a track is no step.
+TEST(SpeedPositionFactor, TheMedianRatioOfTheMovedDistanceToTheStatedSpeed) {
+    auto mover = [](std::int64_t id, double moved_per_step, double stated, int first, int last) {
+        hype::agent a;
+        a.id = id;
+        for (int k = first; k <= last; ++k) {
+            hype::agent_state s;
+            s.step = k;
+            s.x = moved_per_step * k;
+            s.y = 3.0 * static_cast<double>(id);
+            s.speed = stated;
+            a.track.push_back(s);
+        }
+        return a;
+    };
+    hype::scene sc;
+    sc.dt = 0.1;
+    sc.agents.push_back(mover(1, 1.0, 10.0, 0, 30));  // 10 m/s, stated 10
+    EXPECT_NEAR(*hype::speed_position_factor(sc), 1.0, 1e-12);
+    sc.agents.push_back(mover(2, 2.0, 10.0, 0, 40));  // 20 m/s, stated 10: the majority of the steps
+    EXPECT_NEAR(*hype::speed_position_factor(sc), 2.0, 1e-12);
+    hype::scene slow;
+    slow.dt = 0.1;
+    slow.agents.push_back(mover(1, 0.1, 1.0, 0, 100));  // 1 m/s: below min_speed
+    EXPECT_FALSE(hype::speed_position_factor(slow));
+    hype::scene few;
+    few.dt = 0.1;
+    few.agents.push_back(mover(1, 1.0, 10.0, 0, 10));  // 10 steps < 20
+    EXPECT_FALSE(hype::speed_position_factor(few));
+    EXPECT_NEAR(*hype::speed_position_factor(few, 2.0, 10), 1.0, 1e-12);
+    hype::scene gap;
+    gap.dt = 0.1;
+    hype::agent g = mover(1, 1.0, 10.0, 0, 40);
+    for (auto& s : g.track) s.step *= 2;  // every other step missing: no two states are one step apart
+    gap.agents.push_back(g);
+    EXPECT_FALSE(hype::speed_position_factor(gap));
+}

@@ -10,6 +10,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <cmath>
 #include <vector>
 
 #include "hype/core/error.hpp"
@@ -168,6 +169,28 @@ inline void logged_future_trajectory(const planning_case& c, const logged_future
     const agent& a = sc.agents[ego];
     for (int k = a.first_step() + history_steps; k + future_steps <= a.last_step(); k += stride) out.push_back(k);
     return out;
+}
+
+/// How far a scene's tracks move against their stated speeds: the median, over every pair of
+/// consecutive states of an agent whose stated speeds both exceed `min_speed` (m/s), of the distance
+/// between the two positions over dt, divided by the mean of the two stated speeds. About 1 for a
+/// consistent recording; 2 when the positions move twice as far as the speeds say. Empty with fewer than
+/// `min_samples` such pairs (a scene of parked or slow vehicles says nothing).
+[[nodiscard]] inline std::optional<double> speed_position_factor(const scene& sc, double min_speed = 2.0, std::size_t min_samples = 20) {
+    std::vector<double> ratios;
+    if (!(sc.dt > 0.0) || !std::isfinite(sc.dt)) return std::nullopt;
+    for (const agent& a : sc.agents)
+        for (std::size_t k = 1; k < a.track.size(); ++k) {
+            const agent_state &p = a.track[k - 1], &q = a.track[k];
+            if (q.step != p.step + 1 || !(p.speed > min_speed) || !(q.speed > min_speed)) continue;
+            const double moved = std::hypot(q.x - p.x, q.y - p.y) / sc.dt;
+            const double r = moved / (0.5 * (p.speed + q.speed));
+            if (std::isfinite(r)) ratios.push_back(r);
+        }
+    if (ratios.size() < std::max<std::size_t>(1, min_samples)) return std::nullopt;
+    const auto mid = ratios.begin() + static_cast<std::ptrdiff_t>(ratios.size() / 2);
+    std::nth_element(ratios.begin(), mid, ratios.end());
+    return *mid;
 }
 
 }  // namespace hype
