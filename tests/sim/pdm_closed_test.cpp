@@ -32,19 +32,9 @@ using hype::sim::pdm_proposal_score;
 
 constexpr double inf = std::numeric_limits<double>::infinity();
 
-// A straight road (tests/support/scenes.hpp) with the ego (agent 0, 4.5 m x 1.8 m) driving along +x
-// on lane 1 (y = 0) at `v` from x = x0 at step 0, for `steps` steps.
-hype::scene road_with_ego(int lanes, double v, double x0 = -50.0, int steps = 200, double limit = 15.0) {
-    hype::scene sc = hype_test::straight_road(lanes, limit);
-    sc.agents.push_back(hype_test::constant_speed_agent(1, x0, 0.0, v, steps));
-    return sc;
-}
-
-// The case of the ego at step 10 with 1 s of history.
-hype::planning_case case_at(const hype::scene& sc, int step = 10) { return hype::make_case(sc, 0, step, 10, 0); }
-
-// The route along lane 1 (index 0), 400 m.
-hype::route lane_route(const hype::scene& sc) { return hype::straight_route(sc.map, 0, 0.0); }
+using hype_test::lane_route;
+using hype_test::road_with_ego;
+using hype_test::ego_case_at;
 
 // Where the ego's logged box center is at step 10.
 double ego_x(const hype::scene& sc, int step = 10) { return sc.agents[0].state_at(step)->x; }
@@ -59,7 +49,7 @@ hype::sim::simulation_config sim_config() {
 
 TEST(PdmClosed, NoTrafficFollowsTheCenterlineAtTheFullLimitAndSpeedsUp) {
     const hype::scene sc = road_with_ego(1, 5.0);
-    const hype::planning_case c = case_at(sc);
+    const hype::planning_case c = ego_case_at(sc);
     pdm_closed_method m;
     EXPECT_EQ(m.name(), "pdm-closed");
     const hype::method_output out = m.plan(c, lane_route(sc));
@@ -112,7 +102,7 @@ TEST(PdmClosed, WithoutTheFirstStepQuirkTheFirstStepAccelerates) {
     pdm_closed_config cfg;
     cfg.first_step_leader_quirk = false;
     pdm_closed_method m(cfg);
-    const hype::method_output out = m.plan(case_at(sc), lane_route(sc));
+    const hype::method_output out = m.plan(ego_case_at(sc), lane_route(sc));
     EXPECT_GT(out.plan.states[1].speed, 5.0);
     EXPECT_NEAR(out.plan.states[0].accel, 1.5 * (1.0 - std::pow(5.0 / 15.0, 10.0) - std::pow(1.0 + 7.5, 2) / std::pow(400.0, 2)), 0.01);
 }
@@ -140,7 +130,7 @@ TEST(PdmClosed, PlansToStopBehindAStoppedCarWithAtLeastTheMinGap) {
     const double rear = ego_x(sc) + 2.25 + 15.0;
     sc.agents.push_back(hype_test::constant_speed_agent(2, rear + 2.25, 0.0, 0.0, 200));
     pdm_closed_method m;
-    const hype::method_output out = m.plan(case_at(sc), lane_route(sc));
+    const hype::method_output out = m.plan(ego_case_at(sc), lane_route(sc));
     const hype::ego_state& last = out.plan.states.back();
     const double gap = rear - (ego_x(sc) + last.x + 2.25);
     std::printf("planned stop: gap %.3f m, speed %.4f m/s after 8 s\n", gap, last.speed);
@@ -200,7 +190,7 @@ TEST(PdmClosed, StoppedCarInTheLaneWithTheNeighbourFree) {
     const double x = ego_x(sc);
     sc.agents.push_back(hype_test::constant_speed_agent(2, x + 25.0, 0.0, 0.0, 200));
     pdm_closed_method m;
-    const hype::method_output out = m.plan(case_at(sc), lane_route(sc));
+    const hype::method_output out = m.plan(ego_case_at(sc), lane_route(sc));
     const auto& d = m.last();
     for (std::size_t k = 0; k < 15; ++k) {
         const pdm_proposal_score& p = d.proposals[k];
@@ -230,7 +220,7 @@ TEST(PdmClosed, StoppedCarHalfOutOfTheLaneIsPassedOnThePlusOneMetrePath) {
     const double x = ego_x(sc);
     sc.agents.push_back(hype_test::constant_speed_agent(2, x + 25.0, -1.2, 0.0, 200));
     pdm_closed_method m;
-    const hype::method_output out = m.plan(case_at(sc), lane_route(sc));
+    const hype::method_output out = m.plan(ego_case_at(sc), lane_route(sc));
     const auto& d = m.last();
     EXPECT_EQ(d.proposals[d.best].path, 2u);  // lateral_offsets {0, -1, +1}
     EXPECT_DOUBLE_EQ(m.config().lateral_offsets[d.proposals[d.best].path], 1.0);
@@ -253,7 +243,7 @@ TEST(PdmClosed, EmergencyBrakeEngagesSlowWithACollisionAheadAndNotOtherwise) {
     {  // 4 m/s, 1 m behind a stopped car: every proposal collides within 2 s, and the ego is slow.
         const hype::scene sc = close_car(4.0, 1.0);
         pdm_closed_method m;
-        const hype::method_output out = m.plan(case_at(sc), lane_route(sc));
+        const hype::method_output out = m.plan(ego_case_at(sc), lane_route(sc));
         const auto& d = m.last();
         EXPECT_LE(d.proposals[d.best].time_to_collision, 2.0);
         EXPECT_TRUE(d.emergency_brake);
@@ -268,14 +258,14 @@ TEST(PdmClosed, EmergencyBrakeEngagesSlowWithACollisionAheadAndNotOtherwise) {
     {  // The same at 6 m/s: faster than 5 m/s, no brake.
         const hype::scene sc = close_car(6.0, 1.0);
         pdm_closed_method m;
-        (void)m.plan(case_at(sc), lane_route(sc));
+        (void)m.plan(ego_case_at(sc), lane_route(sc));
         EXPECT_LE(m.last().proposals[m.last().best].time_to_collision, 2.0);
         EXPECT_FALSE(m.last().emergency_brake);
     }
     {  // 4 m/s, 30 m behind: no collision, no brake.
         const hype::scene sc = close_car(4.0, 30.0);
         pdm_closed_method m;
-        (void)m.plan(case_at(sc), lane_route(sc));
+        (void)m.plan(ego_case_at(sc), lane_route(sc));
         EXPECT_EQ(m.last().proposals[m.last().best].time_to_collision, inf);
         EXPECT_FALSE(m.last().emergency_brake);
     }
@@ -405,7 +395,7 @@ TEST(PdmScorer, AStaticObjectCollisionHalvesTheMultiplier) {
     cone.cls = hype::agent_class::other;
     sc.agents.push_back(cone);
     pdm_closed_method m;
-    (void)m.plan(case_at(sc), lane_route(sc));
+    (void)m.plan(ego_case_at(sc), lane_route(sc));
     for (std::size_t k = 0; k < 5; ++k) {
         EXPECT_EQ(m.last().proposals[k].no_collision, 0.5) << k;
         EXPECT_LT(m.last().proposals[k].time_to_collision, 2.0) << k;
@@ -547,11 +537,11 @@ TEST(PdmClosed, InvalidInputThrows) {
     const hype::route rt = lane_route(sc);
     pdm_closed_method m;
     EXPECT_THROW((void)m.plan(hype::planning_case{}, rt), hype::invalid_argument);
-    EXPECT_THROW((void)m.plan(case_at(sc), hype::route{}), hype::invalid_argument);
+    EXPECT_THROW((void)m.plan(ego_case_at(sc), hype::route{}), hype::invalid_argument);
     hype::route nan_route = rt;
     nan_route.centerline[1].x() = std::nan("");
-    EXPECT_THROW((void)m.plan(case_at(sc), nan_route), hype::invalid_argument);
-    hype::planning_case c = case_at(sc);
+    EXPECT_THROW((void)m.plan(ego_case_at(sc), nan_route), hype::invalid_argument);
+    hype::planning_case c = ego_case_at(sc);
     c.history.back().speed = std::nan("");
     try {
         (void)m.plan(c, rt);
@@ -559,15 +549,15 @@ TEST(PdmClosed, InvalidInputThrows) {
     } catch (const hype::invalid_argument& e) {
         EXPECT_NE(std::string(e.what()).find("NaN"), std::string::npos) << e.what();
     }
-    c = case_at(sc);
+    c = ego_case_at(sc);
     c.history.clear();
     EXPECT_THROW((void)m.plan(c, rt), hype::invalid_argument);
     hype::scene bad = road_with_ego(1, 5.0);
     bad.agents.push_back(hype_test::constant_speed_agent(2, 20.0, 0.0, 1.0, 200));
     bad.agents.back().track[10].x = std::nan("");
-    EXPECT_THROW((void)m.plan(case_at(bad), rt), hype::invalid_argument);
+    EXPECT_THROW((void)m.plan(ego_case_at(bad), rt), hype::invalid_argument);
     // A good case still plans after the errors.
-    EXPECT_EQ(m.plan(case_at(sc), rt).plan.states.size(), 81u);
+    EXPECT_EQ(m.plan(ego_case_at(sc), rt).plan.states.size(), 81u);
 }
 
 TEST(PdmClosed, DeterministicAndAllocationFreeAfterTheFirstCycle) {
@@ -575,7 +565,7 @@ TEST(PdmClosed, DeterministicAndAllocationFreeAfterTheFirstCycle) {
     sc.agents.push_back(hype_test::constant_speed_agent(2, ego_x(sc) + 30.0, 0.0, 3.0, 200));
     sc.agents.push_back(hype_test::constant_speed_agent(3, ego_x(sc) + 10.0, 3.5, 9.0, 200));
     const hype::route rt = lane_route(sc);
-    const hype::planning_case c10 = case_at(sc, 10), c11 = case_at(sc, 11);
+    const hype::planning_case c10 = ego_case_at(sc, 10), c11 = ego_case_at(sc, 11);
     pdm_closed_method a, b;
     const auto pa = a.plan(c10, rt), pb = b.plan(c10, rt);
     ASSERT_EQ(pa.plan.states.size(), pb.plan.states.size());
@@ -597,15 +587,15 @@ TEST(PdmClosed, CollidedTracksAreIgnoredForTheRestOfTheEpisode) {
     sc.agents.push_back(hype_test::constant_speed_agent(2, sc.agents[0].track[0].x + 2.0, 0.0, 5.0, 200));  // 2 m ahead
     const hype::route rt = lane_route(sc);
     pdm_closed_method m;
-    (void)m.plan(case_at(sc, 10), rt);
+    (void)m.plan(ego_case_at(sc, 10), rt);
     EXPECT_EQ(m.last().collided_tracks, 1u);
     EXPECT_EQ(m.last().objects, 0u);
-    (void)m.plan(case_at(sc, 11), rt);
+    (void)m.plan(ego_case_at(sc, 11), rt);
     EXPECT_EQ(m.last().collided_tracks, 1u);
     // Another episode (a step that does not follow) starts a new list.
     hype::scene far = road_with_ego(1, 5.0);
     far.agents.push_back(hype_test::constant_speed_agent(2, far.agents[0].track[0].x + 20.0, 0.0, 5.0, 200));
-    (void)m.plan(case_at(far, 10), rt);
+    (void)m.plan(ego_case_at(far, 10), rt);
     EXPECT_EQ(m.last().collided_tracks, 0u);
     EXPECT_EQ(m.last().objects, 1u);
 }
@@ -617,23 +607,23 @@ TEST(PdmClosed, ResetForgetsTheCollidedTracks) {
     sc.agents.push_back(hype_test::constant_speed_agent(2, sc.agents[0].track[0].x + 2.0, 0.0, 5.0, 200));  // 2 m ahead
     const hype::route rt = lane_route(sc);
     pdm_closed_method m;
-    (void)m.plan(case_at(sc, 10), rt);
+    (void)m.plan(ego_case_at(sc, 10), rt);
     EXPECT_EQ(m.last().collided_tracks, 1u);
     m.reset(sc, 0);
     EXPECT_EQ(m.last().collided_tracks, 1u) << "last() is the last plan's";
-    (void)m.plan(case_at(sc, 11), rt);
+    (void)m.plan(ego_case_at(sc, 11), rt);
     EXPECT_EQ(m.last().collided_tracks, 1u) << "the overlap joins the new list";
     // Without the reset, the same continuation keeps the list (and the car stays ignored).
     pdm_closed_method kept;
-    (void)kept.plan(case_at(sc, 10), rt);
-    (void)kept.plan(case_at(sc, 11), rt);
+    (void)kept.plan(ego_case_at(sc, 10), rt);
+    (void)kept.plan(ego_case_at(sc, 11), rt);
     EXPECT_EQ(kept.last().collided_tracks, 1u);
     EXPECT_EQ(kept.last().objects, 0u);
     // A far car: after a reset the list is empty.
     hype::scene far = road_with_ego(1, 5.0);
     far.agents.push_back(hype_test::constant_speed_agent(2, far.agents[0].track[0].x + 20.0, 0.0, 5.0, 200));
     kept.reset(far, 0);
-    (void)kept.plan(case_at(far, 12), rt);
+    (void)kept.plan(ego_case_at(far, 12), rt);
     EXPECT_EQ(kept.last().collided_tracks, 0u);
     EXPECT_EQ(kept.last().objects, 1u);
 }
@@ -643,12 +633,12 @@ TEST(PdmClosed, ObjectsBeyondTheMapRadiusAreLeftOut) {
     sc.agents.push_back(hype_test::constant_speed_agent(2, ego_x(sc) + 49.0, 0.0, 0.0, 200));
     sc.agents.push_back(hype_test::constant_speed_agent(3, ego_x(sc) + 51.0, 0.0, 0.0, 200));
     pdm_closed_method m;
-    (void)m.plan(case_at(sc), lane_route(sc));
+    (void)m.plan(ego_case_at(sc), lane_route(sc));
     EXPECT_EQ(m.last().objects, 1u);
     pdm_closed_config cfg;
     cfg.max_vehicles = 0;
     pdm_closed_method none(cfg);
-    (void)none.plan(case_at(sc), lane_route(sc));
+    (void)none.plan(ego_case_at(sc), lane_route(sc));
     EXPECT_EQ(none.last().objects, 0u);
 }
 

@@ -31,13 +31,7 @@ using hype::sim::pdm_closed_method;
 using hype::sim::pdm_preference;
 
 // One lane along +x (tests/support/scenes.hpp), the ego (agent 0) at 5 m/s; its case at step 10.
-hype::scene hybrid_road(int lanes = 1) {
-    hype::scene sc = hype_test::straight_road(lanes, 15.0);
-    sc.agents.push_back(hype_test::constant_speed_agent(1, -50.0, 0.0, 5.0, 200));
-    return sc;
-}
-hype::planning_case hybrid_case(const hype::scene& sc, int step = 10) { return hype::make_case(sc, 0, step, 10, 0); }
-hype::route hybrid_route(const hype::scene& sc) { return hype::straight_route(sc.map, 0, 0.0); }
+hype::scene hybrid_road(int lanes = 1) { return hype_test::road_with_ego(lanes, 5.0); }
 
 // The first n states of a plan as a trajectory, moved `dy` to the left.
 hype::trajectory first_states(const hype::trajectory& t, std::size_t n, double dy = 0.0) {
@@ -51,8 +45,8 @@ hype::trajectory first_states(const hype::trajectory& t, std::size_t n, double d
 TEST(PdmExtraCandidates, WithoutExtrasPlanWithIsPlan) {
     const hype::scene sc = hybrid_road();
     pdm_closed_method a, b;
-    const auto pa = a.plan(hybrid_case(sc), hybrid_route(sc));
-    const auto pb = b.plan_with(hybrid_case(sc), hybrid_route(sc), {});
+    const auto pa = a.plan(hype_test::ego_case_at(sc), hype_test::lane_route(sc));
+    const auto pb = b.plan_with(hype_test::ego_case_at(sc), hype_test::lane_route(sc), {});
     ASSERT_EQ(pa.plan.states.size(), pb.plan.states.size());
     for (std::size_t t = 0; t < pa.plan.states.size(); ++t) EXPECT_EQ(pa.plan.states[t], pb.plan.states[t]) << t;
     EXPECT_EQ(b.last().proposals.size(), 15u);
@@ -61,13 +55,13 @@ TEST(PdmExtraCandidates, WithoutExtrasPlanWithIsPlan) {
 TEST(PdmExtraCandidates, ACopyOfPdmsPlanScoresAsItsProposalAndLosesTheTie) {
     const hype::scene sc = hybrid_road();
     pdm_closed_method m;
-    const hype::trajectory own = m.plan(hybrid_case(sc), hybrid_route(sc)).plan;
+    const hype::trajectory own = m.plan(hype_test::ego_case_at(sc), hype_test::lane_route(sc)).plan;
     const std::size_t best = m.last().best;
     const double best_score = m.last().proposals[best].score;
     // The copy (41 states, what the scorer reads) and a 31-state copy continued straight on by the scorer:
     // on a straight road at its last speed both are PDM's own reference poses (up to rounding) or close.
     const std::vector<hype::trajectory> extra{first_states(own, 41), first_states(own, 31)};
-    const auto out = m.plan_with(hybrid_case(sc), hybrid_route(sc), extra);
+    const auto out = m.plan_with(hype_test::ego_case_at(sc), hype_test::lane_route(sc), extra);
     const auto& d = m.last();
     ASSERT_EQ(d.proposals.size(), 17u);
     EXPECT_EQ(d.best, best) << "a tie goes to PDM's proposal";
@@ -84,7 +78,7 @@ TEST(PdmExtraCandidates, ACopyOfPdmsPlanScoresAsItsProposalAndLosesTheTie) {
     EXPECT_EQ(d.proposals[16].multiplier, 1.0);
     EXPECT_EQ(out.plan.states.size(), 81u);  // PDM's own plan
     // Preferred with a margin, the copy is the plan: its states as given.
-    const auto kept = m.plan_with(hybrid_case(sc), hybrid_route(sc), extra, pdm_preference{0, 1e-9});
+    const auto kept = m.plan_with(hype_test::ego_case_at(sc), hype_test::lane_route(sc), extra, pdm_preference{0, 1e-9});
     EXPECT_EQ(m.last().best, 15u);
     ASSERT_EQ(kept.plan.states.size(), 41u);
     for (std::size_t t = 0; t < 41; ++t) EXPECT_EQ(kept.plan.states[t], extra[0].states[t]) << t;
@@ -93,18 +87,18 @@ TEST(PdmExtraCandidates, ACopyOfPdmsPlanScoresAsItsProposalAndLosesTheTie) {
 TEST(PdmExtraCandidates, ACandidateOffTheRoadScoresZeroAndIsKeptOnlyWithinTheMargin) {
     const hype::scene sc = hybrid_road();
     pdm_closed_method m;
-    const hype::trajectory own = m.plan(hybrid_case(sc), hybrid_route(sc)).plan;
+    const hype::trajectory own = m.plan(hype_test::ego_case_at(sc), hype_test::lane_route(sc)).plan;
     const double best_score = m.last().proposals[m.last().best].score;
     ASSERT_GT(best_score, 0.5);
     // 3 m to the left on a one-lane road (3.5 m wide): every corner of the box is off the lane.
     const std::vector<hype::trajectory> extra{first_states(own, 41, 3.0)};
-    (void)m.plan_with(hybrid_case(sc), hybrid_route(sc), extra);
+    (void)m.plan_with(hype_test::ego_case_at(sc), hype_test::lane_route(sc), extra);
     EXPECT_EQ(m.last().proposals[15].drivable_area, 0.0);
     EXPECT_EQ(m.last().proposals[15].score, 0.0);
     EXPECT_LT(m.last().best, 15u);
-    (void)m.plan_with(hybrid_case(sc), hybrid_route(sc), extra, pdm_preference{0, best_score - 0.01});
+    (void)m.plan_with(hype_test::ego_case_at(sc), hype_test::lane_route(sc), extra, pdm_preference{0, best_score - 0.01});
     EXPECT_LT(m.last().best, 15u) << "the best beats it by more than the margin";
-    const auto out = m.plan_with(hybrid_case(sc), hybrid_route(sc), extra, pdm_preference{0, best_score});
+    const auto out = m.plan_with(hype_test::ego_case_at(sc), hype_test::lane_route(sc), extra, pdm_preference{0, best_score});
     EXPECT_EQ(m.last().best, 15u);
     EXPECT_NEAR(out.plan.states[5].y, 3.0, 1e-12);
 }
@@ -116,9 +110,9 @@ TEST(PdmExtraCandidates, ACandidateEndingAcrossTwoLanesScoresZeroWithAnEndOffset
     // check would miss it); moved 3.5 m it ends on the second's centerline.
     const hype::scene sc = hybrid_road(2);
     pdm_closed_method m;
-    const hype::trajectory own = m.plan(hybrid_case(sc), hybrid_route(sc)).plan;
+    const hype::trajectory own = m.plan(hype_test::ego_case_at(sc), hype_test::lane_route(sc)).plan;
     const std::vector<hype::trajectory> extra{first_states(own, 41, 1.2), first_states(own, 41, 2.0), first_states(own, 41, 3.5)};
-    (void)m.plan_with(hybrid_case(sc), hybrid_route(sc), extra);
+    (void)m.plan_with(hype_test::ego_case_at(sc), hype_test::lane_route(sc), extra);
     for (std::size_t k = 15; k < 18; ++k) {
         EXPECT_EQ(m.last().proposals[k].drivable_area, 1.0) << k;
         EXPECT_EQ(m.last().proposals[k].in_lane, 1.0) << k;
@@ -126,7 +120,7 @@ TEST(PdmExtraCandidates, ACandidateEndingAcrossTwoLanesScoresZeroWithAnEndOffset
     }
     pdm_preference limit;
     limit.max_end_offset = 1.0;
-    (void)m.plan_with(hybrid_case(sc), hybrid_route(sc), extra, limit);
+    (void)m.plan_with(hype_test::ego_case_at(sc), hype_test::lane_route(sc), extra, limit);
     EXPECT_EQ(m.last().proposals[15].in_lane, 0.0);
     EXPECT_EQ(m.last().proposals[15].score, 0.0);
     EXPECT_EQ(m.last().proposals[16].in_lane, 0.0);
@@ -134,17 +128,17 @@ TEST(PdmExtraCandidates, ACandidateEndingAcrossTwoLanesScoresZeroWithAnEndOffset
     EXPECT_EQ(m.last().proposals[17].in_lane, 1.0);
     for (std::size_t k = 0; k < 15; ++k) EXPECT_EQ(m.last().proposals[k].in_lane, 1.0) << k;  // PDM's own: never checked
     limit.max_end_offset = 1.5;
-    (void)m.plan_with(hybrid_case(sc), hybrid_route(sc), extra, limit);
+    (void)m.plan_with(hype_test::ego_case_at(sc), hype_test::lane_route(sc), extra, limit);
     EXPECT_EQ(m.last().proposals[15].in_lane, 1.0);
     EXPECT_EQ(m.last().proposals[16].in_lane, 1.0);
     limit.max_end_offset = 0.0;
-    EXPECT_THROW((void)m.plan_with(hybrid_case(sc), hybrid_route(sc), extra, limit), hype::invalid_argument);
+    EXPECT_THROW((void)m.plan_with(hype_test::ego_case_at(sc), hype_test::lane_route(sc), extra, limit), hype::invalid_argument);
 }
 
 TEST(PdmExtraCandidates, BadCandidatesAreRejectedByIndex) {
     const hype::scene sc = hybrid_road();
-    const hype::planning_case c = hybrid_case(sc);
-    const hype::route r = hybrid_route(sc);
+    const hype::planning_case c = hype_test::ego_case_at(sc);
+    const hype::route r = hype_test::lane_route(sc);
     pdm_closed_method m;
     const hype::trajectory own = m.plan(c, r).plan;
     const auto rejects = [&](std::vector<hype::trajectory> extra, const std::string& what, pdm_preference p = {}) {
@@ -197,8 +191,8 @@ TEST(ScoredHybrid, OnAFreeRoadPdmsChoiceAndHypesKeptChoice) {
     // Two lanes, no traffic: HYPE's three candidates and PDM's fifteen are all free. The scorer weighs
     // every one (18); with keep_margin 1 the plan is HYPE's own plan exactly.
     const hype::scene sc = hybrid_road(2);
-    const hype::planning_case c = hybrid_case(sc);
-    const hype::route r = hybrid_route(sc);
+    const hype::planning_case c = hype_test::ego_case_at(sc);
+    const hype::route r = hype_test::lane_route(sc);
     hype::sim::scored_hybrid_method<hype::hype_planner> scored("hype-scored", hype::hype_planner{});
     const auto out = scored.plan(c, r);
     EXPECT_EQ(scored.name(), "hype-scored");
@@ -249,10 +243,10 @@ struct into_a_stopped_car {
 
 TEST(ScoredHybrid, KeepingHypesChoiceKeepsItsPlanNotItsFirstCandidate) {
     hype::scene sc = hybrid_road();
-    const hype::planning_case probe = hybrid_case(sc);
+    const hype::planning_case probe = hype_test::ego_case_at(sc);
     sc.agents.push_back(hype_test::constant_speed_agent(2, probe.current().x + 4.5 + 10.0, 0.0, 0.0, 200));
-    const hype::planning_case c = hybrid_case(sc);
-    const hype::route r = hybrid_route(sc);
+    const hype::planning_case c = hype_test::ego_case_at(sc);
+    const hype::route r = hype_test::lane_route(sc);
     using P = hype::planner<into_a_stopped_car, hype::constant_velocity_occupancy, hype::fast_grid_cost>;
     hype::planner_config cfg;
     cfg.stop_decels.clear();  // no stop fallback: the plan is the braking proposal's refinement

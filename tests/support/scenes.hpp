@@ -3,6 +3,7 @@
 
 #include <cstdint>
 
+#include <hype/scene/route.hpp>
 #include <hype/scene/scene.hpp>
 
 namespace hype_test {
@@ -39,5 +40,19 @@ inline hype::agent constant_speed_agent(std::int64_t id, double x0, double y0, d
     for (int k = 0; k < steps; ++k) a.track.push_back({k, x0 + v * 0.1 * k, y0, 0.0, v, 0.0, true});
     return a;
 }
+
+/// A straight road (straight_road) with the ego (agent 0, 4.5 m x 1.8 m) driving along +x on lane 1
+/// (y = 0) at `v` from x = x0 at step 0, for `steps` steps.
+inline hype::scene road_with_ego(int lanes, double v, double x0 = -50.0, int steps = 200, double limit = 15.0) {
+    hype::scene sc = straight_road(lanes, limit);
+    sc.agents.push_back(constant_speed_agent(1, x0, 0.0, v, steps));
+    return sc;
+}
+
+/// The case of the ego (agent 0) at `step` with 1 s of history.
+inline hype::planning_case ego_case_at(const hype::scene& sc, int step = 10) { return hype::make_case(sc, 0, step, 10, 0); }
+
+/// The route along lane 1 (index 0) of a straight road, 400 m.
+inline hype::route lane_route(const hype::scene& sc) { return hype::straight_route(sc.map, 0, 0.0); }
 
 }  // namespace hype_test

@@ -29,6 +29,14 @@
 
 namespace hype {
 
+/// planner_config::paper() with the seed and threads of `cfg` (the "paper" rows of a run).
+[[nodiscard]] inline planner_config paper_preset_like(const planner_config& cfg) {
+    planner_config paper = planner_config::paper();
+    paper.seed = cfg.seed;
+    paper.threads = cfg.threads;
+    return paper;
+}
+
 /// The names make_method builds from a configuration alone (the learned methods, "hype-learned" and the
 /// rest of method_set::learned, need a weight folder as well).
 inline constexpr std::array<std::string_view, 11> method_names{
@@ -92,14 +100,10 @@ struct method_set {
             s.methods.push_back(std::make_unique<planner_method<hype_planner>>(
                 prefix + name, hype_planner(c, lane_following_proposals(lanes), constant_velocity_occupancy(p))));
         };
-        if (!oracle) {
+        if (!oracle)
             s.methods.push_back(make_method("hype-paper", cfg));
-        } else {
-            planner_config paper = planner_config::paper();
-            paper.seed = cfg.seed;
-            paper.threads = cfg.threads;
-            add("paper", paper);
-        }
+        else
+            add("paper", paper_preset_like(cfg));
         planner_config c = cfg;
         c.footprint_margin = 0.0;
         add("no-margin", c);
@@ -232,12 +236,7 @@ inline std::unique_ptr<planning_method> make_method(std::string_view name, const
                                         constant_velocity_occupancy(unconditioned)));
     }
     if (name == "hype") return std::make_unique<planner_method<hype_planner>>("hype", hype_planner(cfg));
-    if (name == "hype-paper") {
-        planner_config paper = planner_config::paper();
-        paper.seed = cfg.seed;
-        paper.threads = cfg.threads;
-        return std::make_unique<planner_method<hype_planner>>("hype-paper", hype_planner(paper));
-    }
+    if (name == "hype-paper") return std::make_unique<planner_method<hype_planner>>("hype-paper", hype_planner(paper_preset_like(cfg)));
     if (name == "hype-oracle") return std::make_unique<planner_method<oracle_planner>>("hype-oracle", oracle_planner(cfg));
     if (name == "pdm-closed") return std::make_unique<sim::pdm_closed_method>();
     if (name == "hype-scored") return std::make_unique<sim::scored_hybrid_method<hype_planner>>("hype-scored", hype_planner(cfg));
