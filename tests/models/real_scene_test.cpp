@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #if __has_include(<hype/io/commonroad.hpp>) && __has_include(<pugixml.hpp>)
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <vector>
@@ -81,6 +82,39 @@ TEST(RealScenes, ConstantVelocityOccupancyCoversEveryAgentAtTheFirstStep) {
     // Three of the four bundled scenes have a planning step (1 s of history, 3 s of future) for the ego
     // choose_ego picks; the fourth's is too short.
     EXPECT_EQ(scenes, 3u);
+}
+
+TEST(RealScenes, ConditionedDecodeEqualsRenderingEveryAgentAgain) {
+    // decode() re-renders only the cells the conditioning changes; render_reference() renders every
+    // agent again. They must agree to the bit, for every proposal of every case, with the output volume
+    // reused from proposal to proposal as the planner does.
+    std::size_t conditioned = 0, decodes = 0;
+    for (const auto& file : bundled()) {
+        const hype::scene sc = hype::io::read_commonroad(file);
+        hype::constant_velocity_occupancy model;
+        hype::lane_following_proposals proposer;
+        hype::occupancy_volume out, ref;
+        for (std::size_t ego : hype::ego_candidates(sc)) {
+            for (int step : hype::planning_steps(sc, ego, 10, 30, 20)) {
+                const auto pc = hype::make_case(sc, ego, step);
+                hype::occupancy_context ctx;
+                ctx.scene_case = &pc;
+                model.encode(ctx);
+                for (const auto& p : proposer.propose(pc, hype::logged_route(pc), 3)) {
+                    model.decode(ctx, p, nullptr, out);
+                    const bool any = !model.conditioned_agents().empty();
+                    model.render_reference(ctx, p, ref);
+                    ASSERT_EQ(out.data().size(), ref.data().size());
+                    ASSERT_TRUE(std::equal(out.data().begin(), out.data().end(), ref.data().begin()))
+                        << file << " ego " << sc.agents[ego].id << " step " << step;
+                    conditioned += any;
+                    ++decodes;
+                }
+            }
+        }
+    }
+    EXPECT_GT(decodes, 60u);
+    EXPECT_GT(conditioned, 10u);  // the partial re-render ran
 }
 
 }  // namespace

@@ -70,6 +70,31 @@ TEST(SimController, LongitudinalOneStepLqrOnNumbers) {
     EXPECT_NEAR(ua.accel, 10.0 * 2.0 / 11.0, 1e-9);
 }
 
+TEST(SimController, TheKeptSpeedFitFactorsGiveAFreshTrackersAnswer) {
+    // The tracker keeps the speed fit's Cholesky factor per reference length and dt. A tracker that has
+    // seen other lengths and another dt answers exactly as a fresh one, for every length and both dts.
+    std::vector<pose2> acc(41);
+    double x = 0.0;
+    for (std::size_t i = 0; i < acc.size(); ++i) {
+        acc[i] = {x, 0.1 * x, 0.05 * static_cast<double>(i)};
+        x += (5.0 + 0.3 * static_cast<double>(i) * dt) * dt;
+    }
+    const sim_ego_state s{0.0, 0.2, 0.01, 5.5, 0.1, 0.0};
+    hype::lqr_tracker warm;
+    for (const double step : {dt, 0.2, dt}) {
+        for (std::size_t n : {41u, 3u, 17u, 41u, 2u, 17u}) {
+            const reference_poses ref{std::span<const pose2>(acc.data(), n), step};
+            hype::lqr_tracker fresh;
+            const tracker_command a = warm.command(s, ref), b = fresh.command(s, ref);
+            EXPECT_EQ(a.accel, b.accel) << n << " poses, dt " << step;
+            EXPECT_EQ(a.steer_rate, b.steer_rate) << n << " poses, dt " << step;
+            ASSERT_EQ(warm.velocity_profile().size(), n - 1);
+            EXPECT_TRUE(std::equal(warm.velocity_profile().begin(), warm.velocity_profile().end(),
+                                   fresh.velocity_profile().begin()));
+        }
+    }
+}
+
 TEST(SimController, CurvatureFitOfACircle) {
     hype::lqr_tracker tracker;
     const double r = 50.0, v = 10.0;

@@ -135,8 +135,7 @@ public:
         else
             base_.clear();  // only what the last cycle wrote
         for (const tracked& t : agents_) {
-            profile_.assign(steps_ + 1, 0.0);
-            for (std::size_t k = 0; k <= steps_; ++k) profile_[k] = t.speed * dt_ * static_cast<double>(k);
+            base_profile(t);
             render(t, profile_, base_);
         }
         encoded_ = true;
@@ -147,6 +146,7 @@ public:
         if (!encoded_) throw invalid_argument("constant_velocity_occupancy: decode before encode");
         if (out.grid() != grid_ || out.steps() != steps_) out.reset(grid_, steps_);
         if (!p_.ego_conditioned) {
+            conditioned_.clear();
             out.assign(base_);
             return;
         }
@@ -168,17 +168,38 @@ public:
             out.assign(base_);
             return;
         }
-        out.clear();
+        // Only the cells that a conditioned agent covers, with its unconditioned profile or its new one,
+        // change: per step, the bounding rectangle of those cells is zeroed in a copy of the unconditioned
+        // volume and re-rendered from every agent, in the same order and by the same operations, so the
+        // result is exactly what rendering everything again gives (render_reference).
+        clip_.assign(steps_, cell_rect{});
         for (std::size_t i = 0; i < agents_.size(); ++i) {
-            if (conditioned_[i].empty()) {
-                profile_.assign(steps_ + 1, 0.0);
-                for (std::size_t k = 0; k <= steps_; ++k) profile_[k] = agents_[i].speed * dt_ * static_cast<double>(k);
-                render(agents_[i], profile_, out);
-            } else {
-                render(agents_[i], conditioned_[i], out);
+            if (conditioned_[i].empty()) continue;
+            base_profile(agents_[i]);
+            extend_footprint(agents_[i], profile_, clip_);
+            extend_footprint(agents_[i], conditioned_[i], clip_);
+        }
+        out.assign(base_);
+        for (std::size_t k = 1; k <= steps_; ++k) {
+            const cell_rect& r = clip_[k - 1];
+            for (int row = r.r0; row < r.r1; ++row) {
+                float* p = out.row(k, row, r.c0, r.c1);
+                std::fill(p + r.c0, p + r.c1, 0.0f);
             }
         }
+        render_all(out, clip_.data());
         (void)ctx;
+    }
+
+    /// decode()'s reference: the prediction conditioned on proposal `p`, every agent rendered again from
+    /// an empty volume (decode() re-renders only the cells the conditioning changes, and must equal this
+    /// exactly). For tests and benchmarks.
+    void render_reference(const occupancy_context& ctx, const proposal& p, occupancy_volume& out) {
+        occupancy_volume scratch;
+        decode(ctx, p, nullptr, scratch);  // sets conditioned_ for p
+        if (out.grid() != grid_ || out.steps() != steps_) out.reset(grid_, steps_);
+        out.clear();
+        render_all(out, nullptr);
     }
 
     /// OccupancyModel: encode then decode.
@@ -269,16 +290,78 @@ private:
         hq = wrap_angle(t.start.heading + t.curvature * sq);
     }
 
-    // Adds the spread box of agent t along distance profile `prof` (meters at steps 0..steps) to `out`.
-    void render(const tracked& t, const std::vector<double>& prof, occupancy_volume& out) const {
-        const grid_spec& g = grid_;
+    // A rectangle of cells [r0, r1) x [c0, c1) inside the grid; empty when r0 >= r1.
+    struct cell_rect {
+        int r0 = 0, r1 = 0, c0 = 0, c1 = 0;
+    };
+
+    // The spread box of agent t at step k along distance profile `prof`: its center pose, its half sizes
+    // and uncertainty half-widths (rl, rw).
+    struct spread_box {
+        pose2 center;
+        double hl, hw, rl, rw;
+    };
+    [[nodiscard]] spread_box box_at(const tracked& t, const std::vector<double>& prof, std::size_t k) const {
         constexpr double sqrt3 = 1.7320508075688772;
+        const double time = static_cast<double>(k) * dt_;
+        return {along(t, prof[k]), 0.5 * t.length, 0.5 * t.width,
+                sqrt3 * (p_.sigma0_long + p_.sigma_rate_long * time), sqrt3 * (p_.sigma0_lat + p_.sigma_rate_lat * time)};
+    }
+
+    // The unconditioned distance profile of agent t, in profile_.
+    void base_profile(const tracked& t) {
+        profile_.assign(steps_ + 1, 0.0);
+        for (std::size_t k = 0; k <= steps_; ++k) profile_[k] = t.speed * dt_ * static_cast<double>(k);
+    }
+
+    // Grows rects[k - 1] to hold every grid cell that render() writes for agent t along `prof` at step k.
+    void extend_footprint(const tracked& t, const std::vector<double>& prof, std::vector<cell_rect>& rects) const {
+        const grid_spec& g = grid_;
         for (std::size_t k = 1; k <= steps_; ++k) {
-            const double time = static_cast<double>(k) * dt_;
-            const double rl = sqrt3 * (p_.sigma0_long + p_.sigma_rate_long * time);
-            const double rw = sqrt3 * (p_.sigma0_lat + p_.sigma_rate_lat * time);
-            const pose2 c = along(t, prof[k]);
-            const double hl = 0.5 * t.length, hw = 0.5 * t.width;
+            const spread_box b = box_at(t, prof, k);
+            cell_rect& out = rects[k - 1];
+            for_each_box_row(g, b.center, t.length + 2.0 * b.rl, t.width + 2.0 * b.rw, [&](int r, int c0, int c1) {
+                if (r < 0 || r >= g.rows) return;
+                const int lo = std::max(c0, 0), hi = std::min(c1, g.cols);
+                if (hi <= lo) return;
+                if (out.r0 >= out.r1) {
+                    out = {r, r + 1, lo, hi};
+                    return;
+                }
+                out.r0 = std::min(out.r0, r);
+                out.r1 = std::max(out.r1, r + 1);
+                out.c0 = std::min(out.c0, lo);
+                out.c1 = std::max(out.c1, hi);
+            });
+        }
+    }
+
+    // Renders every agent, in order, with its conditioned profile where decode() set one (clip: see render).
+    void render_all(occupancy_volume& out, const cell_rect* clip) {
+        for (std::size_t i = 0; i < agents_.size(); ++i) {
+            if (i < conditioned_.size() && !conditioned_[i].empty()) {
+                render(agents_[i], conditioned_[i], out, clip);
+            } else {
+                base_profile(agents_[i]);
+                render(agents_[i], profile_, out, clip);
+            }
+        }
+    }
+
+    // Adds the spread box of agent t along distance profile `prof` (meters at steps 0..steps) to `out`;
+    // with `clip`, only the cells of clip[k - 1] at step k. A cell's value does not depend on the clip.
+    void render(const tracked& t, const std::vector<double>& prof, occupancy_volume& out,
+                const cell_rect* clip = nullptr) const {
+        const grid_spec& g = grid_;
+        for (std::size_t k = 1; k <= steps_; ++k) {
+            cell_rect rect{0, g.rows, 0, g.cols};
+            if (clip) {
+                rect = clip[k - 1];
+                if (rect.r0 >= rect.r1) continue;
+            }
+            const spread_box b = box_at(t, prof, k);
+            const pose2& c = b.center;
+            const double rl = b.rl, rw = b.rw, hl = b.hl, hw = b.hw;
             const double cs = std::cos(c.heading), sn = std::sin(c.heading);
             const double inv_l = 1.0 / (2.0 * rl), inv_w = 1.0 / (2.0 * rw);
             // Along a grid row, the cell center's coordinates (u, v) in the agent's frame change linearly,
@@ -288,14 +371,16 @@ private:
             const float finv_l = static_cast<float>(inv_l), finv_w = static_cast<float>(inv_w);
             const float du = static_cast<float>(cs * g.resolution), dv = static_cast<float>(-sn * g.resolution);
             for_each_box_row(g, c, t.length + 2.0 * rl, t.width + 2.0 * rw, [&](int r, int c0, int c1) {
-                if (r < 0 || r >= g.rows) return;
+                if (r < rect.r0 || r >= rect.r1) return;
+                // (u0, v0) at the first grid column of the box's span, whatever the clip, so that each
+                // cell's value is the same with and without one.
                 const int lo = std::max(c0, 0), hi = std::min(c1, g.cols);
-                if (hi <= lo) return;
-                float* row = out.row(k, r, lo, hi) + lo;
+                const int jlo = std::max(lo, rect.c0) - lo, jhi = std::min(hi, rect.c1) - lo;
+                if (jhi <= jlo) return;
+                float* row = out.row(k, r, lo + jlo, lo + jhi) + lo;
                 const double dy = g.row_center(r) - c.y, dx0 = g.col_center(lo) - c.x;
                 const float u0 = static_cast<float>(cs * dx0 + sn * dy), v0 = static_cast<float>(-sn * dx0 + cs * dy);
-                const int n = hi - lo;
-                for (int j = 0; j < n; ++j) {
+                for (int j = jlo; j < jhi; ++j) {
                     const float u = u0 + static_cast<float>(j) * du, v = v0 + static_cast<float>(j) * dv;
                     const float pu = std::max(0.0f, std::min(u + fl, fhl) - std::max(u - fl, -fhl)) * finv_l;
                     const float pv = std::max(0.0f, std::min(v + fw, fhw) - std::max(v - fw, -fhw)) * finv_w;
@@ -315,6 +400,7 @@ private:
     occupancy_volume base_;
     std::vector<double> profile_;
     std::vector<std::vector<double>> conditioned_;
+    std::vector<cell_rect> clip_;  // per step, the cells decode() re-renders
     bool encoded_ = false;
 };
 

@@ -282,9 +282,9 @@ struct tracker_diagnostics {
 
 namespace controller_detail {
 
-/// Solves H x = b in place (H: n x n row-major, symmetric positive definite; only its lower triangle is
-/// read, and it is overwritten by its Cholesky factor; b becomes x). False if H is not positive definite.
-inline bool cholesky_solve_in_place(double* h, double* b, std::size_t n) noexcept {
+/// Factors H = L L^T in place (H: n x n row-major, symmetric positive definite; only its lower triangle
+/// is read, and it is overwritten by L). False if H is not positive definite.
+inline bool cholesky_factor_in_place(double* h, std::size_t n) noexcept {
     for (std::size_t j = 0; j < n; ++j) {
         double d = h[j * n + j];
         for (std::size_t k = 0; k < j; ++k) d -= h[j * n + k] * h[j * n + k];
@@ -297,16 +297,28 @@ inline bool cholesky_solve_in_place(double* h, double* b, std::size_t n) noexcep
             h[i * n + j] = s / d;
         }
     }
+    return true;
+}
+
+/// Solves L L^T x = b in place for the factor `l` of cholesky_factor_in_place (b becomes x).
+inline void cholesky_substitute(const double* l, double* b, std::size_t n) noexcept {
     for (std::size_t i = 0; i < n; ++i) {
         double s = b[i];
-        for (std::size_t k = 0; k < i; ++k) s -= h[i * n + k] * b[k];
-        b[i] = s / h[i * n + i];
+        for (std::size_t k = 0; k < i; ++k) s -= l[i * n + k] * b[k];
+        b[i] = s / l[i * n + i];
     }
     for (std::size_t i = n; i-- > 0;) {
         double s = b[i];
-        for (std::size_t k = i + 1; k < n; ++k) s -= h[k * n + i] * b[k];
-        b[i] = s / h[i * n + i];
+        for (std::size_t k = i + 1; k < n; ++k) s -= l[k * n + i] * b[k];
+        b[i] = s / l[i * n + i];
     }
+}
+
+/// Solves H x = b in place (H: n x n row-major, symmetric positive definite; only its lower triangle is
+/// read, and it is overwritten by its Cholesky factor; b becomes x). False if H is not positive definite.
+inline bool cholesky_solve_in_place(double* h, double* b, std::size_t n) noexcept {
+    if (!cholesky_factor_in_place(h, n)) return false;
+    cholesky_substitute(h, b, n);
     return true;
 }
 
@@ -428,6 +440,40 @@ public:
     [[nodiscard]] std::span<const double> curvature_profile() const noexcept { return {kappa_.data(), m_}; }
 
 private:
+    // The Cholesky factor of the speed fit's normal matrix for m displacements at spacing dt (see
+    // fit_profiles): (A^T A)_jk = f_j f_k (m - max(j, k)) plus the jerk penalty. Kept per m up to
+    // max_cached_speed_factor (the factors of a longer reference are recomputed each call, in h_).
+    static constexpr std::size_t max_cached_speed_factor = 128;
+    const double* speed_factor(std::size_t m, double dt) {
+        if (dt != speed_factor_dt_) {
+            for (std::vector<double>& f : speed_factors_) f.clear();
+            speed_factor_dt_ = dt;
+        }
+        const bool cached = m <= max_cached_speed_factor;
+        if (cached && speed_factors_.size() > m && !speed_factors_[m].empty()) return speed_factors_[m].data();
+        std::vector<double>& h = cached ? factor_slot(m) : h_;
+        h.assign(m * m, 0.0);
+        const auto f = [dt](std::size_t j) { return j == 0 ? dt : dt * dt; };
+        for (std::size_t j = 0; j < m; ++j)
+            for (std::size_t k = 0; k <= j; ++k) h[j * m + k] = f(j) * f(k) * static_cast<double>(m - j);
+        // Jerk: jerk_penalty (a_{r+1} - a_r)^2 on the variables r + 1, r + 2.
+        for (std::size_t r = 0; r + 2 < m; ++r) {
+            const std::size_t p = r + 1, q = r + 2;
+            h[p * m + p] += c_.jerk_penalty;
+            h[q * m + q] += c_.jerk_penalty;
+            h[q * m + p] -= c_.jerk_penalty;
+        }
+        if (!controller_detail::cholesky_factor_in_place(h.data(), m)) {
+            h.clear();
+            throw invalid_argument("lqr_tracker: the speed fit of the reference is singular");
+        }
+        return h.data();
+    }
+    std::vector<double>& factor_slot(std::size_t m) {
+        if (speed_factors_.size() <= m) speed_factors_.resize(m + 1);
+        return speed_factors_[m];
+    }
+
     void reserve(std::size_t poses) {
         const std::size_t m = poses - 1;
         h_.reserve(m * m);
@@ -457,18 +503,10 @@ private:
             suffix += std::cos(p.heading) * (q.x - p.x) + std::sin(p.heading) * (q.y - p.y);
             b_[i] = f(i) * suffix;
         }
-        for (std::size_t j = 0; j < m; ++j)
-            for (std::size_t k = 0; k <= j; ++k)
-                h_[j * m + k] = f(j) * f(k) * static_cast<double>(m - j);
-        // Jerk: jerk_penalty (a_{r+1} - a_r)^2 on the variables r + 1, r + 2.
-        for (std::size_t r = 0; r + 2 < m; ++r) {
-            const std::size_t p = r + 1, q = r + 2;
-            h_[p * m + p] += c_.jerk_penalty;
-            h_[q * m + q] += c_.jerk_penalty;
-            h_[q * m + p] -= c_.jerk_penalty;
-        }
-        if (!controller_detail::cholesky_solve_in_place(h_.data(), b_.data(), m))
-            throw invalid_argument("lqr_tracker: the speed fit of the reference is singular");
+        // The speed fit's matrix depends on m, dt and the jerk penalty only, not on the poses: its factor
+        // is computed once per m (for this dt) and kept, so a reference of m + 1 poses costs two
+        // substitutions, O(m^2), after the first.
+        controller_detail::cholesky_substitute(speed_factor(m, dt), b_.data(), m);
         vel_[0] = b_[0];
         for (std::size_t i = 1; i < m; ++i) vel_[i] = vel_[i - 1] + dt * b_[i];
         // Curvature: columns [kappa_0, r_0..r_{m-2}]; column j is f_j v_i on displacements i >= j, so
@@ -493,6 +531,8 @@ private:
 
     tracker_config c_;
     std::vector<double> h_, b_, w_, vel_, kappa_;
+    std::vector<std::vector<double>> speed_factors_;  // [m]: the speed fit's factor (empty: not yet)
+    double speed_factor_dt_ = 0.0;                    // the dt of speed_factors_
     std::size_t m_ = 0;
     tracker_diagnostics last_;
 };
