@@ -60,6 +60,17 @@ if(HYPE_BUILD_TESTS)
     COMMAND ${CMAKE_COMMAND} -DEVALUATE=$<TARGET_FILE:hype_evaluate> -DSIMULATE=$<TARGET_FILE:hype_simulate>
             -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad -DOUT=${CMAKE_CURRENT_BINARY_DIR}/speed_mismatch
             -P ${CMAKE_CURRENT_SOURCE_DIR}/check_speed_mismatch.cmake)
+  # Files at other time steps (issue 29): the bundled scenes rewritten at 0.2 s and 0.04 s by a test
+  # helper (tests/support/commonroad_variant.hpp) are resampled to 0.1 s on input and give the rows of
+  # the originals (check_time_steps.cmake states the tolerances); a folder mixing steps and versions
+  # runs through hype_evaluate and hype_simulate.
+  add_executable(hype_commonroad_variant ${PROJECT_SOURCE_DIR}/tests/support/commonroad_variant_main.cpp)
+  target_link_libraries(hype_commonroad_variant PRIVATE hype::io)
+  hype_target_defaults(hype_commonroad_variant)
+  add_test(NAME tool.time_steps
+    COMMAND ${CMAKE_COMMAND} -DVARIANT=$<TARGET_FILE:hype_commonroad_variant> -DEVALUATE=$<TARGET_FILE:hype_evaluate>
+            -DSIMULATE=$<TARGET_FILE:hype_simulate> -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad
+            -DOUT=${CMAKE_CURRENT_BINARY_DIR}/time_steps -P ${CMAKE_CURRENT_SOURCE_DIR}/check_time_steps.cmake)
   # A truncated split file (tools/inputs.hpp split_part) is refused with exit code 2 and a message that
   # names the file by its path (it once printed freed memory there: the JSON reader kept a reference to
   # a temporary name).

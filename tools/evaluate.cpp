@@ -393,8 +393,7 @@ int main(int argc, char** argv) {
     std::size_t index = 0, bad_files = 0;
     for (const auto& file : files) {
         try {
-            scenes.push_back(hype::io::read_commonroad(file));
-            hype_tools::report_speed_mismatch("hype_evaluate", file, scenes.back());
+            scenes.push_back(hype_tools::read_scene("hype_evaluate", file));
         } catch (const std::exception& e) {
             ++bad_files;
             if (hype_tools::stop_at_unreadable("hype_evaluate", file, e, opt.strict)) return 1;

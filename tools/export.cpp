@@ -175,8 +175,7 @@ int main(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     for (const auto& f : files) {
         try {
-            hype::scene sc = hype::io::read_commonroad(f);
-            hype_tools::report_speed_mismatch("hype_export", f, sc);
+            hype::scene sc = hype_tools::read_scene("hype_export", f);
             if (!wanted.empty()) {  // with a split: the file's stem, name or scenario id must be on the list
                 const std::string n = hype_tools::split_name(wanted, f, sc.id);
                 if (n.empty()) continue;

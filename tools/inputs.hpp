@@ -12,10 +12,12 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <hype/io/commonroad.hpp>
 #include <hype/nn/json.hpp>
+#include <hype/scene/resample.hpp>
 #include <hype/scene/scene.hpp>
 
 #include "site.hpp"
@@ -102,6 +104,34 @@ inline bool report_speed_mismatch(const char* tool, const std::filesystem::path&
                  "planned and scored with the speeds as stated\n",
                  tool, file.string().c_str(), *k, 100.0 * speed_mismatch_tolerance);
     return true;
+}
+
+/// Reads CommonRoad file `file` for `tool` as every tool reads one:
+/// - a scene whose time step is not hype::planner_time_step (0.1 s) is resampled to it
+///   (hype::resample_scene: within [0.01, 1] s), in one line on stderr with the steps and the tracks
+///   dropped;
+/// - a file whose positions move off its stated speeds is reported (report_speed_mismatch);
+/// - a file hype cannot plan on throws hype::parse_error naming it, which the tools report in one line
+///   and skip like an unreadable one: no lanelets (nothing to plan on), or no agent with a track.
+inline hype::scene read_scene(const char* tool, const std::filesystem::path& file) {
+    hype::scene sc = hype::io::read_commonroad(file);
+    if (sc.map.lanes().empty())
+        throw hype::parse_error(file.string() + ": no lanelets: hype plans along lanes and cannot plan this scene");
+    if (sc.agents.empty()) throw hype::parse_error(file.string() + ": no obstacles: there is nobody to plan for");
+    if (std::abs(sc.dt - hype::planner_time_step) > 1e-9) {
+        const double from = sc.dt;
+        hype::resample_result r;
+        try {
+            r = hype::resample_scene(sc, hype::planner_time_step);
+        } catch (const hype::invalid_argument& e) {
+            throw hype::parse_error(file.string() + ": " + e.what());
+        }
+        std::fprintf(stderr, "%s: %s: time step %g s resampled to %g s (%zu tracks too short for it dropped)\n", tool,
+                     file.string().c_str(), from, hype::planner_time_step, r.dropped_agents);
+        sc = std::move(r.sc);
+    }
+    report_speed_mismatch(tool, file, sc);
+    return sc;
 }
 
 /// The site of a file: the site of its name (hype_tools::site_of_benchmark_id, tools/site.hpp).

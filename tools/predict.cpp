@@ -295,8 +295,7 @@ int main(int argc, char** argv) {
     for (const auto& f : files) {
         hype::scene sc;
         try {
-            sc = hype::io::read_commonroad(f);
-            hype_tools::report_speed_mismatch("hype_predict", f, sc);
+            sc = hype_tools::read_scene("hype_predict", f);
         } catch (const std::exception& e) {
             if (hype_tools::stop_at_unreadable("hype_predict", f, e, strict)) return 1;
             ++unreadable;

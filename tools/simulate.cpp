@@ -263,8 +263,7 @@ int main(int argc, char** argv) try {
     std::size_t skipped = 0, index = 0;
     for (std::size_t f = 0; f < files.size(); ++f) {
         try {
-            scenes[f] = hype::io::read_commonroad(files[f]);
-            hype_tools::report_speed_mismatch("hype_simulate", files[f], scenes[f]);
+            scenes[f] = hype_tools::read_scene("hype_simulate", files[f]);
             read[f] = true;
         } catch (const std::exception& e) {
             ++skipped;

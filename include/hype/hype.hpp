@@ -62,6 +62,7 @@
 #include "hype/scene/agent.hpp"
 #include "hype/scene/lane_map.hpp"
 #include "hype/scene/problem.hpp"
+#include "hype/scene/resample.hpp"
 #include "hype/scene/route.hpp"
 #include "hype/scene/scene.hpp"
 #include "hype/scene/synthetic.hpp"
