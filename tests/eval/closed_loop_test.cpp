@@ -365,6 +365,56 @@ TEST(ClosedLoopDrivableArea, CornerTwentyVersusFortyCentimetresOut) {
     EXPECT_EQ(hype::drivable_area_compliance(drive(5, 10.0), two_lane_map()).outside_steps, 0u);
 }
 
+// Two 3.5 m lanes along +x: lane 1 y in [-1.75, 1.75], lane 2 from y = second_low up, off-road between.
+hype::lane_map lanes_with_gap(double second_low) {
+    hype::lane_map m;
+    for (int k = 0; k < 2; ++k) {
+        hype::lane l;
+        l.id = k + 1;
+        const double lo = k == 0 ? -1.75 : second_low;
+        for (double x = -100.0; x <= 300.0; x += 25.0) {
+            l.left.push_back({x, lo + 3.5});
+            l.right.push_back({x, lo});
+        }
+        m.add(l);
+    }
+    m.build_index();
+    return m;
+}
+
+TEST(ClosedLoopDrivableArea, ACornerIsFarOnlyWhenFarFromTheEgosLaneAndFromEveryLane) {
+    // nuPlan's rule: a corner outside the drivable area counts as far only when both its distance to the
+    // lane(s) holding the ego's center and its distance to every lane reach max_violation_threshold
+    // (0.3 m). Two lanes with a 0.4 m gap: lane 1 y in [-1.75, 1.75], lane 2 y in [2.15, 5.65].
+    const hype::lane_map m = lanes_with_gap(2.15);
+    // Center in lane 1 at y = 1.1: the left corners at y = 2.1, in the gap, 0.35 m from lane 1 (the
+    // center's lane) but 0.05 m from lane 2: not far.
+    auto near_other = drive(5, 10.0, 1.1);
+    auto r = hype::drivable_area_compliance(near_other, m);
+    EXPECT_EQ(r.outside_steps, 5u);
+    EXPECT_EQ(r.far_steps, 0u);
+    EXPECT_EQ(r.score, 1.0);
+    // Center in the gap itself (y = 1.95, in no lane): the distance to the center's lanes is infinite,
+    // the right corners (y = 0.95) lie in lane 1 and the left ones (2.95) in lane 2: nothing outside.
+    r = hype::drivable_area_compliance(drive(5, 10.0, 1.95), m);
+    EXPECT_EQ(r.outside_steps, 0u);
+    EXPECT_EQ(r.score, 1.0);
+    // A 1 m wide ego centered in the gap at y = 1.95: its corners (1.45 and 2.45) are in the lanes; one
+    // 0.2 m wide is wholly in the gap, 0.1 m from either lane: outside, infinitely far from the center's
+    // (missing) lane, 0.1 m from every lane: not far.
+    auto narrow = drive(5, 10.0, 1.95);
+    narrow.ego_width = 0.2;
+    r = hype::drivable_area_compliance(narrow, m);
+    EXPECT_EQ(r.outside_steps, 5u);
+    EXPECT_EQ(r.far_steps, 0u);
+    EXPECT_EQ(r.score, 1.0);
+    // Far from both: the left corners at y = 2.45 in a 1.2 m gap (lane 2 moved up to 2.95) are 0.7 m from
+    // lane 1 and 0.5 m from lane 2.
+    r = hype::drivable_area_compliance(drive(5, 10.0, 1.45), lanes_with_gap(2.95));
+    EXPECT_EQ(r.far_steps, 5u);
+    EXPECT_EQ(r.score, 0.0);
+}
+
 // ---------------------------------------------------------------------------------------------------
 // 6. Driving direction
 
@@ -484,6 +534,45 @@ TEST(ClosedLoopScore, FormulaOnChosenValues) {
     r.comfort.score = 1.0;
     r.ttc.score = 0.0;
     EXPECT_DOUBLE_EQ(hype::closed_loop_episode_score(r), 0.25 * 8.0 / 16.0);
+}
+
+TEST(ClosedLoopScore, EveryMultiplierZeroesTheScoreOnItsOwn) {
+    hype::closed_loop_report r;
+    r.progress.ratio = 1.0;
+    r.ttc.score = 1.0;
+    r.speed_limit.score = 1.0;
+    r.comfort.score = 1.0;
+    EXPECT_DOUBLE_EQ(hype::closed_loop_episode_score(r), 1.0);
+    for (int which = 0; which < 4; ++which) {
+        hype::closed_loop_report z = r;
+        if (which == 0) z.collisions.score = 0.0;
+        if (which == 1) z.drivable_area.score = 0.0;
+        if (which == 2) z.making_progress = 0.0;
+        if (which == 3) z.driving_direction.score = 0.0;
+        EXPECT_EQ(hype::closed_loop_episode_score(z), 0.0) << "multiplier " << which;
+    }
+    // A half from the collisions (a stopped-track or non-at-fault class) and from the driving direction.
+    hype::closed_loop_report h = r;
+    h.collisions.score = 0.5;
+    h.driving_direction.score = 0.5;
+    EXPECT_DOUBLE_EQ(hype::closed_loop_episode_score(h), 0.25);
+}
+
+TEST(ClosedLoopScore, AnEgoThatNeverMovesScoresZeroThroughMakingProgress) {
+    // The expert drives 4 s at 10 m/s; the ego stays where it started. Nothing else is wrong: no
+    // collision, inside the lanes, no wrong-way driving, comfortable, within the speed limit.
+    auto h = drive(40, 10.0);
+    for (std::size_t i = 0; i < h.ego.size(); ++i) {
+        h.ego[i] = h.expert[0];
+        h.ego_speed[i] = 0.0;
+    }
+    const auto r = hype::closed_loop_score(h, two_lane_map());
+    EXPECT_EQ(r.collisions.score, 1.0);
+    EXPECT_EQ(r.drivable_area.score, 1.0);
+    EXPECT_EQ(r.driving_direction.score, 1.0);
+    EXPECT_LT(r.progress.ratio, 0.2);
+    EXPECT_EQ(r.making_progress, 0.0);
+    EXPECT_EQ(r.score, 0.0);
 }
 
 TEST(ClosedLoopScore, CleanDriveScoresOneAndACrashZero) {
