@@ -179,6 +179,13 @@ TEST(ClosedLoopCollisions, FrontRearAndLateralClassesAndFault) {
     EXPECT_TRUE(r.collisions[0].at_fault);
     EXPECT_EQ(r.score, 0.0);
 
+    // A car ahead creeping at 0.5 m/s: an active front collision; nuPlan's "stopped" is 0.05 m/s or less.
+    auto creeping = drive(3, 10.0);
+    creeping.traffic[2].push_back(car(4, 2.0 + 3.9, 0.0, 0.5));
+    r = hype::no_ego_at_fault_collisions(creeping, two_lane_map());
+    ASSERT_EQ(r.collisions.size(), 1u);
+    EXPECT_EQ(r.collisions[0].type, hype::collision_type::active_front);
+
     // A stopped car ahead: stopped track, at fault.
     auto parked = drive(3, 10.0);
     parked.traffic[2].push_back(car(4, 2.0 + 3.9, 0.0, 0.0));  // ego at x = 2: 0.1 m overlap
@@ -231,6 +238,29 @@ TEST(ClosedLoopTtc, ClosingCarAheadAroundTheBound) {
     EXPECT_EQ(r.score, 0.0);
     r = ttc_with_gap(4.75);
     EXPECT_NEAR(r.min_ttc, 1.0, 1e-9);
+    EXPECT_EQ(r.score, 1.0);
+}
+
+TEST(ClosedLoopTtc, AheadMeansWithinThirtyDegreesSeenFromTheRearAxle) {
+    // A static 1 m x 3 m box beside the ego's path (its near side reaches 0.1 m into it), with the ego in
+    // one lane, so only "ahead" can make it relevant. nuPlan measures the angle from the rear axle,
+    // 1.461 / 5.176 of the length (1.13 m) behind the center, against 30 degrees.
+    const auto ttc_of = [](double x) {
+        auto h = drive(1, 10.0);  // one sample: the ego at the origin
+        h.traffic[0].push_back(car(6, x, 2.4, 0.0, 0.0, 1.0, 3.0));
+        return hype::time_to_collision_within_bound(h, two_lane_map(), hype::no_ego_at_fault_collisions(h, two_lane_map()));
+    };
+    // At x = 5.5 it is 20.2 degrees off the heading from the axle: ahead, and the ego's box reaches it
+    // after 0.3 s.
+    auto r = ttc_of(5.5);
+    EXPECT_GT(r.min_ttc, 0.25);
+    EXPECT_LT(r.min_ttc, 0.45);
+    EXPECT_EQ(r.min_agent, 6);
+    EXPECT_EQ(r.score, 0.0);
+    // At x = 2.8 it is 31.4 degrees off from the axle (it would be 25.4 from twice as far back, and 40.6
+    // from the center): not ahead, and not counted although the ego would reach it at once.
+    r = ttc_of(2.8);
+    EXPECT_EQ(r.min_ttc, inf);
     EXPECT_EQ(r.score, 1.0);
 }
 
