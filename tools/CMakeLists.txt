@@ -71,6 +71,15 @@ if(HYPE_BUILD_TESTS)
     COMMAND ${CMAKE_COMMAND} -DVARIANT=$<TARGET_FILE:hype_commonroad_variant> -DEVALUATE=$<TARGET_FILE:hype_evaluate>
             -DSIMULATE=$<TARGET_FILE:hype_simulate> -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad
             -DOUT=${CMAKE_CURRENT_BINARY_DIR}/time_steps -P ${CMAKE_CURRENT_SOURCE_DIR}/check_time_steps.cmake)
+  # Obstacles that are traffic only (pedestrians, bicycles, trains, static obstacles) are named in one line
+  # and never planned for (hype::can_be_ego).
+  add_test(NAME tool.obstacle_types
+    COMMAND ${CMAKE_COMMAND} -DEVALUATE=$<TARGET_FILE:hype_evaluate> -DDATA=${PROJECT_SOURCE_DIR}/tests/data/commonroad
+            -DOUT=${CMAKE_CURRENT_BINARY_DIR}/obstacle_types -P ${CMAKE_CURRENT_SOURCE_DIR}/check_obstacle_types.cmake)
+  # --max-cases-per-file: the bundled files give 22, 15, 0 and 64 cases; at most 5 of each.
+  add_test(NAME tool.evaluate_max_cases_per_file
+    COMMAND hype_evaluate ${PROJECT_SOURCE_DIR}/tests/data/commonroad --methods idm-lane-following --max-cases-per-file 5 --quiet)
+  set_tests_properties(tool.evaluate_max_cases_per_file PROPERTIES PASS_REGULAR_EXPRESSION "4 files \\(0 unreadable\\), 15 cases")
   # A truncated split file (tools/inputs.hpp split_part) is refused with exit code 2 and a message that
   # names the file by its path (it once printed freed memory there: the JSON reader kept a reference to
   # a temporary name).

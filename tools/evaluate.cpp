@@ -12,6 +12,8 @@
 //     --stride N         steps between planning times (default 10)
 //     --shard I/N        evaluate only cases with index % N == I (split a sweep over processes)
 //     --max-cases N      stop after N cases of this shard
+//     --max-cases-per-file N  at most N cases of each file, spread evenly over its egos and steps
+//                        (long recordings give thousands; default: all)
 //     --csv FILE         one line per case and method
 //     --jsonl FILE       one JSON object per case and method
 //     --summary-csv FILE the tables: one line per group (site, then "all") and method
@@ -71,6 +73,7 @@ struct options {
     int stride = 10;
     std::size_t shard = 0, shards = 1;
     std::size_t max_cases = 0;
+    std::size_t max_cases_per_file = 0;  ///< 0: every case of a file
     std::string csv, jsonl, summary_csv, summary_jsonl;
     bool ablations = false, oracle_ablations = false, baselines = true, quiet = false, paper = false;
     std::filesystem::path learned;  ///< folder of trained weights (--learned), empty: none
@@ -85,7 +88,7 @@ struct options {
 };
 
 constexpr const char* usage_line =
-    "usage: hype_evaluate [DIR_OR_FILE ...] [--stride N] [--shard I/N] [--max-cases N] "
+    "usage: hype_evaluate [DIR_OR_FILE ...] [--stride N] [--shard I/N] [--max-cases N] [--max-cases-per-file N] "
     "[--csv FILE] [--jsonl FILE] [--summary-csv FILE] [--summary-jsonl FILE] [--ablations] [--oracle-ablations] [--learned [DIR]] [--no-baselines] [--methods M,M,...] "
     "[--paper] [--gallery DIR] [--gallery-method M] [--gallery-max N] [--gallery-all] [--set KEY=VALUE] [--seed S] [--threads N] [--strict] [--quiet]\n";
 
@@ -120,6 +123,10 @@ options parse(int argc, char** argv) {
                 o.shards = std::stoul(v.substr(slash + 1));
                 if (o.shards == 0 || o.shard >= o.shards) usage("--shard I/N needs 0 <= I < N");
             } else if (a == "--max-cases") o.max_cases = count(i, 100'000'000);
+            else if (a == "--max-cases-per-file") {
+                o.max_cases_per_file = count(i, 100'000'000);
+                if (o.max_cases_per_file == 0) usage("--max-cases-per-file must be at least 1");
+            }
             else if (a == "--csv") o.csv = need(i);
             else if (a == "--jsonl") o.jsonl = need(i);
             else if (a == "--summary-csv") o.summary_csv = need(i);
@@ -402,10 +409,18 @@ int main(int argc, char** argv) {
         sites.push_back(hype_tools::site_of(file));
         const hype::scene& sc = scenes.back();
         const std::size_t f = scenes.size() - 1;
+        // The file's cases: every vehicle that can be an ego (hype::can_be_ego: not a pedestrian, a
+        // cyclist or a static obstacle) at every stride-th step with 1 s of history and 3 s of future,
+        // at most max_cases_per_file of them spread evenly.
+        std::vector<case_ref> mine;
         for (std::size_t e = 0; e < sc.agents.size(); ++e)
-            for (int step : hype::planning_steps(sc, e, 10, 30, opt.stride)) {
-                if (index++ % opt.shards == opt.shard) cases.push_back({f, e, step});
-            }
+            if (hype::can_be_ego(sc.agents[e]))
+                for (int step : hype::planning_steps(sc, e, 10, 30, opt.stride)) mine.push_back({f, e, step});
+        const std::size_t n = mine.size(), keep = opt.max_cases_per_file ? std::min(n, opt.max_cases_per_file) : n;
+        for (std::size_t k = 0; k < keep; ++k) {
+            const case_ref& c = mine[keep == n ? k : k * n / keep];
+            if (index++ % opt.shards == opt.shard) cases.push_back(c);
+        }
     }
     if (opt.max_cases && cases.size() > opt.max_cases) cases.resize(opt.max_cases);
 

@@ -198,9 +198,11 @@ int main(int argc, char** argv) {
     std::vector<job> jobs;
     std::size_t index = 0;
     for (std::size_t s = 0; s < scenes.size(); ++s)
-        for (std::size_t e = 0; e < scenes[s].agents.size(); ++e)
+        for (std::size_t e = 0; e < scenes[s].agents.size(); ++e) {
+            if (!hype::can_be_ego(scenes[s].agents[e])) continue;  // a pedestrian, a cyclist, a static obstacle
             for (int step : hype::planning_steps(scenes[s], e, cfg.layout.history_steps, cfg.layout.future_steps, stride))
                 if (index++ % shards == shard && (!max_cases || jobs.size() < max_cases)) jobs.push_back({s, e, step});
+        }
 
     hype::training_sample_builder builder(cfg);
     hype::training_shard buffer(cfg);

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <optional>
 #include <set>
 #include <string>
@@ -106,11 +107,26 @@ inline bool report_speed_mismatch(const char* tool, const std::filesystem::path&
     return true;
 }
 
+/// One line on stderr naming, by the file's own type names, the obstacles of `sc` that hype reads as
+/// traffic but never plans for (hype::can_be_ego: pedestrians, bicycles, trains, road boundaries, static
+/// obstacles, ...), with their counts, e.g. "3 pedestrian, 1 parkedVehicle (static)". Nothing when every
+/// obstacle is a vehicle that can be an ego.
+inline void report_traffic_only(const char* tool, const std::filesystem::path& file, const hype::scene& sc) {
+    std::map<std::string, std::size_t> n;
+    for (const hype::agent& a : sc.agents)
+        if (!hype::can_be_ego(a)) ++n[(a.type.empty() ? std::string(hype::to_string(a.cls)) : a.type) + (a.is_static ? " (static)" : "")];
+    if (n.empty()) return;
+    std::string list;
+    for (const auto& [type, count] : n) list += (list.empty() ? "" : ", ") + std::to_string(count) + " " + type;
+    std::fprintf(stderr, "%s: %s: %s: traffic only, never planned for\n", tool, file.string().c_str(), list.c_str());
+}
+
 /// Reads CommonRoad file `file` for `tool` as every tool reads one:
 /// - a scene whose time step is not hype::planner_time_step (0.1 s) is resampled to it
 ///   (hype::resample_scene: within [0.01, 1] s), in one line on stderr with the steps and the tracks
 ///   dropped;
-/// - a file whose positions move off its stated speeds is reported (report_speed_mismatch);
+/// - a file whose positions move off its stated speeds is reported (report_speed_mismatch), and so are
+///   the obstacles it holds that are never egos (report_traffic_only);
 /// - a file hype cannot plan on throws hype::parse_error naming it, which the tools report in one line
 ///   and skip like an unreadable one: no lanelets (nothing to plan on), or no agent with a track.
 inline hype::scene read_scene(const char* tool, const std::filesystem::path& file) {
@@ -131,6 +147,7 @@ inline hype::scene read_scene(const char* tool, const std::filesystem::path& fil
         sc = std::move(r.sc);
     }
     report_speed_mismatch(tool, file, sc);
+    report_traffic_only(tool, file, sc);
     return sc;
 }
 

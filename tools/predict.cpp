@@ -306,7 +306,8 @@ int main(int argc, char** argv) {
             if (n.empty()) continue;
             matched.insert(n);
         }
-        for (std::size_t e = 0; e < sc.agents.size() && (!max_cases || cases < max_cases); ++e)
+        for (std::size_t e = 0; e < sc.agents.size() && (!max_cases || cases < max_cases); ++e) {
+            if (!hype::can_be_ego(sc.agents[e])) continue;  // a pedestrian, a cyclist, a static obstacle
             for (int step : hype::planning_steps(sc, e, 10, static_cast<int>(steps), stride)) {
                 if (max_cases && cases >= max_cases) break;
                 try {
@@ -386,6 +387,7 @@ int main(int argc, char** argv) {
                 }
                 if (!quiet && cases % 50 == 0) std::fprintf(stderr, "\r%zu cases", cases);
             }
+        }
     }
     if (!quiet) std::fprintf(stderr, "\r");
     if (!wanted.empty()) hype_tools::report_unmatched(wanted, matched, part, "hype_predict");

@@ -3,6 +3,7 @@
 /// Umbrella header: every public header of hype but the optional component hype::io, which needs
 /// pugixml (cmake/check_umbrella.cmake checks that each header is included here or named below).
 /// Not included: hype/io/commonroad.hpp (hype::io, pugixml)
+/// Not included: hype/io/commonroad_values.hpp (hype::io, pugixml)
 /// Not included: hype/io/commonroad_solution.hpp (hype::io, pugixml)
 
 #include "hype/core/concepts.hpp"

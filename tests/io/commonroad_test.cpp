@@ -685,6 +685,19 @@ TEST(CommonRoadDocuments, StaticObstacle2018bAndOtherShapes) {
     EXPECT_EQ(walker.cls, hype::agent_class::pedestrian);
     EXPECT_DOUBLE_EQ(walker.length, 0.6);
     EXPECT_DOUBLE_EQ(walker.width, 0.6);
+    // The names as written and the static role; neither can be an ego, and neither can a static car.
+    EXPECT_EQ(zone.type, "constructionZone");
+    EXPECT_TRUE(zone.is_static);
+    EXPECT_EQ(walker.type, "pedestrian");
+    EXPECT_FALSE(walker.is_static);
+    EXPECT_FALSE(hype::can_be_ego(zone));
+    EXPECT_FALSE(hype::can_be_ego(walker));
+    hype::agent parked = zone;
+    parked.cls = hype::agent_class::car;
+    EXPECT_FALSE(hype::can_be_ego(parked));
+    parked.is_static = false;
+    EXPECT_TRUE(hype::can_be_ego(parked));
+    EXPECT_TRUE(hype::can_be_ego(*sc.find_agent(10)));
 }
 
 TEST(CommonRoadDocuments, AgentClasses) {
@@ -698,7 +711,9 @@ TEST(CommonRoadDocuments, AgentClasses) {
     };
     for (const auto& [type, cls] : cases) {
         const std::string xml = edit(doc_2018b, "<type>truck</type>", std::string("<type>") + type + "</type>");
-        EXPECT_EQ(hype::io::parse_commonroad(xml, "t.xml").agents[1].cls, cls) << type;
+        const hype::agent& a = hype::io::parse_commonroad(xml, "t.xml").agents[1];
+        EXPECT_EQ(a.cls, cls) << type;
+        EXPECT_EQ(a.type, type);
     }
 }
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdint>
 #include <numbers>
 #include <set>
@@ -99,6 +100,15 @@ TEST(IdmTraffic, ConfigIsValidated) {
     EXPECT_THROW(t.reset(sc, 0, 0, nan_ego), hype::invalid_argument);
     t.reset(sc, 0, 0, far_ego());
     EXPECT_THROW(t.step(sc, 0, nan_ego), hype::invalid_argument);
+    // Each field of the ego's box alone: zero, negative, NaN and infinite length or width.
+    for (const double bad_size : {0.0, -1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+        traffic_ego e = far_ego();
+        e.length = bad_size;
+        EXPECT_THROW(t.step(sc, 0, e), hype::invalid_argument) << "length " << bad_size;
+        e = far_ego();
+        e.width = bad_size;
+        EXPECT_THROW(t.step(sc, 0, e), hype::invalid_argument) << "width " << bad_size;
+    }
     hype::scene other = sc;
     other.agents.pop_back();
     EXPECT_THROW(t.step(other, 0, far_ego()), hype::invalid_argument);

@@ -60,6 +60,12 @@ struct agent {
     double length = 0.0;  ///< m, along the heading
     double width = 0.0;   ///< m
     std::vector<agent_state> track;
+    /// The obstacle type as the file names it (CommonRoad's `<type>`: "parkedVehicle", "train",
+    /// "roadBoundary", ...), which `cls` groups; empty for agents built in code.
+    std::string type;
+    /// A static obstacle of the file (its one pose repeated at every step): traffic, never an ego, and
+    /// never driven by the reactive traffic.
+    bool is_static = false;
 
     [[nodiscard]] bool empty() const noexcept { return track.empty(); }
     [[nodiscard]] int first_step() const noexcept { return track.empty() ? 0 : track.front().step; }
@@ -71,6 +77,18 @@ struct agent {
         return &track[static_cast<std::size_t>(step - first_step())];
     }
 };
+
+/// Whether a class is a vehicle hype can plan for or drive as reactive traffic: car, truck, bus,
+/// motorcycle, and unknown (as a vehicle). Bicycles, pedestrians and the rest (trains, road boundaries,
+/// buildings, ...) are traffic only.
+[[nodiscard]] inline bool is_vehicle(agent_class c) noexcept {
+    return c == agent_class::car || c == agent_class::truck || c == agent_class::bus || c == agent_class::motorcycle ||
+           c == agent_class::unknown;
+}
+
+/// Whether an agent can be an ego (planned for, in open and closed loop): a vehicle (is_vehicle) with a
+/// track that is not a static obstacle.
+[[nodiscard]] inline bool can_be_ego(const agent& a) noexcept { return is_vehicle(a.cls) && !a.is_static && !a.empty(); }
 
 /// Which recent states recent_motion_of measures the heading change and the distance over.
 struct recent_motion_options {

@@ -42,12 +42,6 @@ struct episode {
     int steps = 0;
 };
 
-/// Whether a class can be an ego: the vehicles (car, truck, bus, motorcycle; unknown as a vehicle).
-[[nodiscard]] inline bool can_be_ego(agent_class c) noexcept {
-    return c == agent_class::car || c == agent_class::truck || c == agent_class::bus || c == agent_class::motorcycle ||
-           c == agent_class::unknown;
-}
-
 /// The episodes of a scene under `rule`, one per vehicle whose track holds history_steps + min_steps
 /// steps after its first: it starts history_steps after the track's first step and runs until the track
 /// ends, at most max_steps. In agent order.
@@ -56,7 +50,7 @@ struct episode {
     std::vector<episode> out;
     for (std::size_t i = 0; i < sc.agents.size(); ++i) {
         const agent& a = sc.agents[i];
-        if (a.empty() || !can_be_ego(a.cls)) continue;
+        if (!hype::can_be_ego(a)) continue;  // a vehicle with a track, not a static obstacle
         const long long start = static_cast<long long>(a.first_step()) + rule.history_steps;
         const long long left = static_cast<long long>(a.last_step()) - start;
         if (left < rule.min_steps) continue;

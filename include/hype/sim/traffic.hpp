@@ -165,7 +165,7 @@ public:
             if (i == ego) continue;
             agent& a = sim.agents[i];
             const agent_state* s = a.state_at(start_step);
-            if (!s || !can_be_ego(a.cls)) continue;
+            if (!s || !is_vehicle(a.cls) || a.is_static) continue;
             if (!std::isfinite(s->x) || !std::isfinite(s->y) || !std::isfinite(s->heading) || !std::isfinite(s->speed))
                 throw invalid_argument("idm_traffic: agent " + std::to_string(a.id) + " has a non-finite state at step " +
                                        std::to_string(start_step));
