@@ -23,8 +23,9 @@
 /// honest form of the paper's ego-conditioned prediction: the prediction changes with the proposal.
 ///
 /// Split. encode() does the proposal-independent work once per cycle (agents in the ego frame, their
-/// paths, the unconditioned volume); decode() per proposal copies that volume, or re-renders it when
-/// the proposal conditions some agent.
+/// paths, the unconditioned volume); decode() per proposal copies that volume and, when the proposal
+/// conditions some agents, re-renders the cells they cover (exactly what rendering every agent again
+/// gives: render_reference).
 
 #include <algorithm>
 #include <cmath>

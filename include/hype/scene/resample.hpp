@@ -56,7 +56,7 @@ struct resample_result {
 
 namespace resample_detail {
 
-// k dt with k the nearest integer when t / dt is within tol of one.
+// Whether u lies within tol of an integer, and which (in k).
 inline bool near_integer(double u, double tol, long long& k) {
     const double r = std::round(u);
     if (std::abs(u - r) > tol) return false;
