@@ -711,7 +711,8 @@ TEST(CommonRoadDocuments, AgentClasses) {
     };
     for (const auto& [type, cls] : cases) {
         const std::string xml = edit(doc_2018b, "<type>truck</type>", std::string("<type>") + type + "</type>");
-        const hype::agent& a = hype::io::parse_commonroad(xml, "t.xml").agents[1];
+        const hype::scene sc = hype::io::parse_commonroad(xml, "t.xml");
+        const hype::agent& a = sc.agents[1];
         EXPECT_EQ(a.cls, cls) << type;
         EXPECT_EQ(a.type, type);
     }
