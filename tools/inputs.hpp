@@ -134,18 +134,17 @@ inline hype::scene read_scene(const char* tool, const std::filesystem::path& fil
     if (sc.map.lanes().empty())
         throw hype::parse_error(file.string() + ": no lanelets: hype plans along lanes and cannot plan this scene");
     if (sc.agents.empty()) throw hype::parse_error(file.string() + ": no obstacles: there is nobody to plan for");
-    if (std::abs(sc.dt - hype::planner_time_step) > 1e-9) {
-        const double from = sc.dt;
-        hype::resample_result r;
-        try {
-            r = hype::resample_scene(sc, hype::planner_time_step);
-        } catch (const hype::invalid_argument& e) {
-            throw hype::parse_error(file.string() + ": " + e.what());
-        }
+    const double from = sc.dt;
+    hype::resample_result r;
+    try {
+        r = hype::resample_scene(std::move(sc), hype::planner_time_step);  // a 0.1 s scene comes back as it is
+    } catch (const hype::invalid_argument& e) {
+        throw hype::parse_error(file.string() + ": " + e.what());
+    }
+    if (r.resampled)
         std::fprintf(stderr, "%s: %s: time step %g s resampled to %g s (%zu tracks too short for it dropped)\n", tool,
                      file.string().c_str(), from, hype::planner_time_step, r.dropped_agents);
-        sc = std::move(r.sc);
-    }
+    sc = std::move(r.sc);
     report_speed_mismatch(tool, file, sc);
     report_traffic_only(tool, file, sc);
     return sc;

@@ -581,10 +581,17 @@ TEST(PdmClosed, DeterministicAndAllocationFreeAfterTheFirstCycle) {
     EXPECT_EQ(count, 1) << "one allocation: the returned states";
 }
 
+// A one-lane road with the ego at 5 m/s and car 2 driving beside it at the same speed, `gap` m ahead of
+// the ego's start (2 m: overlapping the ego's box).
+hype::scene road_with_car_ahead(double gap) {
+    hype::scene sc = road_with_ego(1, 5.0);
+    sc.agents.push_back(hype_test::constant_speed_agent(2, sc.agents[0].track[0].x + gap, 0.0, 5.0, 200));
+    return sc;
+}
+
 TEST(PdmClosed, CollidedTracksAreIgnoredForTheRestOfTheEpisode) {
     // A car overlapping the ego now joins the collided list and is no obstacle from then on.
-    hype::scene sc = road_with_ego(1, 5.0);
-    sc.agents.push_back(hype_test::constant_speed_agent(2, sc.agents[0].track[0].x + 2.0, 0.0, 5.0, 200));  // 2 m ahead
+    const hype::scene sc = road_with_car_ahead(2.0);
     const hype::route rt = lane_route(sc);
     pdm_closed_method m;
     (void)m.plan(ego_case_at(sc, 10), rt);
@@ -593,8 +600,7 @@ TEST(PdmClosed, CollidedTracksAreIgnoredForTheRestOfTheEpisode) {
     (void)m.plan(ego_case_at(sc, 11), rt);
     EXPECT_EQ(m.last().collided_tracks, 1u);
     // Another episode (a step that does not follow) starts a new list.
-    hype::scene far = road_with_ego(1, 5.0);
-    far.agents.push_back(hype_test::constant_speed_agent(2, far.agents[0].track[0].x + 20.0, 0.0, 5.0, 200));
+    const hype::scene far = road_with_car_ahead(20.0);
     (void)m.plan(ego_case_at(far, 10), rt);
     EXPECT_EQ(m.last().collided_tracks, 0u);
     EXPECT_EQ(m.last().objects, 1u);
@@ -603,8 +609,7 @@ TEST(PdmClosed, CollidedTracksAreIgnoredForTheRestOfTheEpisode) {
 // reset() starts a new episode even where the next case continues the last one (the same ego, the next
 // step): the collided list is forgotten, and the car overlapping the ego is seen again at once.
 TEST(PdmClosed, ResetForgetsTheCollidedTracks) {
-    hype::scene sc = road_with_ego(1, 5.0);
-    sc.agents.push_back(hype_test::constant_speed_agent(2, sc.agents[0].track[0].x + 2.0, 0.0, 5.0, 200));  // 2 m ahead
+    const hype::scene sc = road_with_car_ahead(2.0);
     const hype::route rt = lane_route(sc);
     pdm_closed_method m;
     (void)m.plan(ego_case_at(sc, 10), rt);
@@ -620,8 +625,7 @@ TEST(PdmClosed, ResetForgetsTheCollidedTracks) {
     EXPECT_EQ(kept.last().collided_tracks, 1u);
     EXPECT_EQ(kept.last().objects, 0u);
     // A far car: after a reset the list is empty.
-    hype::scene far = road_with_ego(1, 5.0);
-    far.agents.push_back(hype_test::constant_speed_agent(2, far.agents[0].track[0].x + 20.0, 0.0, 5.0, 200));
+    const hype::scene far = road_with_car_ahead(20.0);
     kept.reset(far, 0);
     (void)kept.plan(ego_case_at(far, 12), rt);
     EXPECT_EQ(kept.last().collided_tracks, 0u);

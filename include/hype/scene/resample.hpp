@@ -79,8 +79,9 @@ inline agent_state interpolate(const agent_state& a, const agent_state& b, doubl
 
 /// `sc` at time step `dt` (see the file comment). Throws hype::invalid_argument when sc.dt or dt is
 /// outside [min_time_step, max_time_step] or not finite, when a track has a gap or a state that is not
-/// finite, or when the result would hold more than max_resampled_states states.
-[[nodiscard]] inline resample_result resample_scene(const scene& sc, double dt) {
+/// finite, or when the result would hold more than max_resampled_states states. `sc` is taken by value:
+/// pass an rvalue to move a scene that needs no resampling (or its map) into the result.
+[[nodiscard]] inline resample_result resample_scene(scene sc, double dt) {
     const auto step_ok = [](double v) { return std::isfinite(v) && v >= min_time_step - 1e-12 && v <= max_time_step + 1e-12; };
     if (!step_ok(sc.dt))
         throw invalid_argument("resample_scene: scene " + sc.id + ": time step " + std::to_string(sc.dt) +
@@ -88,7 +89,7 @@ inline agent_state interpolate(const agent_state& a, const agent_state& b, doubl
     if (!step_ok(dt)) throw invalid_argument("resample_scene: time step " + std::to_string(dt) + " s is outside [0.01, 1] s");
     resample_result out;
     if (std::abs(sc.dt - dt) <= 1e-9) {
-        out.sc = sc;
+        out.sc = std::move(sc);
         return out;
     }
     const double dt0 = sc.dt;
@@ -99,9 +100,9 @@ inline agent_state interpolate(const agent_state& a, const agent_state& b, doubl
     out.sc.source = sc.source;
     out.sc.format_version = sc.format_version;
     out.sc.dt = dt;
-    out.sc.map = sc.map;
+    out.sc.map = std::move(sc.map);
     std::size_t total = 0;
-    for (const agent& a : sc.agents) {
+    for (agent& a : sc.agents) {
         for (std::size_t i = 1; i < a.track.size(); ++i)
             if (a.track[i].step != a.track[i - 1].step + 1)
                 throw invalid_argument("resample_scene: scene " + sc.id + ": agent " + std::to_string(a.id) +
@@ -111,8 +112,7 @@ inline agent_state interpolate(const agent_state& a, const agent_state& b, doubl
             if (!s.is_finite())
                 throw invalid_argument("resample_scene: scene " + sc.id + ": agent " + std::to_string(a.id) + ": step " +
                                        std::to_string(s.step) + " has a NaN or infinite value");
-        agent b = a;
-        b.track.clear();
+        std::vector<agent_state> track;  // at the new step
         if (!a.track.empty()) {
             const double first = static_cast<double>(a.first_step()) * ratio, last = static_cast<double>(a.last_step()) * ratio;
             const long long k0 = static_cast<long long>(std::ceil(first - tol)), k1 = static_cast<long long>(std::floor(last + tol));
@@ -125,7 +125,7 @@ inline agent_state interpolate(const agent_state& a, const agent_state& b, doubl
                 if (k0 < -1'000'000'000LL || k1 > 1'000'000'000LL)
                     throw invalid_argument("resample_scene: scene " + sc.id + ": agent " + std::to_string(a.id) +
                                            ": its steps leave [-1e9, 1e9] at " + std::to_string(dt) + " s");
-                b.track.reserve(n);
+                track.reserve(n);
                 for (long long k = k0; k <= k1; ++k) {
                     const double u = static_cast<double>(k) / ratio;  // source step, fractional
                     long long j = 0;
@@ -143,15 +143,16 @@ inline agent_state interpolate(const agent_state& a, const agent_state& b, doubl
                         s = resample_detail::interpolate(a.track[i], a.track[i + 1], w);
                     }
                     s.step = static_cast<int>(k);
-                    b.track.push_back(s);
+                    track.push_back(s);
                 }
             }
         }
-        if (b.track.empty() && !a.track.empty()) {
+        if (track.empty() && !a.track.empty()) {
             ++out.dropped_agents;
             continue;
         }
-        out.sc.agents.push_back(std::move(b));
+        a.track = std::move(track);
+        out.sc.agents.push_back(std::move(a));
     }
     for (const planning_problem& p : sc.problems) {
         planning_problem q = p;
