@@ -29,6 +29,7 @@
 #include "hype/eval/comfort.hpp"
 #include "hype/eval/metrics.hpp"
 #include "hype/eval/prediction.hpp"
+#include "hype/experiments/config_fields.hpp"
 #include "hype/experiments/methods.hpp"
 #include "hype/grid/box_scan.hpp"
 #include "hype/grid/grid_stack.hpp"

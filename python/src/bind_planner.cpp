@@ -20,6 +20,7 @@
 
 #include <hype/cost/grid_cost.hpp>
 #include <hype/eval/metrics.hpp>
+#include <hype/experiments/config_fields.hpp>
 #include <hype/io/commonroad_solution.hpp>
 #include <hype/models/concepts.hpp>
 #include <hype/models/constant_velocity.hpp>
@@ -39,150 +40,65 @@ namespace hype::python {
 namespace {
 
 // ---------------------------------------------------------------------------------------------------
-// Configuration structs: every field an attribute, and the same field list drives pickling, equality
-// and repr.
+// Configuration structs: one class per field table of hype/experiments/config_fields.hpp, every field an
+// attribute (the table's names and docs), and the same field list drives to_dict, pickling, equality and
+// repr.
 
-template <class T>
-class struct_binder {
-public:
-    struct_binder(py::module_& m, const char* name, const char* doc)
-        : cls_(m, name, doc), names_(std::make_shared<std::vector<std::string>>()) {
-        cls_.def(py::init<>());
-    }
-    template <class V>
-    struct_binder& field(const char* name, V T::*member, const char* doc) {
-        cls_.def_readwrite(name, member, doc);
-        names_->push_back(name);
-        return *this;
-    }
-    py::class_<T> done() {
-        auto names = names_;
-        auto state = [names](const py::object& self) {
-            py::dict d;
-            for (const std::string& n : *names) d[py::str(n)] = self.attr(n.c_str());
-            return d;
-        };
-        cls_.def("to_dict", state, "The fields as a dict (nested configurations as objects).");
-        cls_.def(py::pickle(state, [names](const py::dict& d) {
-            T t{};
-            py::object o = py::cast(&t, py::return_value_policy::reference);
-            for (const auto& [k, v] : d) {
-                const std::string key = py::str(k);
-                bool known = false;
-                for (const std::string& n : *names) known = known || n == key;
-                if (!known) throw invalid_argument("unpickling: unknown field '" + key + "'");
-                o.attr(key.c_str()) = v;
-            }
-            return t;
-        }));
-        cls_.def("__eq__", [state](const py::object& a, const py::object& b) {
-            return py::type::of(a).is(py::type::of(b)) && state(a).equal(state(b));
-        });
-        cls_.def("__repr__", [names, state](const py::object& self) {
-            std::string s = std::string(py::str(py::type::of(self).attr("__name__"))) + "(";
-            const py::dict d = state(self);
-            bool first = true;
-            for (const std::string& n : *names) {
-                s += (first ? "" : ", ") + n + "=" + std::string(py::repr(d[py::str(n)]));
-                first = false;
-            }
-            return s + ")";
-        });
-        return cls_;
-    }
-
-private:
-    py::class_<T> cls_;
-    std::shared_ptr<std::vector<std::string>> names_;
-};
+template <config_struct T>
+py::class_<T> bind_config(py::module_& m) {
+    using table = config_fields<T>;
+    // The table's strings are literals, so data() is NUL-terminated.
+    py::class_<T> cls(m, table::name.data(), table::doc.data());
+    cls.def(py::init<>());
+    auto names = std::make_shared<std::vector<std::string>>();
+    for_each_config_field<T>([&](const auto& field) {
+        cls.def_readwrite(field.name.data(), field.member, field.doc.data());
+        names->emplace_back(field.name);
+    });
+    auto state = [names](const py::object& self) {
+        py::dict d;
+        for (const std::string& n : *names) d[py::str(n)] = self.attr(n.c_str());
+        return d;
+    };
+    cls.def("to_dict", state, "The fields as a dict (nested configurations as objects).");
+    cls.def(py::pickle(state, [names](const py::dict& d) {
+        T t{};
+        py::object o = py::cast(&t, py::return_value_policy::reference);
+        for (const auto& [k, v] : d) {
+            const std::string key = py::str(k);
+            bool known = false;
+            for (const std::string& n : *names) known = known || n == key;
+            if (!known) throw invalid_argument("unpickling: unknown field '" + key + "'");
+            o.attr(key.c_str()) = v;
+        }
+        return t;
+    }));
+    cls.def("__eq__", [state](const py::object& a, const py::object& b) {
+        return py::type::of(a).is(py::type::of(b)) && state(a).equal(state(b));
+    });
+    cls.def("__repr__", [names, state](const py::object& self) {
+        std::string s = std::string(py::str(py::type::of(self).attr("__name__"))) + "(";
+        const py::dict d = state(self);
+        bool first = true;
+        for (const std::string& n : *names) {
+            s += (first ? "" : ", ") + n + "=" + std::string(py::repr(d[py::str(n)]));
+            first = false;
+        }
+        return s + ")";
+    });
+    return cls;
+}
 
 void bind_configs(py::module_& m) {
-    struct_binder<grid_spec>(m, "GridSpec", "An ego-centric grid: rows x cols square cells, lower-left corner (x_min, y_min).")
-        .field("rows", &grid_spec::rows, "cells along y")
-        .field("cols", &grid_spec::cols, "cells along x")
-        .field("resolution", &grid_spec::resolution, "m per cell")
-        .field("x_min", &grid_spec::x_min, "m")
-        .field("y_min", &grid_spec::y_min, "m")
-        .done();
-    struct_binder<input_layout>(m, "InputLayout", "The raster inputs: grid, history and future steps.")
-        .field("grid", &input_layout::grid, "the grid of every channel")
-        .field("history_steps", &input_layout::history_steps, "past steps in P besides the current one")
-        .field("future_steps", &input_layout::future_steps, "proposal steps in E")
-        .field("marking_width", &input_layout::marking_width, "m, width of a drawn lane bound")
-        .done();
-    struct_binder<mcts_config>(m, "SearchConfig", "The MCTS of each proposal.")
-        .field("iterations", &mcts_config::iterations, "iteration budget (the paper: 200)")
-        .field("time_budget_s", &mcts_config::time_budget_s, "optional wall-clock budget, s (0: none)")
-        .field("horizon", &mcts_config::horizon, "simulation steps (30: 3 s at 10 Hz)")
-        .field("dt", &mcts_config::dt, "s per step")
-        .field("steps_per_level", &mcts_config::steps_per_level, "simulation steps per tree level")
-        .field("exploration", &mcts_config::exploration, "UCB constant c")
-        .field("widening_k", &mcts_config::widening_k, "progressive widening k")
-        .field("widening_gamma", &mcts_config::widening_gamma, "progressive widening gamma")
-        .field("cost_scale", &mcts_config::cost_scale, "reward = cost_scale / (cost_scale + cost)")
-        .field("mean_weight", &mcts_config::mean_weight, "weight of the mean-over-time term")
-        .done();
-    struct_binder<vehicle_footprint>(m, "Footprint", "The ego's box in the cost.")
-        .field("length", &vehicle_footprint::length, "m")
-        .field("width", &vehicle_footprint::width, "m")
-        .field("center_offset", &vehicle_footprint::center_offset, "m, box center ahead of the reference point")
-        .done();
-    struct_binder<grid_cost_config>(m, "CostConfig", "The grid cost: occupancy, deviation and the optional terms.")
-        .field("alpha", &grid_cost_config::alpha, "weight of the occupancy term")
-        .field("beta", &grid_cost_config::beta, "weight of the deviation term, 1/m^2")
-        .field("footprint", &grid_cost_config::footprint, "the ego's box (the planner uses the ego agent's by default)")
-        .field("outside_occupancy", &grid_cost_config::outside_occupancy, "occupancy of cells outside the grid")
-        .field("deviation_cap", &grid_cost_config::deviation_cap, "bound of the weighted deviation term (inf: none)")
-        .field("off_road_weight", &grid_cost_config::off_road_weight, "weight of the drivable-area term (0: off)")
-        .field("contact_weight", &grid_cost_config::contact_weight, "weight of the contact term (0: off)")
-        .field("contact_inset", &grid_cost_config::contact_inset, "m removed from each side for the contact term")
-        .done();
-    struct_binder<kinematic_bicycle_config>(m, "VehicleConfig", "The kinematic bicycle's geometry and limits.")
-        .field("wheelbase", &kinematic_bicycle_config::wheelbase, "L, m")
-        .field("rear_to_reference", &kinematic_bicycle_config::rear_to_reference, "m from the rear axle to the reference point")
-        .field("accel_min", &kinematic_bicycle_config::accel_min, "m/s^2")
-        .field("accel_max", &kinematic_bicycle_config::accel_max, "m/s^2")
-        .field("max_steer", &kinematic_bicycle_config::max_steer, "rad")
-        .field("max_steer_rate", &kinematic_bicycle_config::max_steer_rate, "rad/s")
-        .field("max_jerk", &kinematic_bicycle_config::max_jerk, "m/s^3")
-        .field("max_speed", &kinematic_bicycle_config::max_speed, "m/s")
-        .done();
-    struct_binder<gaussian_control_noise>(m, "RolloutNoise", "The rollouts' control noise.")
-        .field("accel_sd", &gaussian_control_noise::accel_sd, "m/s^2")
-        .field("steer_sd", &gaussian_control_noise::steer_sd, "rad")
-        .done();
-    py::class_<planner_config> pc =
-        struct_binder<planner_config>(m, "PlannerConfig",
-                                      "The planner's configuration (hype's preset by default; PlannerConfig.preset('paper') "
-                                      "for the paper's method). Fields as in include/hype/planner/planner.hpp.")
-            .field("proposals", &planner_config::proposals, "K")
-            .field("search", &planner_config::search, "the MCTS")
-            .field("cost", &planner_config::cost, "the grid cost")
-            .field("vehicle", &planner_config::vehicle, "the kinematic bicycle")
-            .field("accel_step", &planner_config::accel_step, "candidate perturbation of the acceleration, m/s^2")
-            .field("steer_step", &planner_config::steer_step, "candidate perturbation of the steering, rad")
-            .field("perturbation_levels", &planner_config::perturbation_levels, "offsets -n..n of each step")
-            .field("noise", &planner_config::noise, "rollout noise")
-            .field("layout", &planner_config::layout, "grid and raster channels")
-            .field("rasterize", &planner_config::rasterize, "build the raster inputs X and E")
-            .field("use_ego_size", &planner_config::use_ego_size, "footprint = the ego agent's box")
-            .field("max_map_distance", &planner_config::max_map_distance, "m: farther from every lane is off the map")
-            .field("tie_margin", &planner_config::tie_margin, "refined costs this close to the lowest are ties")
-            .field("footprint_margin", &planner_config::footprint_margin, "m added to each side of the ego box")
-            .field("contact_clearance", &planner_config::contact_clearance, "m around the ego box for the contact term")
-            .field("brake_offsets", &planner_config::brake_offsets, "extra acceleration offsets (a list; assign a new list)")
-            .field("stop_decels", &planner_config::stop_decels, "stop fallbacks' decelerations (a list; assign a new list)")
-            .field("stop_jerk", &planner_config::stop_jerk, "jerk limit of the stop fallbacks, m/s^3")
-            .field("hold_fallback", &planner_config::hold_fallback, "the hold-speed fallback")
-            .field("path_steering", &planner_config::path_steering, "steer along the proposal's path by position")
-            .field("refine_margin", &planner_config::refine_margin, "a refinement must lower the cost by more than this")
-            .field("tie_nominal", &planner_config::tie_nominal, "ties must also tie in their nominal cost")
-            .field("lane_change_margin", &planner_config::lane_change_margin,
-                   "a lane change must cost less than keeping the lane by more than this")
-            .field("cycle_budget_s", &planner_config::cycle_budget_s, "wall-clock budget of a cycle, s (0: none, deterministic)")
-            .field("seed", &planner_config::seed, "searches draw from rng::derive(seed, k)")
-            .field("threads", &planner_config::threads, "> 1: the K searches in parallel (same result)")
-            .done();
+    // Nested configurations first, so that the attributes holding them show their Python types.
+    bind_config<grid_spec>(m);
+    bind_config<input_layout>(m);
+    bind_config<mcts_config>(m);
+    bind_config<vehicle_footprint>(m);
+    bind_config<grid_cost_config>(m);
+    bind_config<kinematic_bicycle_config>(m);
+    bind_config<gaussian_control_noise>(m);
+    py::class_<planner_config> pc = bind_config<planner_config>(m);
     pc.def_static(
         "preset",
         [](const std::string& name) { return planner_config::preset(name); },
