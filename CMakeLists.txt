@@ -49,6 +49,22 @@ endif()
 
 include(cmake/hype_targets.cmake)
 
+# The tools' and the demo's private libraries: CLI11 (arguments), nlohmann/json and fmt (Debian:
+# libcli11-dev nlohmann-json3-dev libfmt-dev). The library's headers need none of them.
+if(HYPE_BUILD_TOOLS OR HYPE_BUILD_EXAMPLES)
+  find_package(CLI11 CONFIG)
+  find_package(nlohmann_json 3 CONFIG)
+  find_package(fmt CONFIG)
+  if(NOT TARGET CLI11::CLI11 OR NOT TARGET nlohmann_json::nlohmann_json OR NOT TARGET fmt::fmt)
+    message(FATAL_ERROR "hype: the tools and the demo need CLI11, nlohmann/json and fmt "
+                        "(apt-get install libcli11-dev nlohmann-json3-dev libfmt-dev), or configure with "
+                        "-DHYPE_BUILD_TOOLS=OFF -DHYPE_BUILD_EXAMPLES=OFF")
+  endif()
+  add_library(hype_tool_libs INTERFACE)
+  target_link_libraries(hype_tool_libs INTERFACE CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
+  target_include_directories(hype_tool_libs INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/tools)
+endif()
+
 if(HYPE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

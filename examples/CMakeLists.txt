@@ -55,7 +55,7 @@ endforeach()
 if(TARGET hype::io)
   add_executable(hype_demo demo.cpp)
   set_target_properties(hype_demo PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})  # ./build/hype_demo
-  target_link_libraries(hype_demo PRIVATE hype::hype hype::io)
+  target_link_libraries(hype_demo PRIVATE hype::hype hype::io hype_tool_libs)
   target_compile_definitions(hype_demo PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
                             HYPE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
   hype_target_defaults(hype_demo)

@@ -38,6 +38,8 @@
 #include <hype/planner/planner.hpp>
 #include <hype/scene/problem.hpp>
 
+#include "cli.hpp"
+
 // One timed planning cycle with `planner`, its report and demo.svg.
 template <class Planner>
 int report(Planner& planner, const hype::planner_config& cfg, const hype::scene& sc, const hype::planning_case& pc,
@@ -127,28 +129,21 @@ int solve(Planner& planner, const hype::planner_config& cfg, const hype::scene& 
     return 0;
 }
 
-constexpr const char* usage_line =
-    "usage: hype_demo [--learned [DIR]] [--solution FILE [--vehicle-type N]] [SCENARIO.xml [STEP [EGO_ID]]]\n"
-    "  --solution FILE     plan for the scenario's first planning problem and write it as a CommonRoad solution\n"
-    "  --vehicle-type N    with --solution: CommonRoad vehicle 1 FORD_ESCORT, 2 BMW_320i (default), 3 VW_VANAGON\n";
+hype_tools::command_line& command() {
+    static hype_tools::command_line cl("hype_demo",
+                                       "hype_demo: one HYPE planning cycle on a CommonRoad scene (default: a bundled NGSIM scene); "
+                                       "writes demo.svg");
+    return cl;
+}
 
 // A bad command line: one line naming the problem, then the usage; exit code 2.
-[[noreturn]] void usage(const std::string& msg) {
-    std::fprintf(stderr, "hype_demo: %s\n%s", msg.c_str(), usage_line);
-    std::exit(2);
-}
+[[noreturn]] void usage(const std::string& msg) { command().fail(msg); }
 
 // A whole decimal integer in [lo, hi], or a usage error naming `what`.
 long long integer_arg(const std::string& s, long long lo, long long hi, const char* what) {
-    std::size_t used = 0;
-    long long v = 0;
-    try {
-        v = std::stoll(s, &used);
-    } catch (const std::exception&) {
-        used = 0;
-    }
-    if (s.empty() || used != s.size() || v < lo || v > hi) usage(std::string("bad ") + what + " '" + s + "'");
-    return v;
+    const auto v = hype_tools::parse_whole(s, static_cast<unsigned long long>(lo), static_cast<unsigned long long>(hi));
+    if (!v) usage(std::string("bad ") + what + " '" + s + "'");
+    return static_cast<long long>(*v);
 }
 
 int main(int argc, char** argv) try {
@@ -156,29 +151,27 @@ int main(int argc, char** argv) try {
     std::filesystem::path learned;
     std::filesystem::path solution;
     int vehicle_type = 0;  // 0: not given
-    for (int i = 1; i < argc; ++i) {
-        const std::string a = argv[i];
-        if (a == "--solution") {
-            if (i + 1 >= argc) usage("--solution needs a file name");
-            solution = argv[++i];
-        } else if (a == "--vehicle-type") {
-            if (i + 1 >= argc) usage("--vehicle-type needs a number");
-            vehicle_type = static_cast<int>(integer_arg(argv[++i], 1, 3, "vehicle type (1 FORD_ESCORT, 2 BMW_320i, 3 VW_VANAGON)"));
-        } else if (a == "--learned") {
-            learned = std::filesystem::path(HYPE_MODELS_DIR) / hype::network_files::shipped_folder;
-            if (i + 1 < argc && std::filesystem::is_directory(argv[i + 1])) learned = argv[++i];
-        } else if (a == "--help" || a == "-h") {
-            std::printf("hype_demo: one HYPE planning cycle on a CommonRoad scene (default: a bundled NGSIM scene); "
-                        "writes demo.svg\n%s",
-                        usage_line);
-            return 0;
-        } else if (a.size() > 1 && a[0] == '-' && !(a[1] >= '0' && a[1] <= '9')) {
-            usage("unknown option " + a);
-        } else {
-            args.push_back(a);
-        }
+    {
+        hype_tools::command_line& cl = command();
+        CLI::App& app = cl.app();
+        app.add_option("SCENARIO.xml STEP EGO_ID", args,
+                       "the scenario (default: the bundled USA_Lanker-1_1_T-1.xml), the planning step and the ego's agent id")
+            ->expected(0, 3)
+            ->type_name("");
+        std::string learned_arg;
+        app.add_option("--learned", learned_arg,
+                       "plan with the trained reference networks of DIR (default: the shipped models/ngsim-realtime)")
+            ->type_name("[DIR]");
+        app.add_option("--solution", solution,
+                       "plan for the scenario's first planning problem and write it as a CommonRoad solution")
+            ->type_name("FILE");
+        cl.add_whole("--vehicle-type", vehicle_type, 1, 3, "with --solution: CommonRoad vehicle 1 FORD_ESCORT, 2 BMW_320i (default), 3 VW_VANAGON");
+        hype_tools::joined_arguments joined(
+            argc, argv, "--learned", [](const std::string& d) { return std::filesystem::is_directory(d); }, "shipped");
+        cl.parse(joined.argc(), joined.argv());
+        if (learned_arg == "shipped") learned = std::filesystem::path(HYPE_MODELS_DIR) / hype::network_files::shipped_folder;
+        else if (!learned_arg.empty()) learned = learned_arg;
     }
-    if (args.size() > 3) usage("too many arguments");
     if (vehicle_type != 0 && solution.empty()) usage("--vehicle-type needs --solution");
     if (!solution.empty() && args.size() > 1) usage("--solution plans the scenario's first planning problem: no STEP or EGO_ID");
     const std::filesystem::path file =

@@ -9,36 +9,10 @@
 // The site of a case is its file name up to the first '-' (e.g. USA_US101 for USA_US101-3_3_T-1.xml).
 //
 //   hype_evaluate [DIR_OR_FILE ...] [options]      (default: the bundled scenarios)
-//     --stride N         steps between planning times (default 10)
-//     --shard I/N        evaluate only cases with index % N == I (split a sweep over processes)
-//     --max-cases N      stop after N cases of this shard
-//     --max-cases-per-file N  at most N cases of each file, spread evenly over its egos and steps
-//                        (long recordings give thousands; default: all)
-//     --csv FILE         one line per case and method
-//     --jsonl FILE       one JSON object per case and method
-//     --summary-csv FILE the tables: one line per group (site, then "all") and method
-//     --summary-jsonl FILE  the same as JSON objects
-//     --ablations        also the HYPE variants (the paper preset, each planner option on and off,
-//                        proposal counts, unconditioned occupancy)
-//     --oracle-ablations the same variants with the oracle occupancy
-//     --learned [DIR]    also HYPE with the trained networks of DIR (default models/ngsim-realtime) and
-//                        its ablations (hype-learned, proposal-only-learned, hype-learned-M0, -M1, ...)
-//     --no-baselines     HYPE only (and its oracle)
-//     --methods M,M,...  only the methods named (of those the other options add; an unknown name is an error)
-//     --paper            HYPE with the paper's settings (planner_config::paper()) instead of the default
-//     --gallery DIR      pictures (SVG and PNG) of the cases where the gallery method has a charged
-//                        collision and the unrefined best proposal (proposal-only) has none
-//     --gallery-method M the method pictured (default hype)
-//     --gallery-max N    at most N pictures (default 50)
-//     --gallery-all      picture every charged collision of the gallery method
-//     --set KEY=VALUE    change a field of the planner configuration (HYPE's methods and tree search; after --paper),
-//                        e.g. --set vehicle.max_jerk=20 --set brake_offsets=-2,-4,-6 (keys: see --set x=1)
-//     --seed S           seed of the searches (default 0)
-//     --threads N        parallel searches inside HYPE (results are identical)
-//     --quiet            no progress bar, no per-case messages
+//
+// The options and what they do: hype_evaluate --help (built in parse() below; docs/evaluation.md).
 #include <algorithm>
 #include <cmath>
-#include <cstdarg>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -47,31 +21,30 @@
 #include <optional>
 #include <set>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
 #include <hype/eval/metrics.hpp>
 #include <hype/hype.hpp>
 #include <hype/io/commonroad.hpp>
 #include <hype/models/oracle_occupancy.hpp>
+#include <hype/experiments/config_fields.hpp>
 #include <hype/experiments/methods.hpp>
 #include <hype/sim/pdm_closed.hpp>
 #include <hype/sim/scored_hybrid.hpp>
 #include <hype/viz/raster_canvas.hpp>
 #include <hype/viz/svg.hpp>
 
+#include "cli.hpp"
 #include "inputs.hpp"
+#include "progress.hpp"
 #include "text.hpp"
-
-using hype_tools::csv_field;
-using hype_tools::json_escape;
 
 namespace {
 
 struct options {
     std::vector<std::filesystem::path> inputs;
     int stride = 10;
-    std::size_t shard = 0, shards = 1;
+    hype_tools::shard_option shard;
     std::size_t max_cases = 0;
     std::size_t max_cases_per_file = 0;  ///< 0: every case of a file
     std::string csv, jsonl, summary_csv, summary_jsonl;
@@ -87,165 +60,91 @@ struct options {
     bool strict = false;  ///< stop at the first file that cannot be read
 };
 
-constexpr const char* usage_line =
-    "usage: hype_evaluate [DIR_OR_FILE ...] [--stride N] [--shard I/N] [--max-cases N] [--max-cases-per-file N] "
-    "[--csv FILE] [--jsonl FILE] [--summary-csv FILE] [--summary-jsonl FILE] [--ablations] [--oracle-ablations] [--learned [DIR]] [--no-baselines] [--methods M,M,...] "
-    "[--paper] [--gallery DIR] [--gallery-method M] [--gallery-max N] [--gallery-all] [--set KEY=VALUE] [--seed S] [--threads N] [--strict] [--quiet]\n";
+hype_tools::command_line& command() {
+    static hype_tools::command_line cl(
+        "hype_evaluate",
+        "hype_evaluate: open-loop evaluation of HYPE and the baselines on CommonRoad files (docs/evaluation.md)",
+        "A file that cannot be read is reported and skipped, and the exit code is then 1 (--strict: stop at it);\n"
+        "so it is when a method fails to plan a case (counted in the tables).");
+    return cl;
+}
 
 // A bad command line: one line naming the problem, then the usage; exit code 2.
-[[noreturn]] void usage(const char* msg) {
-    std::fprintf(stderr, "hype_evaluate: %s\n%s", msg, usage_line);
-    std::exit(2);
+[[noreturn]] void usage(const std::string& msg) { command().fail(msg); }
+
+// A folder of trained weights (not a folder of scenes): the value of --learned DIR.
+bool weights_folder(const std::string& d) {
+    std::error_code ec;
+    return std::filesystem::is_directory(d, ec) && (std::filesystem::exists(std::filesystem::path(d) / hype::network_files::proposal_file, ec) ||
+                                                    std::filesystem::exists(std::filesystem::path(d) / hype::network_files::unet_file, ec));
 }
 
 options parse(int argc, char** argv) {
     options o;
-    auto need = [&](int& i) -> std::string {
-        if (i + 1 >= argc) usage((std::string("missing value after ") + argv[i]).c_str());
-        return argv[++i];
-    };
-    auto count = [&](int& i, unsigned long long max) {
-        const std::string v = need(i);
-        std::size_t used = 0;
-        const unsigned long long n = std::stoull(v, &used);
-        if (used != v.size() || v[0] == '-' || n > max) usage(("bad value " + v + " for " + argv[i - 1]).c_str());
-        return n;
-    };
-    try {
-        for (int i = 1; i < argc; ++i) {
-            const std::string a = argv[i];
-            if (a == "--stride") o.stride = static_cast<int>(count(i, 1000));
-            else if (a == "--shard") {
-                const std::string v = need(i);
-                const auto slash = v.find('/');
-                if (slash == std::string::npos) usage("--shard takes I/N");
-                o.shard = std::stoul(v.substr(0, slash));
-                o.shards = std::stoul(v.substr(slash + 1));
-                if (o.shards == 0 || o.shard >= o.shards) usage("--shard I/N needs 0 <= I < N");
-            } else if (a == "--max-cases") o.max_cases = count(i, 100'000'000);
-            else if (a == "--max-cases-per-file") {
-                o.max_cases_per_file = count(i, 100'000'000);
-                if (o.max_cases_per_file == 0) usage("--max-cases-per-file must be at least 1");
-            }
-            else if (a == "--csv") o.csv = need(i);
-            else if (a == "--jsonl") o.jsonl = need(i);
-            else if (a == "--summary-csv") o.summary_csv = need(i);
-            else if (a == "--summary-jsonl") o.summary_jsonl = need(i);
-            else if (a == "--ablations") o.ablations = true;
-            else if (a == "--oracle-ablations") o.oracle_ablations = true;
-            else if (a == "--no-baselines") o.baselines = false;
-            else if (a == "--methods") {
-                o.methods = hype_tools::comma_items(need(i));
-                if (o.methods.empty() || std::ranges::find(o.methods, "") != o.methods.end()) usage("--methods: an empty name");
-                if (o.methods.size() > 256) usage("--methods: more than 256 names");
-            }
-            else if (a == "--learned") {
-                o.learned = std::filesystem::path(HYPE_MODELS_DIR) / hype::network_files::shipped_folder;
-                if (i + 1 < argc && argv[i + 1][0] != '-' && std::filesystem::is_directory(argv[i + 1])) {
-                    // a folder of weights, unless it is a folder of scenes
-                    const std::filesystem::path d = argv[i + 1];
-                    if (std::filesystem::exists(d / hype::network_files::proposal_file) || std::filesystem::exists(d / hype::network_files::unet_file))
-                        o.learned = argv[++i];
-                }
-            }
-            else if (a == "--paper") o.paper = true;
-            else if (a == "--gallery") o.gallery = need(i);
-            else if (a == "--gallery-method") o.gallery_method = need(i);
-            else if (a == "--gallery-max") o.gallery_max = count(i, 100'000);
-            else if (a == "--gallery-all") o.gallery_all = true;
-            else if (a == "--set") o.sets.push_back(need(i));
-            else if (a == "--seed") o.seed = count(i, ~0ull);
-            else if (a == "--threads") o.threads = static_cast<unsigned>(count(i, 256));
-            else if (a == "--quiet") o.quiet = true;
-            else if (a == "--strict") o.strict = true;
-            else if (a == "--help" || a == "-h") {
-                std::printf("hype_evaluate: open-loop evaluation of HYPE and the baselines on CommonRoad files (docs/evaluation.md)\n%s"
-                            "A file that cannot be read is reported and skipped, and the exit code is then 1 (--strict: stop at it);\n"
-                            "so it is when a method fails to plan a case (counted in the tables).\n",
-                            usage_line);
-                std::exit(0);
-            }
-            else if (!a.empty() && a[0] == '-') usage(("unknown option " + a).c_str());
-            else o.inputs.emplace_back(a);
-        }
-    } catch (const std::exception&) {
-        usage("a numeric option has a bad value");
-    }
-    if (o.stride < 1) usage("--stride must be >= 1");
-    if (o.threads < 1) usage("--threads must be >= 1");
+    hype_tools::command_line& cl = command();
+    CLI::App& app = cl.app();
+    cl.add_inputs(o.inputs, "folders of CommonRoad files, or files (default: the bundled scenes)");
+    cl.add_whole("--stride", o.stride, 1, 1000, "steps between planning times (default 10)");
+    cl.add_shard(o.shard, "cases");
+    cl.add_max_cases(o.max_cases, "cases");
+    cl.add_whole("--max-cases-per-file", o.max_cases_per_file, 1, 100'000'000,
+                 "at most N cases of each file, spread evenly over its egos and steps (default: all)");
+    app.add_option("--csv", o.csv, "one line per case and method")->type_name("FILE");
+    app.add_option("--jsonl", o.jsonl, "one JSON object per case and method")->type_name("FILE");
+    app.add_option("--summary-csv", o.summary_csv, "the tables: one line per group (site, then \"all\") and method")->type_name("FILE");
+    app.add_option("--summary-jsonl", o.summary_jsonl, "the same as JSON objects")->type_name("FILE");
+    app.add_flag("--ablations", o.ablations, "also the HYPE variants (the paper preset, each option on and off, K, unconditioned)");
+    app.add_flag("--oracle-ablations", o.oracle_ablations, "the same variants with the oracle occupancy");
+    std::string learned;
+    app.add_option("--learned", learned,
+                   "also HYPE with the trained networks of DIR (default models/ngsim-realtime) and its ablations")
+        ->type_name("[DIR]");
+    bool no_baselines = false;
+    app.add_flag("--no-baselines", no_baselines, "HYPE only (and its oracle)");
+    cl.add_methods(o.methods, "only the methods named (of those the other options add; an unknown name is an error)");
+    app.add_flag("--paper", o.paper, "HYPE with the paper's settings (planner_config::paper()) instead of the default");
+    app.add_option("--gallery", o.gallery,
+                   "pictures (SVG and PNG) of the cases where the gallery method has a charged collision and the unrefined best "
+                   "proposal (proposal-only) has none")
+        ->type_name("DIR");
+    app.add_option("--gallery-method", o.gallery_method, "the method pictured (default hype)")->type_name("M");
+    cl.add_whole("--gallery-max", o.gallery_max, 0, 100'000, "at most N pictures (default 50)");
+    app.add_flag("--gallery-all", o.gallery_all, "picture every charged collision of the gallery method");
+    app.add_option("--set", o.sets,
+                   "change a field of the planner configuration (HYPE's methods and tree search; after --paper), e.g. --set "
+                   "vehicle.max_jerk=20 --set brake_offsets=-2,-4,-6 (keys: see --set x=1)")
+        ->allow_extra_args(false)
+        ->type_name("KEY=VALUE");
+    cl.add_whole("--seed", o.seed, 0, ~0ull, "seed of the searches (default 0)");
+    cl.add_whole("--threads", o.threads, 1, 256, "parallel searches inside HYPE (results are identical)");
+    cl.add_strict_quiet(o.strict, o.quiet);
+    hype_tools::joined_arguments args(argc, argv, "--learned", weights_folder, "shipped");
+    cl.parse(args.argc(), args.argv());
+    o.baselines = !no_baselines;
+    if (!learned.empty())
+        o.learned = learned == "shipped" ? std::filesystem::path(HYPE_MODELS_DIR) / hype::network_files::shipped_folder
+                                         : std::filesystem::path(learned);
     if (o.inputs.empty()) o.inputs.emplace_back(std::filesystem::path(HYPE_DATA_DIR) / "commonroad");
     return o;
 }
 
-// The planner fields --set can change (the named options of docs/evaluation.md and the vehicle's limits).
+// --set KEY=VALUE: a field of the planner configuration by its dotted key (hype::set_config_field: the
+// table the Python module's configuration classes are built from).
 void apply_set(hype::planner_config& cfg, const std::string& kv) {
     const auto eq = kv.find('=');
-    if (eq == std::string::npos) usage(("--set takes KEY=VALUE, not " + kv).c_str());
-    const std::string key = kv.substr(0, eq), value = kv.substr(eq + 1);
-    auto number = [&](const std::string& v) {
-        const std::optional<double> x = hype_tools::parse_number(v);
-        if (!x) usage(("--set " + key + ": bad number '" + v + "'").c_str());
-        return *x;
-    };
-    auto list = [&]() {  // more than 16 entries: planner_config::validate says so
-        std::vector<double> out;
-        for (const std::string& v : hype_tools::comma_items(value)) {
-            out.push_back(number(v));
-            if (out.size() > 16) break;
-        }
-        return out;
-    };
-    if (key == "footprint_margin") cfg.footprint_margin = number(value);
-    else if (key == "contact_clearance") cfg.contact_clearance = number(value);
-    else if (key == "tie_margin") cfg.tie_margin = number(value);
-    else if (key == "brake_offsets") cfg.brake_offsets = list();
-    else if (key == "stop_decels") cfg.stop_decels = list();
-    else if (key == "stop_jerk") cfg.stop_jerk = number(value);
-    else if (key == "hold_fallback") cfg.hold_fallback = number(value) != 0.0;
-    else if (key == "path_steering") cfg.path_steering = number(value) != 0.0;
-    else if (key == "refine_margin") cfg.refine_margin = number(value);
-    else if (key == "tie_nominal") cfg.tie_nominal = number(value) != 0.0;
-    else if (key == "lane_change_margin") cfg.lane_change_margin = number(value);
-    else if (key == "search.mean_weight") cfg.search.mean_weight = number(value);
-    else if (key == "search.iterations") {
-        const double n = number(value);
-        if (n < 1.0 || n > 1e7 || n != std::floor(n)) usage(("--set search.iterations: bad count '" + value + "'").c_str());
-        cfg.search.iterations = static_cast<std::size_t>(n);
+    if (eq == std::string::npos) usage("--set takes KEY=VALUE, not " + kv);
+    try {
+        hype::set_config_field(cfg, std::string_view(kv).substr(0, eq), std::string_view(kv).substr(eq + 1));
+    } catch (const hype::invalid_argument& e) {
+        usage(std::string("--set: ") + e.what());
     }
-    else if (key == "cost.deviation_cap") cfg.cost.deviation_cap = number(value);
-    else if (key == "cost.off_road_weight") cfg.cost.off_road_weight = number(value);
-    else if (key == "cost.contact_weight") cfg.cost.contact_weight = number(value);
-    else if (key == "cost.alpha") cfg.cost.alpha = number(value);
-    else if (key == "cost.beta") cfg.cost.beta = number(value);
-    else if (key == "vehicle.max_jerk") cfg.vehicle.max_jerk = number(value);
-    else if (key == "vehicle.accel_min") cfg.vehicle.accel_min = number(value);
-    else if (key == "vehicle.max_steer_rate") cfg.vehicle.max_steer_rate = number(value);
-    else
-        usage(("--set: unknown key " + key +
-               " (footprint_margin, contact_clearance, tie_margin, brake_offsets, stop_decels, stop_jerk, hold_fallback, path_steering, refine_margin, tie_nominal, search.mean_weight, search.iterations, "
-               "cost.deviation_cap, cost.off_road_weight, cost.contact_weight, cost.alpha, cost.beta, vehicle.max_jerk, vehicle.accel_min, vehicle.max_steer_rate)")
-                  .c_str());
 }
-
 
 struct totals {
     hype::metric_summary metrics;
     hype::stage_timings time;  // sums
     std::size_t failures = 0;
 };
-
-// printf into a std::string of any length.
-[[gnu::format(printf, 1, 2)]] std::string format(const char* fmt, ...) {
-    va_list a, b;
-    va_start(a, fmt);
-    va_copy(b, a);
-    const int n = std::vsnprintf(nullptr, 0, fmt, a);
-    va_end(a);
-    std::string out(n > 0 ? static_cast<std::size_t>(n) : 0, '\0');
-    if (n > 0) std::vsnprintf(out.data(), out.size() + 1, fmt, b);
-    va_end(b);
-    return out;
-}
 
 // Collision classes of a case, e.g. "active_front;active_rear*" (* = the recording has it too).
 std::string collision_classes(const hype::open_loop_metrics& m) {
@@ -301,11 +200,11 @@ void draw_case(Canvas& canvas, const hype::planning_case& pc, const hype::plan_r
     canvas.text({v.min.x() + 1.0, y}, title, 13.0);
     for (std::size_t k = 0; k < res.candidates.size(); ++k) {
         y -= 2.0;
-        char line[256];
         const auto& cand = res.candidates[k];
-        std::snprintf(line, sizeof line, "%s%zu %s: score %.2f, nominal cost %.3f, refined cost %.3f", k == res.best ? "* " : "  ", k,
-                      cand.prop.label.c_str(), cand.prop.score, cand.refined.nominal_cost, cand.refined.cost);
-        canvas.text({v.min.x() + 1.0, y}, line, 11.0);
+        canvas.text({v.min.x() + 1.0, y},
+                    fmt::format("{}{} {}: score {:.2f}, nominal cost {:.3f}, refined cost {:.3f}", k == res.best ? "* " : "  ", k,
+                                cand.prop.label, cand.prop.score, cand.refined.nominal_cost, cand.refined.cost),
+                    11.0);
     }
     y -= 2.0;
     canvas.text({v.min.x() + 1.0, y}, "collision step " + std::to_string(t) + " (" + std::to_string(0.1 * t).substr(0, 3) +
@@ -339,7 +238,7 @@ int main(int argc, char** argv) {
     try {
         cfg.validate();
     } catch (const hype::invalid_argument& e) {
-        usage((std::string("--set: ") + e.what()).c_str());
+        usage(std::string("--set: ") + e.what());
     }
     std::vector<std::unique_ptr<hype::planning_method>> methods;
     {
@@ -358,10 +257,10 @@ int main(int argc, char** argv) {
     if (!opt.learned.empty()) {
         try {
             hype::method_set ls = hype::method_set::learned(cfg, opt.learned);
-            if (ls.methods.empty()) usage(("--learned: no trained weights in " + opt.learned.string()).c_str());
+            if (ls.methods.empty()) usage("--learned: no trained weights in " + opt.learned.string());
             for (auto& m : ls.methods) methods.push_back(std::move(m));
         } catch (const std::exception& e) {
-            std::fprintf(stderr, "hype_evaluate: --learned %s: %s\n", opt.learned.string().c_str(), e.what());
+            fmt::print(stderr, "hype_evaluate: --learned {}: {}\n", opt.learned.string(), e.what());
             return 2;
         }
     }
@@ -370,7 +269,7 @@ int main(int argc, char** argv) {
         for (const auto& m : methods) known += " " + m->name();
         for (const std::string& want : opt.methods)
             if (std::none_of(methods.begin(), methods.end(), [&](const auto& m) { return m->name() == want; }))
-                usage(("--methods: no method " + want + " in this run (it has:" + known + ")").c_str());
+                usage("--methods: no method " + want + " in this run (it has:" + known + ")");
         std::erase_if(methods, [&](const auto& m) {
             return std::find(opt.methods.begin(), opt.methods.end(), m->name()) == opt.methods.end();
         });
@@ -382,10 +281,10 @@ int main(int argc, char** argv) {
         if (m->name() == "proposal-only") proposal_only = m.get();
     }
     if (!opt.gallery.empty()) {
-        if (!pictured || !pictured->last_result()) usage(("--gallery-method " + opt.gallery_method + " is not a planner method of this run").c_str());
+        if (!pictured || !pictured->last_result()) usage("--gallery-method " + opt.gallery_method + " is not a planner method of this run");
         std::error_code ec;
         std::filesystem::create_directories(opt.gallery, ec);
-        if (ec) usage(("cannot create " + opt.gallery + ": " + ec.message()).c_str());
+        if (ec) usage("cannot create " + opt.gallery + ": " + ec.message());
     }
 
     // Read the scenes (a bad file is reported and skipped) and enumerate the cases deterministically,
@@ -419,22 +318,22 @@ int main(int argc, char** argv) {
         const std::size_t n = mine.size(), keep = opt.max_cases_per_file ? std::min(n, opt.max_cases_per_file) : n;
         for (std::size_t k = 0; k < keep; ++k) {
             const case_ref& c = mine[keep == n ? k : k * n / keep];
-            if (index++ % opt.shards == opt.shard) cases.push_back(c);
+            if (opt.shard.mine(index++)) cases.push_back(c);
         }
     }
     if (opt.max_cases && cases.size() > opt.max_cases) cases.resize(opt.max_cases);
 
-    std::ofstream csv, jsonl;
-    if (!opt.csv.empty()) {
-        csv.open(opt.csv);
-        if (!csv) usage(("cannot write " + opt.csv).c_str());
-        csv << "scene,site,ego,step,method,collision,at_fault_collision,recorded_collision,first_collision_step,"
-               "first_at_fault_step,collision_classes,off_road,progress,planned_progress_m,logged_progress_m,"
-               "ade_m,fde_m,cost,proposal_s,rasterization_s,occupancy_s,mcts_s,total_s\n";
-    }
-    if (!opt.jsonl.empty()) {
-        jsonl.open(opt.jsonl);
-        if (!jsonl) usage(("cannot write " + opt.jsonl).c_str());
+    hype_tools::csv_writer csv;
+    hype_tools::jsonl_writer jsonl;
+    try {
+        if (!opt.csv.empty())
+            csv = hype_tools::csv_writer(opt.csv, "scene,site,ego,step,method,collision,at_fault_collision,recorded_collision,"
+                                                  "first_collision_step,first_at_fault_step,collision_classes,off_road,progress,"
+                                                  "planned_progress_m,logged_progress_m,ade_m,fde_m,cost,proposal_s,rasterization_s,"
+                                                  "occupancy_s,mcts_s,total_s");
+        if (!opt.jsonl.empty()) jsonl = hype_tools::jsonl_writer(opt.jsonl);
+    } catch (const hype::invalid_argument& e) {
+        usage(e.what());
     }
 
     // Totals per group (each site, and "all") and method.
@@ -444,13 +343,13 @@ int main(int argc, char** argv) {
     groups.push_back("all");
     std::vector<std::string> order{"log-replay"};
     for (const auto& m : methods) order.push_back(m->name());
-    const bool bar = !opt.quiet && isatty(fileno(stderr));
+    hype_tools::progress_bar bar(cases.size(), !opt.quiet);
     std::size_t skipped = 0, pictures = 0, failed_cases = 0;
     for (std::size_t ci = 0; ci < cases.size(); ++ci) {
         const case_ref& cr = cases[ci];
         const hype::scene& sc = scenes[cr.file];
         const std::string& site = sites[cr.file];
-        if (bar && (ci % 4 == 0 || ci + 1 == cases.size())) hype_tools::progress_bar(ci, cases.size(), sc.id);
+        bar.update(ci, sc.id, 4);
         const hype::planning_case pc = hype::make_case(sc, cr.ego, cr.step);
         const hype::route rt = hype::logged_route(pc);
         auto record = [&](const std::string& name, const hype::open_loop_metrics& m, const hype::stage_timings& tm, double cost) {
@@ -464,22 +363,31 @@ int main(int argc, char** argv) {
                 tot.time.total += tm.total;
             }
             const std::string classes = collision_classes(m);
-            if (csv) {
-                csv << format("%s,%s,%lld,%d,%s,%d,%d,%d,%d,%d,%s,%.4f,%.4f,%.3f,%.3f,%.3f,%.3f,%.5g,%.6f,%.6f,%.6f,%.6f,%.6f\n",
-                              csv_field(sc.id).c_str(), csv_field(site).c_str(), static_cast<long long>(sc.agents[cr.ego].id), cr.step,
-                              csv_field(name).c_str(), m.collision ? 1 : 0, m.at_fault_collision ? 1 : 0, m.recorded_collision ? 1 : 0,
-                              m.first_collision_step, m.first_at_fault_step, classes.c_str(), m.off_road, m.progress,
-                              m.planned_progress, m.logged_progress, m.ade, m.fde, cost, tm.proposal, tm.rasterization,
-                              tm.occupancy, tm.mcts, tm.total);
-            }
+            using hype_tools::cell;
+            csv.row(sc.id, site, sc.agents[cr.ego].id, cr.step, name, m.collision, m.at_fault_collision, m.recorded_collision,
+                    m.first_collision_step, m.first_at_fault_step, classes, cell("{:.4f}", m.off_road), cell("{:.4f}", m.progress),
+                    cell("{:.3f}", m.planned_progress), cell("{:.3f}", m.logged_progress), cell("{:.3f}", m.ade), cell("{:.3f}", m.fde),
+                    cell("{:.5g}", cost), cell("{:.6f}", tm.proposal), cell("{:.6f}", tm.rasterization), cell("{:.6f}", tm.occupancy),
+                    cell("{:.6f}", tm.mcts), cell("{:.6f}", tm.total));
             if (jsonl) {
-                jsonl << format("{\"scene\":\"%s\",\"site\":\"%s\",\"ego\":%lld,\"step\":%d,\"method\":\"%s\",\"collision\":%s,"
-                              "\"at_fault_collision\":%s,\"recorded_collision\":%s,\"collision_classes\":\"%s\","
-                              "\"off_road\":%.4f,\"progress\":%.4f,\"ade\":%.3f,\"fde\":%.3f,\"cost\":%s,\"total_s\":%.6f}\n",
-                              json_escape(sc.id).c_str(), json_escape(site).c_str(), static_cast<long long>(sc.agents[cr.ego].id),
-                              cr.step, name.c_str(), m.collision ? "true" : "false", m.at_fault_collision ? "true" : "false",
-                              m.recorded_collision ? "true" : "false", classes.c_str(), m.off_road, m.progress, m.ade, m.fde,
-                              std::isfinite(cost) ? std::to_string(cost).c_str() : "null", tm.total);
+                using hype_tools::fixed_digits;
+                nlohmann::ordered_json j;
+                j["scene"] = sc.id;
+                j["site"] = site;
+                j["ego"] = sc.agents[cr.ego].id;
+                j["step"] = cr.step;
+                j["method"] = name;
+                j["collision"] = m.collision;
+                j["at_fault_collision"] = m.at_fault_collision;
+                j["recorded_collision"] = m.recorded_collision;
+                j["collision_classes"] = classes;
+                j["off_road"] = fixed_digits(m.off_road, 4);
+                j["progress"] = fixed_digits(m.progress, 4);
+                j["ade"] = fixed_digits(m.ade, 3);
+                j["fde"] = fixed_digits(m.fde, 3);
+                j["cost"] = std::isfinite(cost) ? nlohmann::ordered_json(fixed_digits(cost, 6)) : nlohmann::ordered_json();
+                j["total_s"] = fixed_digits(tm.total, 6);
+                jsonl.line(j);
             }
         };
         // The logged future itself, for reference (its collisions are overlaps in the recording).
@@ -498,8 +406,8 @@ int main(int argc, char** argv) {
                 for (const std::string& g : {site, std::string("all")}) ++results[g][m.name()].failures;
                 if (m.name() == "hype") ++skipped;
                 ++failed_cases;
-                if (!opt.quiet) std::fprintf(stderr, "%s%s ego %lld step %d: %s: %s\n", bar ? "\n" : "", sc.id.c_str(),
-                                             static_cast<long long>(sc.agents[cr.ego].id), cr.step, m.name().c_str(), e.what());
+                if (!opt.quiet)
+                    fmt::print(stderr, "{}{} ego {} step {}: {}: {}\n", bar.line_break(), sc.id, sc.agents[cr.ego].id, cr.step, m.name(), e.what());
             }
         }
         // The gallery: a charged collision of the pictured method where the unrefined best proposal has none
@@ -514,32 +422,27 @@ int main(int argc, char** argv) {
             if (mp && *mp && (*mp)->at_fault_collision && (opt.gallery_all || !proposal_charged)) {
                 const hype::plan_result& res = *pictured->last_result();
                 const hype::occupancy_volume* occ = pictured->last_occupancy(res.best);
-                char name[256];
-                std::snprintf(name, sizeof name, "%s_ego%lld_step%d_%s", sc.id.c_str(), static_cast<long long>(sc.agents[cr.ego].id),
-                              cr.step, pictured->name().c_str());
-                const std::string title = std::string(name) + " (" + site + ")";
+                const std::string name = fmt::format("{}_ego{}_step{}_{}", sc.id, sc.agents[cr.ego].id, cr.step, pictured->name());
+                const std::string title = name + " (" + site + ")";
                 const hype::aabb view = picture_view(pc, res, cfg.layout.grid);
                 try {
                     hype::viz::svg_canvas svg(view, 8.0);
                     draw_case(svg, pc, res, occ, **mp, title);
-                    svg.save(std::filesystem::path(opt.gallery) / (std::string(name) + ".svg"));
+                    svg.save(std::filesystem::path(opt.gallery) / (name + ".svg"));
                     hype::viz::raster_canvas png(view, 8.0);
                     draw_case(png, pc, res, occ, **mp, title);
-                    png.save(std::filesystem::path(opt.gallery) / (std::string(name) + ".png"));
+                    png.save(std::filesystem::path(opt.gallery) / (name + ".png"));
                     ++pictures;
                 } catch (const hype::invalid_argument& e) {
-                    std::fprintf(stderr, "hype_evaluate: picture %s: %s\n", name, e.what());
+                    fmt::print(stderr, "hype_evaluate: picture {}: {}\n", name, e.what());
                 }
             }
         }
     }
-    if (bar) {
-        hype_tools::progress_bar(cases.size(), cases.size(), "done");
-        std::fprintf(stderr, "\n");
-    }
+    bar.finish();
 
     std::printf("Open-loop evaluation: %zu files (%zu unreadable), %zu cases (shard %zu/%zu, stride %d steps), 3 s horizon\n",
-                files.size(), bad_files, cases.size(), opt.shard, opt.shards, opt.stride);
+                files.size(), bad_files, cases.size(), opt.shard.index, opt.shard.count, opt.stride);
     std::printf("collision: any overlap with a logged box; at-fault: nuPlan's at-fault classes, less the collisions the\n"
                 "recording has too (recorded); classes: front / lateral / rear / stopped ego / stopped track events\n");
     for (const std::string& g : groups) {
@@ -555,11 +458,10 @@ int main(int argc, char** argv) {
             const totals& t = it->second;
             const double n = t.metrics.cases ? static_cast<double>(t.metrics.cases) : 1.0;
             const auto& b = t.metrics.by_type;
-            char classes[64];
-            std::snprintf(classes, sizeof classes, "%zu/%zu/%zu/%zu/%zu", b[3], b[4], b[2], b[0], b[1]);
+            const std::string classes = fmt::format("{}/{}/{}/{}/{}", b[3], b[4], b[2], b[0], b[1]);
             std::printf("%-22s %6zu %9.4f %9.4f %9.4f %8.4f %8.4f %6.2f %6.2f %6s | %21s | %8.3f", name.c_str(), t.metrics.cases,
                         t.metrics.collision_rate(), t.metrics.at_fault_rate(), t.metrics.recorded_rate(), t.metrics.mean_off_road(),
-                        t.metrics.mean_progress(), t.metrics.mean_ade(), t.metrics.mean_fde(), "", classes, 1e3 * t.time.total / n);
+                        t.metrics.mean_progress(), t.metrics.mean_ade(), t.metrics.mean_fde(), "", classes.c_str(), 1e3 * t.time.total / n);
             if (t.failures) std::printf("  (%zu failed)", t.failures);
             std::printf("\n");
         }
@@ -581,11 +483,20 @@ int main(int argc, char** argv) {
     if (!opt.gallery.empty()) std::printf("\n%zu picture(s) written to %s\n", pictures, opt.gallery.c_str());
 
     auto write_summary = [&](const std::string& path, bool as_json) {
-        std::ofstream f(path);
-        if (!f) usage(("cannot write " + path).c_str());
-        if (!as_json)
-            f << "group,method,cases,collision_rate,at_fault_rate,recorded_rate,active_front,active_lateral,active_rear,"
-                 "stopped_ego,stopped_track,off_road,progress,ade_m,fde_m,total_ms,failures\n";
+        using hype_tools::cell;
+        using hype_tools::fixed_digits;
+        hype_tools::csv_writer csv_out;
+        hype_tools::jsonl_writer json_out;
+        try {
+            if (as_json)
+                json_out = hype_tools::jsonl_writer(path);
+            else
+                csv_out = hype_tools::csv_writer(path, "group,method,cases,collision_rate,at_fault_rate,recorded_rate,active_front,"
+                                                       "active_lateral,active_rear,stopped_ego,stopped_track,off_road,progress,ade_m,"
+                                                       "fde_m,total_ms,failures");
+        } catch (const hype::invalid_argument& e) {
+            usage(e.what());
+        }
         for (const std::string& g : groups)
             for (const std::string& name : order) {
                 auto it = results[g].find(name);
@@ -593,21 +504,33 @@ int main(int argc, char** argv) {
                 const totals& t = it->second;
                 const auto& b = t.metrics.by_type;
                 const double n = t.metrics.cases ? static_cast<double>(t.metrics.cases) : 1.0;
-                if (as_json)
-                    f << format("{\"group\":\"%s\",\"method\":\"%s\",\"cases\":%zu,\"collision_rate\":%.5f,\"at_fault_rate\":%.5f,"
-                                  "\"recorded_rate\":%.5f,\"active_front\":%zu,\"active_lateral\":%zu,\"active_rear\":%zu,"
-                                  "\"stopped_ego\":%zu,\"stopped_track\":%zu,\"off_road\":%.5f,\"progress\":%.5f,\"ade_m\":%.4f,"
-                                  "\"fde_m\":%.4f,\"total_ms\":%.4f,\"failures\":%zu}\n",
-                                  json_escape(g).c_str(), json_escape(name).c_str(), t.metrics.cases, t.metrics.collision_rate(),
-                                  t.metrics.at_fault_rate(), t.metrics.recorded_rate(), b[3], b[4], b[2], b[0], b[1],
-                                  t.metrics.mean_off_road(), t.metrics.mean_progress(), t.metrics.mean_ade(), t.metrics.mean_fde(),
-                                  1e3 * t.time.total / n, t.failures);
-                else
-                    f << format("%s,%s,%zu,%.5f,%.5f,%.5f,%zu,%zu,%zu,%zu,%zu,%.5f,%.5f,%.4f,%.4f,%.4f,%zu\n",
-                                  csv_field(g).c_str(), csv_field(name).c_str(), t.metrics.cases, t.metrics.collision_rate(), t.metrics.at_fault_rate(),
-                                  t.metrics.recorded_rate(), b[3], b[4], b[2], b[0], b[1], t.metrics.mean_off_road(),
-                                  t.metrics.mean_progress(), t.metrics.mean_ade(), t.metrics.mean_fde(), 1e3 * t.time.total / n,
-                                  t.failures);
+                const hype::metric_summary& ms = t.metrics;
+                if (as_json) {
+                    nlohmann::ordered_json j;
+                    j["group"] = g;
+                    j["method"] = name;
+                    j["cases"] = ms.cases;
+                    j["collision_rate"] = fixed_digits(ms.collision_rate(), 5);
+                    j["at_fault_rate"] = fixed_digits(ms.at_fault_rate(), 5);
+                    j["recorded_rate"] = fixed_digits(ms.recorded_rate(), 5);
+                    j["active_front"] = b[3];
+                    j["active_lateral"] = b[4];
+                    j["active_rear"] = b[2];
+                    j["stopped_ego"] = b[0];
+                    j["stopped_track"] = b[1];
+                    j["off_road"] = fixed_digits(ms.mean_off_road(), 5);
+                    j["progress"] = fixed_digits(ms.mean_progress(), 5);
+                    j["ade_m"] = fixed_digits(ms.mean_ade(), 4);
+                    j["fde_m"] = fixed_digits(ms.mean_fde(), 4);
+                    j["total_ms"] = fixed_digits(1e3 * t.time.total / n, 4);
+                    j["failures"] = t.failures;
+                    json_out.line(j);
+                } else {
+                    csv_out.row(g, name, ms.cases, cell("{:.5f}", ms.collision_rate()), cell("{:.5f}", ms.at_fault_rate()),
+                                cell("{:.5f}", ms.recorded_rate()), b[3], b[4], b[2], b[0], b[1], cell("{:.5f}", ms.mean_off_road()),
+                                cell("{:.5f}", ms.mean_progress()), cell("{:.4f}", ms.mean_ade()), cell("{:.4f}", ms.mean_fde()),
+                                cell("{:.4f}", 1e3 * t.time.total / n), t.failures);
+                }
             }
     };
     if (!opt.summary_csv.empty()) write_summary(opt.summary_csv, false);
@@ -619,7 +542,7 @@ int main(int argc, char** argv) {
         for (const std::string& name : order)
             if (auto it = results["all"].find(name); it != results["all"].end() && it->second.failures)
                 which += (which.empty() ? "" : ", ") + name + " " + std::to_string(it->second.failures);
-        std::fprintf(stderr, "hype_evaluate: %zu plan(s) failed (%s)\n", failed_cases, which.c_str());
+        fmt::print(stderr, "hype_evaluate: {} plan(s) failed ({})\n", failed_cases, which);
     }
     return bad_files > 0 || failed_cases > 0 ? 1 : 0;
 }

@@ -33,25 +33,20 @@
 #include <hype/scene/route.hpp>
 #include <hype/scene/scene.hpp>
 
+#include "cli.hpp"
 #include "inputs.hpp"
+#include "progress.hpp"
 
 namespace {
 
-constexpr const char* usage_line =
-    "usage: hype_export [DIR_OR_FILE ...] --out DIR [--stride N] [--shard I/N] [--downsample 1|2|4 | --full-resolution]\n"
-    "                   [--split FILE --part NAME] [--samples-per-file N] [--dense] [--prior] [--max-cases N] [--strict] [--quiet]";
-
-[[noreturn]] void usage(const std::string& msg) {
-    std::fprintf(stderr, "hype_export: %s\n%s\n", msg.c_str(), usage_line);
-    std::exit(2);
+hype_tools::command_line& command() {
+    static hype_tools::command_line cl(
+        "hype_export", "hype_export: training shards (safetensors) from CommonRoad files (docs/training.md)",
+        "A file that cannot be read is reported and skipped, and the exit code is then 1 (--strict: stop at it).");
+    return cl;
 }
 
-long parse_count(const std::string& s, long lo, long hi, const char* what) {
-    char* end = nullptr;
-    const long v = std::strtol(s.c_str(), &end, 10);
-    if (s.empty() || !end || *end != '\0' || v < lo || v > hi) usage(std::string("bad ") + what + " '" + s + "'");
-    return v;
-}
+[[noreturn]] void usage(const std::string& msg) { command().fail(msg); }
 
 struct output {
     std::filesystem::path dir;
@@ -63,9 +58,7 @@ struct output {
 
     void flush(hype::training_shard& s) {
         if (s.empty()) return;
-        char name[160];
-        std::snprintf(name, sizeof name, "%s-%05zu-of-%05zu-%05zu.safetensors", prefix.c_str(), shard, shards, files_written);
-        const std::filesystem::path path = dir / name;
+        const std::filesystem::path path = dir / fmt::format("{}-{:05}-of-{:05}-{:05}.safetensors", prefix, shard, shards, files_written);
         s.write(path, names, sites, extra, dense);
         ++files_written;
         std::error_code ec;
@@ -81,46 +74,30 @@ int main(int argc, char** argv) {
     std::filesystem::path out_dir, split_file;
     std::string part;
     int stride = 10;
-    std::size_t shard = 0, shards = 1, per_file = 256, max_cases = 0, downsample = 4;
-    bool quiet = false, dense = false, strict = false, prior = false;
-    for (int i = 1; i < argc; ++i) {
-        const std::string a = argv[i];
-        auto value = [&]() -> std::string {
-            if (i + 1 >= argc) usage(a + " needs a value");
-            return argv[++i];
-        };
-        if (a == "--out") out_dir = value();
-        else if (a == "--stride") stride = static_cast<int>(parse_count(value(), 1, 1000, "stride"));
-        else if (a == "--shard") {
-            const std::string v = value();
-            const auto slash = v.find('/');
-            if (slash == std::string::npos) usage("--shard takes I/N");
-            shards = static_cast<std::size_t>(parse_count(v.substr(slash + 1), 1, 100000, "shard count"));
-            shard = static_cast<std::size_t>(parse_count(v.substr(0, slash), 0, 99999, "shard index"));
-            if (shard >= shards) usage("--shard I/N needs 0 <= I < N");
-        } else if (a == "--downsample") downsample = static_cast<std::size_t>(parse_count(value(), 1, 4, "downsample"));
-        else if (a == "--full-resolution") downsample = 1;
-        else if (a == "--dense") dense = true;
-        else if (a == "--prior") prior = true;
-        else if (a == "--split") split_file = value();
-        else if (a == "--part") part = value();
-        else if (a == "--samples-per-file") per_file = static_cast<std::size_t>(parse_count(value(), 1, 100000, "samples per file"));
-        else if (a == "--max-cases") max_cases = static_cast<std::size_t>(parse_count(value(), 1, 100000000, "case count"));
-        else if (a == "--quiet") quiet = true;
-        else if (a == "--strict") strict = true;
-        else if (a == "--help" || a == "-h") {
-            std::printf("hype_export: training shards (safetensors) from CommonRoad files (docs/training.md)\n%s\n"
-                        "A file that cannot be read is reported and skipped, and the exit code is then 1 (--strict: stop at it).\n",
-                        usage_line);
-            return 0;
-        } else if (!a.empty() && a[0] == '-') usage("unknown option " + a);
-        else inputs.emplace_back(a);
+    hype_tools::shard_option sh;
+    std::size_t per_file = 256, max_cases = 0, downsample = 4;
+    bool quiet = false, dense = false, strict = false, prior = false, full_resolution = false;
+    {
+        hype_tools::command_line& cl = command();
+        CLI::App& app = cl.app();
+        cl.add_inputs(inputs, "folders of CommonRoad files, or files (default: the bundled scenes)");
+        app.add_option("--out", out_dir, "the folder of the shards (required)")->type_name("DIR");
+        cl.add_whole("--stride", stride, 1, 1000, "steps between planning times (default 10)");
+        cl.add_shard(sh, "samples");
+        cl.add_whole("--downsample", downsample, 1, 4, "the U-Net's output cells: 1, 2 or 4 grid cells (default 4)");
+        app.add_flag("--full-resolution", full_resolution, "the same as --downsample 1");
+        cl.add_split(split_file, part);
+        cl.add_whole("--samples-per-file", per_file, 1, 100'000, "samples per safetensors file (default 256)");
+        app.add_flag("--dense", dense, "X, E and Y as float32 instead of bit-packed (a check of readers; 8 to 32 times larger)");
+        app.add_flag("--prior", prior, "also the constant-velocity occupancy a prior U-Net corrects (300 kB per sample at 1 m)");
+        cl.add_max_cases(max_cases, "samples");
+        cl.add_strict_quiet(strict, quiet);
+        cl.parse(argc, argv);
     }
+    const std::size_t shard = sh.index, shards = sh.count;
+    if (full_resolution) downsample = 1;
     if (out_dir.empty()) usage("--out DIR is required");
     if (downsample == 3) usage("--downsample must be 1, 2 or 4");
-    if (split_file.empty() != part.empty()) usage("--split and --part go together");
-    if (part.size() > 64 || part.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-") != std::string::npos)
-        usage("--part must be a name of at most 64 letters, digits, '_' or '-'");
     if (inputs.empty()) inputs.emplace_back(HYPE_DATA_DIR "/commonroad");
     std::vector<std::filesystem::path> files = hype_tools::files_of(inputs, "hype_export");
     std::set<std::string> wanted;
@@ -144,9 +121,7 @@ int main(int argc, char** argv) {
     // Files of an earlier export of this shard would be read with the new ones: remove them; report
     // shards of the same prefix with another shard count.
     {
-        char mine[96], count_tag[32];
-        std::snprintf(mine, sizeof mine, "%s-%05zu-of-%05zu-", out.prefix.c_str(), shard, shards);
-        std::snprintf(count_tag, sizeof count_tag, "-of-%05zu-", shards);
+        const std::string mine = fmt::format("{}-{:05}-of-{:05}-", out.prefix, shard, shards), count_tag = fmt::format("-of-{:05}-", shards);
         std::size_t removed = 0, other = 0;
         for (const auto& de : std::filesystem::directory_iterator(out_dir, ec)) {
             const std::string n = de.path().filename().string();
@@ -158,9 +133,9 @@ int main(int argc, char** argv) {
                 ++other;
             }
         }
-        if (removed) std::fprintf(stderr, "hype_export: removed %zu file(s) of an earlier export of this shard\n", removed);
+        if (removed) fmt::print(stderr, "hype_export: removed {} file(s) of an earlier export of this shard\n", removed);
         if (other)
-            std::fprintf(stderr, "hype_export: %s holds %zu '%s' file(s) of another shard count; readers of the folder will read them too\n",
+            fmt::print(stderr, "hype_export: {} holds {} '{}' file(s) of another shard count; readers of the folder will read them too\n",
                          out_dir.string().c_str(), other, out.prefix.c_str());
     }
     out.shard = shard;
@@ -207,7 +182,7 @@ int main(int argc, char** argv) {
     hype::training_sample_builder builder(cfg);
     hype::training_shard buffer(cfg);
     std::size_t done = 0, refused = 0;
-    const bool bar = !quiet;
+    hype_tools::progress_bar bar(jobs.size(), !quiet);
     for (std::size_t k = 0; k < jobs.size(); ++k) {
         const job& j = jobs[k];
         const hype::scene& sc = scenes[j.scene];
@@ -217,24 +192,24 @@ int main(int argc, char** argv) {
             ++done;
         } catch (const hype::invalid_argument& e) {
             ++refused;
-            std::fprintf(stderr, "%shype_export: %s ego %lld step %d: %s (skipped)\n", bar ? "\n" : "", out.names[j.scene].c_str(),
-                         static_cast<long long>(sc.agents[j.ego].id), j.step, e.what());
+            fmt::print(stderr, "{}hype_export: {} ego {} step {}: {} (skipped)\n", bar.line_break(), out.names[j.scene], sc.agents[j.ego].id,
+                       j.step, e.what());
         }
         try {
             if (buffer.size() >= per_file) out.flush(buffer);
         } catch (const std::exception& e) {
-            std::fprintf(stderr, "hype_export: %s\n", e.what());
+            fmt::print(stderr, "hype_export: {}\n", e.what());
             return 1;
         }
-        if (bar && (k % 8 == 0 || k + 1 == jobs.size())) hype_tools::progress_bar(k + 1, jobs.size(), sc.id);
+        bar.update(k + 1, sc.id, 8);
     }
     try {
         out.flush(buffer);
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "hype_export: %s\n", e.what());
+        fmt::print(stderr, "hype_export: {}\n", e.what());
         return 1;
     }
-    if (bar) std::fprintf(stderr, "\n");
+    bar.finish();
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("hype_export: %zu samples (%zu refused) from %zu files (%zu unreadable), shard %zu/%zu, stride %d, downsample %zu\n",
                 done, refused, scenes.size(), unreadable, shard, shards, stride, downsample);

@@ -16,8 +16,10 @@
 #include <utility>
 #include <vector>
 
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
 #include <hype/io/commonroad.hpp>
-#include <hype/nn/json.hpp>
 #include <hype/scene/resample.hpp>
 #include <hype/scene/scene.hpp>
 
@@ -29,16 +31,16 @@ namespace hype_tools {
 /// 1); otherwise reports it in one line and returns false (the tool skips it and goes on).
 inline bool stop_at_unreadable(const char* tool, const std::filesystem::path& file, const std::exception& e, bool strict) {
     if (strict) {
-        std::fprintf(stderr, "%s: %s (--strict: stopping)\n", tool, e.what());
+        fmt::print(stderr, "{}: {} (--strict: stopping)\n", tool, e.what());
         return true;
     }
-    std::fprintf(stderr, "%s: skipping %s: %s\n", tool, file.string().c_str(), e.what());
+    fmt::print(stderr, "{}: skipping {}: {}\n", tool, file.string(), e.what());
     return false;
 }
 
 /// The last line of a tool that skipped `skipped` of `total` files (nothing when it skipped none).
 inline void report_skipped(const char* tool, std::size_t skipped, std::size_t total) {
-    if (skipped > 0) std::fprintf(stderr, "%s: %zu of %zu files could not be read and were skipped\n", tool, skipped, total);
+    if (skipped > 0) fmt::print(stderr, "{}: {} of {} files could not be read and were skipped\n", tool, skipped, total);
 }
 
 /// The CommonRoad files of `inputs` in order: a folder's files (hype::io::list_commonroad_files; a folder
@@ -52,44 +54,16 @@ inline std::vector<std::filesystem::path> files_of(const std::vector<std::filesy
             try {
                 for (const auto& f : hype::io::list_commonroad_files(in)) out.push_back(f);
             } catch (const std::exception& e) {
-                std::fprintf(stderr, "%s: %s\n", tool, e.what());
+                fmt::print(stderr, "{}: {}\n", tool, e.what());
             }
         } else if (std::filesystem::exists(in, ec)) {
             out.push_back(in);
         } else {
-            std::fprintf(stderr, "%s: %s does not exist\n", tool, in.string().c_str());
+            fmt::print(stderr, "{}: {} does not exist\n", tool, in.string());
             std::exit(2);
         }
     }
     return out;
-}
-
-/// The comma-separated items of a command-line value ("a,b,c": a, b, c); an empty value has none, and an
-/// empty item (",," or a trailing comma) is kept as "" for the caller to reject.
-inline std::vector<std::string> comma_items(const std::string& v) {
-    std::vector<std::string> out;
-    if (v.empty()) return out;
-    std::size_t from = 0;
-    while (true) {
-        const auto comma = v.find(',', from);
-        out.push_back(v.substr(from, comma == std::string::npos ? std::string::npos : comma - from));
-        if (comma == std::string::npos) return out;
-        from = comma + 1;
-    }
-}
-
-/// The whole of `v` as a finite decimal number, or nothing (empty, trailing characters, NaN, infinite,
-/// out of range).
-inline std::optional<double> parse_number(const std::string& v) {
-    std::size_t used = 0;
-    double x = 0.0;
-    try {
-        x = std::stod(v, &used);
-    } catch (const std::exception&) {
-        return std::nullopt;
-    }
-    if (v.empty() || used != v.size() || !std::isfinite(x)) return std::nullopt;
-    return x;
 }
 
 /// How far a file's positions may move from its stated speeds before a tool says so: 20 %.
@@ -101,7 +75,7 @@ inline constexpr double speed_mismatch_tolerance = 0.2;
 inline bool report_speed_mismatch(const char* tool, const std::filesystem::path& file, const hype::scene& sc) {
     const std::optional<double> k = hype::speed_position_factor(sc);
     if (!k || (*k <= 1.0 + speed_mismatch_tolerance && *k >= 1.0 / (1.0 + speed_mismatch_tolerance))) return false;
-    std::fprintf(stderr, "%s: %s: the positions move %.2f x the stated speeds (median over the tracks; more than %.0f %% off): "
+    fmt::print(stderr, "{}: {}: the positions move {:.2f} x the stated speeds (median over the tracks; more than {:.0f} % off): "
                  "planned and scored with the speeds as stated\n",
                  tool, file.string().c_str(), *k, 100.0 * speed_mismatch_tolerance);
     return true;
@@ -118,7 +92,7 @@ inline void report_traffic_only(const char* tool, const std::filesystem::path& f
     if (n.empty()) return;
     std::string list;
     for (const auto& [type, count] : n) list += (list.empty() ? "" : ", ") + std::to_string(count) + " " + type;
-    std::fprintf(stderr, "%s: %s: %s: traffic only, never planned for\n", tool, file.string().c_str(), list.c_str());
+    fmt::print(stderr, "{}: {}: {}: traffic only, never planned for\n", tool, file.string(), list);
 }
 
 /// Reads CommonRoad file `file` for `tool` as every tool reads one:
@@ -142,7 +116,7 @@ inline hype::scene read_scene(const char* tool, const std::filesystem::path& fil
         throw hype::parse_error(file.string() + ": " + e.what());
     }
     if (r.resampled)
-        std::fprintf(stderr, "%s: %s: time step %g s resampled to %g s (%zu tracks too short for it dropped)\n", tool,
+        fmt::print(stderr, "{}: {}: time step {:g} s resampled to {:g} s ({} tracks too short for it dropped)\n", tool,
                      file.string().c_str(), from, hype::planner_time_step, r.dropped_agents);
     sc = std::move(r.sc);
     report_speed_mismatch(tool, file, sc);
@@ -153,55 +127,40 @@ inline hype::scene read_scene(const char* tool, const std::filesystem::path& fil
 /// The site of a file: the site of its name (hype_tools::site_of_benchmark_id, tools/site.hpp).
 inline std::string site_of(const std::filesystem::path& file) { return site_of_benchmark_id(file.stem().string()); }
 
-/// A progress bar on stderr: `done` of `total`, and what is being worked on.
-inline void progress_bar(std::size_t done, std::size_t total, const std::string& what) {
-    const int width = 30;
-    const int filled = total ? static_cast<int>(width * done / total) : width;
-    std::fprintf(stderr, "\r[%.*s%*s] %zu/%zu  %-40.40s", filled, "##############################", width - filled, "", done,
-                 total, what.c_str());
-    std::fflush(stderr);
-}
-
 /// The names of list `part` of a split file (JSON: {"validation": [names], "train": [names], ...}, as
-/// tools/train/split.json). Reports on stderr and exits with code 2 if the file is unreadable, over
-/// 1 MiB, not JSON, or has no such list.
+/// tools/train/split.json; read by nlohmann/json). Reports on stderr and exits with code 2 if the file is
+/// unreadable, over 1 MiB, not JSON, not an object of lists of names, or has no list `part`; every
+/// message names the file.
 inline std::set<std::string> split_part(const std::filesystem::path& file, const std::string& part, const char* tool) {
     auto fail = [&](const std::string& msg) {
-        std::fprintf(stderr, "%s: %s\n", tool, msg.c_str());
+        fmt::print(stderr, "{}: {}\n", tool, msg);
         std::exit(2);
     };
     std::ifstream in(file, std::ios::binary);
     if (!in) fail("cannot read the split file " + file.string());
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if (text.size() > (1u << 20)) fail("the split file " + file.string() + " is over 1 MiB");
-    std::set<std::string> names;
-    bool found = false;
-    try {
-        hype::nn::json_reader j(text, file.string(), "the split file");
-        j.expect('{');
-        if (!j.peek('}')) {
-            do {
-                const std::string key = j.string();
-                j.expect(':');
-                if (key != part) {
-                    j.skip_value();
-                    continue;
-                }
-                found = true;
-                j.expect('[');
-                if (!j.peek(']')) {
-                    do names.insert(j.string());
-                    while (j.comma());
-                }
-                j.expect(']');
-            } while (j.comma());
-        }
-        j.expect('}');
-        if (!j.at_end()) j.fail("trailing characters");
-    } catch (const hype::parse_error& e) {
-        fail(e.what());  // "<file>: the split file is not valid JSON of the expected form: ..."
+    std::string text;
+    char buf[65536];
+    while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+        text.append(buf, static_cast<std::size_t>(in.gcount()));
+        if (text.size() > (1u << 20)) fail("the split file " + file.string() + " is over 1 MiB");
     }
-    if (!found) fail("the split file " + file.string() + " has no list '" + part + "'");
+    const std::string bad = file.string() + ": the split file is not valid JSON of the expected form: ";
+    nlohmann::json j;
+    try {
+        // Values below the lists' names are dropped while parsing, so a deeply nested file builds nothing deep.
+        j = nlohmann::json::parse(text, [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) { return depth <= 2; });
+    } catch (const nlohmann::json::exception& e) {
+        fail(bad + e.what());
+    }
+    if (!j.is_object()) fail(bad + "not an object of lists of names");
+    const auto it = j.find(part);
+    if (it == j.end()) fail("the split file " + file.string() + " has no list '" + part + "'");
+    if (!it->is_array()) fail(bad + "'" + part + "' is not a list of names");
+    std::set<std::string> names;
+    for (std::size_t i = 0; i < it->size(); ++i) {
+        if (!(*it)[i].is_string()) fail(bad + "entry " + std::to_string(i) + " of '" + part + "' is not a name (a string)");
+        names.insert((*it)[i].get<std::string>());
+    }
     return names;
 }
 
@@ -221,7 +180,7 @@ inline void report_unmatched(const std::set<std::string>& names, const std::set<
     for (const auto& w : names)
         if (!matched.count(w) && missing++ == 0) first = &w;
     if (missing)
-        std::fprintf(stderr, "%s: %zu of the %zu files of split part '%s' are not among the inputs (%s, ...)\n", tool, missing,
+        fmt::print(stderr, "{}: {} of the {} files of split part '{}' are not among the inputs ({}, ...)\n", tool, missing,
                      names.size(), part.c_str(), first->c_str());
 }
 

@@ -47,26 +47,22 @@
 #include <hype/models/oracle_occupancy.hpp>
 #include <hype/planner/network_planner.hpp>
 
+#include "cli.hpp"
 #include "inputs.hpp"
+#include "progress.hpp"
 
 namespace {
 
-constexpr const char* usage_line =
-    "usage: hype_predict [DIR_OR_FILE ...] [--stride N] [--max-cases N] [--downsample F] [--split FILE --part NAME]\n"
-    "                    [--proposal-weights FILE] [--unet-weights FILE] [--strict] [--quiet]\n"
-    "       hype_predict --score FILE.safetensors\n";
-
-[[noreturn]] void usage(const char* msg) {
-    std::fprintf(stderr, "hype_predict: %s\n%s", msg, usage_line);
-    std::exit(2);
+hype_tools::command_line& command() {
+    static hype_tools::command_line cl(
+        "hype_predict", "hype_predict: prediction metrics of the proposal and occupancy models on CommonRoad files (docs/training.md)",
+        "A file that cannot be read is reported and skipped, and the exit code is then 1 (--strict: stop at it).\n"
+        "hype_predict --score FILE.safetensors scores arrays of any model (\"proposals\" [B, K, T, 2], \"scores\" [B, K],\n"
+        "\"truth\" [B, T, 2]; \"occupancy\" and \"target\" [B, T, H, W]) and prints the metrics as JSON.");
+    return cl;
 }
 
-long parse_count(const char* s, long lo, long hi, const char* what) {
-    char* end = nullptr;
-    const long v = std::strtol(s, &end, 10);
-    if (!end || *end != '\0' || v < lo || v > hi) usage((std::string("bad ") + what + " '" + s + "'").c_str());
-    return v;
-}
+[[noreturn]] void usage(const std::string& msg) { command().fail(msg); }
 
 // Every agent's box at the planning time, held still over the horizon.
 struct frozen_occupancy {
@@ -107,7 +103,7 @@ int score_file(const std::filesystem::path& path) {
     try {
         f = hype::nn::safetensors_file::read(path);
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "hype_predict: %s\n", e.what());
+        fmt::print(stderr, "hype_predict: {}\n", e.what());
         return 1;
     }
     auto dims = [&](const char* key, std::size_t rank) {
@@ -116,8 +112,7 @@ int score_file(const std::filesystem::path& path) {
         return d;
     };
     try {
-        std::printf("{");
-        bool first = true;
+        nlohmann::ordered_json out = nlohmann::ordered_json::object();
         if (f.contains("proposals")) {
             const auto dp = dims("proposals", 4), ds = dims("scores", 2), dt = dims("truth", 3);
             const std::size_t B = dp.d[0], K = dp.d[1], T = dp.d[2];
@@ -130,8 +125,7 @@ int score_file(const std::filesystem::path& path) {
             std::vector<std::vector<pt>> trajs(K, std::vector<pt>(T + 1, pt{0.0, 0.0}));
             std::vector<double> scores(K);
             std::vector<hype::vec2> truth(T);
-            std::printf("\"proposals\":{");
-            bool fk = true;
+            nlohmann::ordered_json& by_k = out["proposals"] = nlohmann::ordered_json::object();
             for (std::size_t k : {std::size_t{1}, std::size_t{3}, std::size_t{6}}) {
                 if (k > K) continue;
                 double ade = 0.0, fde = 0.0, miss = 0.0, t1a = 0.0, t1f = 0.0;
@@ -150,12 +144,9 @@ int score_file(const std::filesystem::path& path) {
                     t1f += r.top1_fde;
                 }
                 const double n = static_cast<double>(B);
-                std::printf("%s\"%zu\":{\"min_ade\":%.17g,\"min_fde\":%.17g,\"miss_rate\":%.17g,\"top1_ade\":%.17g,\"top1_fde\":%.17g}",
-                            fk ? "" : ",", k, ade / n, fde / n, miss / n, t1a / n, t1f / n);
-                fk = false;
+                by_k[std::to_string(k)] = {{"min_ade", ade / n}, {"min_fde", fde / n}, {"miss_rate", miss / n}, {"top1_ade", t1a / n},
+                                           {"top1_fde", t1f / n}};
             }
-            std::printf("}");
-            first = false;
         }
         if (f.contains("occupancy")) {
             const auto dp = dims("occupancy", 4), dy = dims("target", 4);
@@ -168,22 +159,16 @@ int score_file(const std::filesystem::path& path) {
                 for (std::size_t t = 0; t < T; ++t)
                     m.add(t + 1, P.values().subspan((b * T + t) * cells, cells), Y.values().subspan((b * T + t) * cells, cells));
             auto one = [](const hype::occupancy_step_metrics& s) {
-                std::printf("{\"pr_auc\":%.17g,\"soft_iou\":%.17g,\"ece\":%.17g,\"brier\":%.17g,\"cells\":%zu,\"occupied\":%zu}", s.pr_auc,
-                            s.soft_iou, s.ece, s.brier, s.cells, s.occupied);
+                return nlohmann::ordered_json{{"pr_auc", s.pr_auc}, {"soft_iou", s.soft_iou}, {"ece", s.ece},
+                                              {"brier", s.brier},   {"cells", s.cells},       {"occupied", s.occupied}};
             };
-            std::printf("%s\"occupancy\":{\"steps\":[", first ? "" : ",");
-            for (std::size_t t = 1; t <= T; ++t) {
-                if (t > 1) std::printf(",");
-                one(m.step(t));
-            }
-            std::printf("],\"mean\":");
-            one(m.mean());
-            std::printf("}");
+            nlohmann::ordered_json steps = nlohmann::ordered_json::array();
+            for (std::size_t t = 1; t <= T; ++t) steps.push_back(one(m.step(t)));
+            out["occupancy"] = {{"steps", std::move(steps)}, {"mean", one(m.mean())}};
         }
-        std::printf("}\n");
+        fmt::print("{}\n", out.dump());
     } catch (const std::exception& e) {
-        std::fflush(stdout);
-        std::fprintf(stderr, "\nhype_predict: %s\n", e.what());
+        fmt::print(stderr, "hype_predict: {}\n", e.what());
         return 1;
     }
     return 0;
@@ -192,42 +177,31 @@ int score_file(const std::filesystem::path& path) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    if (argc == 3 && std::string(argv[1]) == "--score") return score_file(argv[2]);
     std::vector<std::filesystem::path> inputs;
-    std::filesystem::path split_file, proposal_weights, unet_weights;
+    std::filesystem::path split_file, proposal_weights, unet_weights, score;
     std::string part;
     int stride = 10;
     std::size_t max_cases = 0, downsample = 1;
     bool quiet = false, strict = false;
-    for (int i = 1; i < argc; ++i) {
-        const std::string a = argv[i];
-        auto value = [&]() -> const char* {
-            if (i + 1 >= argc) usage((a + " needs a value").c_str());
-            return argv[++i];
-        };
-        if (a == "--stride") stride = static_cast<int>(parse_count(value(), 1, 1000, "stride"));
-        else if (a == "--max-cases") max_cases = static_cast<std::size_t>(parse_count(value(), 1, 100000000, "case count"));
-        else if (a == "--quiet") quiet = true;
-        else if (a == "--strict") strict = true;
-        else if (a == "--help" || a == "-h") {
-            std::printf("hype_predict: prediction metrics of the proposal and occupancy models on CommonRoad files "
-                        "(docs/training.md)\n%sA file that cannot be read is reported and skipped, and the exit code is "
-                        "then 1 (--strict: stop at it).\n",
-                        usage_line);
-            return 0;
+    {
+        hype_tools::command_line& cl = command();
+        CLI::App& app = cl.app();
+        cl.add_inputs(inputs, "folders of CommonRoad files, or files (default: the bundled scenes)");
+        cl.add_whole("--stride", stride, 1, 1000, "steps between planning times (default 10)");
+        cl.add_max_cases(max_cases, "cases");
+        cl.add_whole("--downsample", downsample, 1, 4, "score the occupancy on cells F times larger (1, 2 or 4; default 1)");
+        cl.add_split(split_file, part);
+        app.add_option("--proposal-weights", proposal_weights, "also the proposal network of FILE at K = 1, 3, 6")->type_name("FILE");
+        app.add_option("--unet-weights", unet_weights, "also the U-Net of FILE, conditioned on the logged ego future")->type_name("FILE");
+        app.add_option("--score", score, "score the arrays of FILE (alone: no other argument)")->type_name("FILE.safetensors");
+        cl.add_strict_quiet(strict, quiet);
+        cl.parse(argc, argv);
+        if (!score.empty()) {
+            if (argc != 3 && !(argc == 2 && std::string(argv[1]).starts_with("--score="))) usage("--score FILE takes no other argument");
+            return score_file(score);
         }
-        else if (a == "--downsample") {
-            downsample = static_cast<std::size_t>(parse_count(value(), 1, 4, "downsample"));
-            if (downsample == 3) usage("--downsample must be 1, 2 or 4");
-        }
-        else if (a == "--split") split_file = value();
-        else if (a == "--part") part = value();
-        else if (a == "--proposal-weights") proposal_weights = value();
-        else if (a == "--unet-weights") unet_weights = value();
-        else if (!a.empty() && a[0] == '-') usage(("unknown option " + a).c_str());
-        else inputs.emplace_back(a);
     }
-    if (split_file.empty() != part.empty()) usage("--split and --part go together");
+    if (downsample == 3) usage("--downsample must be 1, 2 or 4");
     if (inputs.empty()) inputs.emplace_back(HYPE_DATA_DIR "/commonroad");
     const std::vector<std::filesystem::path> files = hype_tools::files_of(inputs, "hype_predict");
     std::set<std::string> wanted, matched;
@@ -252,7 +226,7 @@ int main(int argc, char** argv) {
             net.emplace(hype::make_proposal_net_model(proposal_weights));
             net_modes = net->network().config().modes;
             if (net->network().config().future_steps < steps)
-                usage(("the proposal network predicts " + std::to_string(net->network().config().future_steps) + " steps, 30 are scored").c_str());
+                usage("the proposal network predicts " + std::to_string(net->network().config().future_steps) + " steps, 30 are scored");
             net_row = props.size();
             for (std::size_t k : {std::size_t{1}, std::size_t{3}, std::size_t{6}})
                 if (k <= net_modes) props.push_back({"proposal-net", k});
@@ -273,7 +247,7 @@ int main(int argc, char** argv) {
             occ_names.push_back(uc.conditioned ? "U-Net (conditioned on the logged ego)" : "U-Net (unconditioned)");
         }
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "hype_predict: %s\n", e.what());
+        fmt::print(stderr, "hype_predict: {}\n", e.what());
         return 2;
     }
     std::vector<hype::occupancy_metrics> occ(occ_names.size(), hype::occupancy_metrics(steps));
@@ -292,7 +266,10 @@ int main(int argc, char** argv) {
     const std::size_t H = static_cast<std::size_t>(ctx.grid.rows), W = static_cast<std::size_t>(ctx.grid.cols);
     std::vector<float> truth_pooled(steps * H * W), pred_pooled(steps * H * W);
     std::size_t cases = 0, unreadable = 0, skipped = 0;
-    for (const auto& f : files) {
+    hype_tools::progress_bar bar(files.size(), !quiet);
+    for (std::size_t fi = 0; fi < files.size(); ++fi) {
+        const std::filesystem::path& f = files[fi];
+        bar.update(fi, f.filename().string());
         hype::scene sc;
         try {
             sc = hype_tools::read_scene("hype_predict", f);
@@ -382,14 +359,12 @@ int main(int argc, char** argv) {
                     ++cases;
                 } catch (const hype::invalid_argument& err) {  // a case the models refuse: reported, skipped
                     ++skipped;
-                    if (!quiet) std::fprintf(stderr, "%s ego %lld step %d: %s (skipped)\n", sc.id.c_str(),
-                                             static_cast<long long>(sc.agents[e].id), step, err.what());
+                    if (!quiet) fmt::print(stderr, "{}{} ego {} step {}: {} (skipped)\n", bar.line_break(), sc.id, sc.agents[e].id, step, err.what());
                 }
-                if (!quiet && cases % 50 == 0) std::fprintf(stderr, "\r%zu cases", cases);
             }
         }
     }
-    if (!quiet) std::fprintf(stderr, "\r");
+    bar.finish();
     if (!wanted.empty()) hype_tools::report_unmatched(wanted, matched, part, "hype_predict");
     std::printf("Prediction metrics: %zu files (%zu unreadable), %zu cases (%zu skipped), stride %d steps, 3 s horizon, "
                 "occupancy on %.2f m cells\n\n",

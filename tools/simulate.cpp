@@ -30,36 +30,17 @@
 #include <hype/sim/simulator.hpp>
 #include <hype/sim/animation.hpp>
 
+#include "cli.hpp"
 #include "inputs.hpp"
+#include "progress.hpp"
 #include "text.hpp"
 
-using hype_tools::csv_field;
-using hype_tools::json_escape;
-
 namespace {
-
-constexpr const char* usage_line =
-    "usage: hype_simulate [DIR_OR_FILE ...] [--methods M,M,...] [--non-reactive] [--reactive] [--shard I/N] [--max-episodes N] "
-    "[--history S] [--min-episode S] [--max-episode S] [--csv FILE] [--jsonl FILE] [--strict] [--quiet]\n"
-    "  [--animate FILE.svg] [--animate-episode N] [--still FILE.svg] [--still-step K]\n"
-    "  methods: log-replay, constant-velocity, idm-lane-following, proposal-only, hype, hype-paper, pdm-closed,\n"
-    "  hype-scored (HYPE's candidates chosen with PDM-Closed's by PDM's scorer), hype-oracle and hype-scored-oracle\n"
-    "  (the log's future boxes as the occupancy: non-reactive traffic only),\n"
-    "  hype-learned, proposal-only-learned and hype_evaluate --learned's other methods (hype-learned-M0, -M1,\n"
-    "  -proposals, -occupancy, -prior, -prior-M1, -prior-occupancy, -raise, -raise-occupancy, -mixed, -mixed-raise:\n"
-    "  the shipped networks)\n"
-    "  "
-    "(default: log-replay,constant-velocity,idm-lane-following,hype)\n";
-
-[[noreturn]] void usage(const std::string& msg) {
-    std::fprintf(stderr, "hype_simulate: %s\n%s", msg.c_str(), usage_line);
-    std::exit(2);
-}
 
 struct options {
     std::vector<std::filesystem::path> inputs;
     std::vector<std::string> methods{"log-replay", "constant-velocity", "idm-lane-following", "hype"};
-    std::size_t shard = 0, shards = 1;
+    hype_tools::shard_option shard;
     std::size_t max_episodes = 0;  // 0: all
     double history_s = 2.0, min_episode_s = 5.0, max_episode_s = 15.0;
     std::string csv, jsonl;
@@ -69,76 +50,47 @@ struct options {
     bool non_reactive = false, reactive = false;  // neither given: non-reactive only
 };
 
-double seconds_arg(const std::string& v, const char* what) {
-    const std::optional<double> x = hype_tools::parse_number(v);
-    if (!x || *x <= 0.0 || *x > 3600.0) usage(std::string("bad value '") + v + "' for " + what);
-    return *x;
+hype_tools::command_line& command() {
+    static hype_tools::command_line cl(
+        "hype_simulate",
+        "hype_simulate: closed-loop simulation of planners on CommonRoad files, nuPlan-style scores (docs/closed-loop.md)",
+        "methods: log-replay, constant-velocity, idm-lane-following, proposal-only, hype, hype-paper, pdm-closed,\n"
+        "hype-scored (HYPE's candidates chosen with PDM-Closed's by PDM's scorer), hype-oracle and hype-scored-oracle\n"
+        "(the log's future boxes as the occupancy: non-reactive traffic only),\n"
+        "hype-learned, proposal-only-learned and hype_evaluate --learned's other methods (hype-learned-M0, -M1,\n"
+        "-proposals, -occupancy, -prior, -prior-M1, -prior-occupancy, -raise, -raise-occupancy, -mixed, -mixed-raise:\n"
+        "the shipped networks) (default: log-replay,constant-velocity,idm-lane-following,hype)\n\n"
+        "A file that cannot be read is reported and skipped (exit code 1; --strict: stop at it); so is an\n"
+        "episode whose planner fails (counted as failed in the tables). --max-episodes caps this shard's episodes.\n"
+        "--animate FILE.svg writes an animation (SVG, plays in a browser) of episode N (--animate-episode,\n"
+        "default 0: the first episode run) driven by the first of --methods; --still FILE.svg the same\n"
+        "picture frozen at step K of it (--still-step, default the middle step).");
+    return cl;
 }
+
+[[noreturn]] void usage(const std::string& msg) { command().fail(msg); }
 
 options parse(int argc, char** argv) {
     options o;
-    auto need = [&](int& i) -> std::string {
-        if (i + 1 >= argc) usage(std::string("missing value after ") + argv[i]);
-        return argv[++i];
-    };
-    for (int i = 1; i < argc; ++i) {
-        const std::string a = argv[i];
-        if (a == "--methods") {
-            o.methods = hype_tools::comma_items(need(i));
-            if (o.methods.empty() || std::ranges::find(o.methods, "") != o.methods.end()) usage("--methods: an empty name");
-            if (o.methods.size() > 64) usage("--methods: more than 64 names");
-        } else if (a == "--non-reactive") {
-            o.non_reactive = true;
-        } else if (a == "--reactive") {
-            o.reactive = true;
-        } else if (a == "--shard") {
-            const std::string v = need(i);
-            const auto slash = v.find('/');
-            try {
-                if (slash == std::string::npos) throw std::invalid_argument("no slash");
-                o.shard = std::stoul(v.substr(0, slash));
-                o.shards = std::stoul(v.substr(slash + 1));
-            } catch (const std::exception&) {
-                usage("--shard takes I/N");
-            }
-            if (o.shards == 0 || o.shard >= o.shards || o.shards > 100000) usage("--shard I/N needs 0 <= I < N <= 100000");
-        } else if (a == "--max-episodes") {
-            const std::string v = need(i);
-            std::size_t used = 0;
-            try {
-                o.max_episodes = std::stoul(v, &used);
-            } catch (const std::exception&) {
-                used = 0;
-            }
-            if (used != v.size() || v[0] == '-' || o.max_episodes > 100'000'000) usage("bad value " + v + " for --max-episodes");
-        } else if (a == "--history") o.history_s = seconds_arg(need(i), "--history");
-        else if (a == "--min-episode") o.min_episode_s = seconds_arg(need(i), "--min-episode");
-        else if (a == "--max-episode") o.max_episode_s = seconds_arg(need(i), "--max-episode");
-        else if (a == "--csv") o.csv = need(i);
-        else if (a == "--jsonl") o.jsonl = need(i);
-        else if (a == "--strict") o.strict = true;
-        else if (a == "--quiet") o.quiet = true;
-        else if (a == "--animate") o.animate = need(i);
-        else if (a == "--still") o.still = need(i);
-        else if (a == "--animate-episode" || a == "--still-step") {
-            const std::string v = need(i);
-            const std::optional<double> x = hype_tools::parse_number(v);
-            if (!x || *x < 0.0 || *x > 1e8 || *x != std::floor(*x)) usage("bad value '" + v + "' for " + a);
-            (a == "--still-step" ? o.still_step : o.animate_episode) = static_cast<long long>(*x);
-        }
-        else if (a == "--help" || a == "-h") {
-            std::printf("hype_simulate: closed-loop simulation of planners on CommonRoad files, nuPlan-style scores "
-                        "(docs/closed-loop.md)\n%s"
-                        "A file that cannot be read is reported and skipped (exit code 1; --strict: stop at it); so is an\n"
-                        "episode whose planner fails (counted as failed in the tables). --max-episodes caps this shard's episodes.\n"
-                        "--animate FILE.svg writes an animation (SVG, plays in a browser) of episode N (--animate-episode,\n"
-                        "default 0: the first episode run) driven by the first of --methods; --still FILE.svg the same\n"
-                        "picture frozen at step K of it (--still-step, default the middle step).\n",
-                        usage_line);
-            std::exit(0);
-        } else if (!a.empty() && a[0] == '-') usage("unknown option " + a);
-        else o.inputs.emplace_back(a);
-    }
+    hype_tools::command_line& cl = command();
+    CLI::App& app = cl.app();
+    cl.add_inputs(o.inputs, "folders of CommonRoad files, or files (default: the bundled scenes)");
+    cl.add_methods(o.methods, "the planners driven (see below)");
+    app.add_flag("--non-reactive", o.non_reactive, "the traffic replays its log (the default)");
+    app.add_flag("--reactive", o.reactive, "the vehicles present at the start follow lanes by IDM (both flags: both modes)");
+    cl.add_shard(o.shard, "episodes");
+    cl.add_whole("--max-episodes", o.max_episodes, 0, 100'000'000, "at most N episodes of this shard (0: all)");
+    cl.add_number("--history", o.history_s, 0.0, 3600.0, "s of logged history before an episode (default 2)");
+    cl.add_number("--min-episode", o.min_episode_s, 0.0, 3600.0, "s: the shortest episode (default 5)");
+    cl.add_number("--max-episode", o.max_episode_s, 0.0, 3600.0, "s: the longest episode (default 15)");
+    app.add_option("--csv", o.csv, "one line per episode and method")->type_name("FILE");
+    app.add_option("--jsonl", o.jsonl, "one JSON object per episode and method")->type_name("FILE");
+    app.add_option("--animate", o.animate, "an animation (SVG) of one episode driven by the first method")->type_name("FILE.svg");
+    cl.add_whole("--animate-episode", o.animate_episode, 0, 100'000'000, "the episode pictured (default 0: the first run)");
+    app.add_option("--still", o.still, "a still (SVG) of that episode")->type_name("FILE.svg");
+    cl.add_whole("--still-step", o.still_step, 0, 100'000'000, "the step of the still (default: the middle step)");
+    cl.add_strict_quiet(o.strict, o.quiet);
+    cl.parse(argc, argv);
     if (o.min_episode_s > o.max_episode_s) usage("--min-episode must not exceed --max-episode");
     if ((o.animate_episode != 0 || o.still_step >= 0) && o.animate.empty() && o.still.empty())
         usage("--animate-episode and --still-step need --animate or --still");
@@ -228,20 +180,15 @@ int main(int argc, char** argv) try {
     for (const std::string& m : o.methods) methods.push_back(make_method(m, cfg));
 
     const std::vector<std::filesystem::path> files = hype_tools::files_of(o.inputs, "hype_simulate");
-    std::FILE* csv = nullptr;
-    std::ofstream jsonl;
-    if (!o.csv.empty()) {
-        csv = std::fopen(o.csv.c_str(), "w");
-        if (!csv) throw hype::invalid_argument("cannot write " + o.csv);
-        std::fprintf(csv, "file,site,scene,ego,start_step,steps,method,mode,failed,score,at_fault_collision,"
-                          "no_ego_at_fault_collisions,drivable_area_compliance,ego_is_making_progress,driving_direction_compliance,"
-                          "ego_progress_along_expert_route,time_to_collision_within_bound,speed_limit_compliance,ego_is_comfortable,"
-                          "planner_ms_per_step,simulator_ms_per_step,error\n");
-    }
-    if (!o.jsonl.empty()) {
-        jsonl.open(o.jsonl);
-        if (!jsonl) throw hype::invalid_argument("cannot write " + o.jsonl);
-    }
+    hype_tools::csv_writer csv;
+    hype_tools::jsonl_writer jsonl;
+    if (!o.csv.empty())
+        csv = hype_tools::csv_writer(o.csv, "file,site,scene,ego,start_step,steps,method,mode,failed,score,at_fault_collision,"
+                                            "no_ego_at_fault_collisions,drivable_area_compliance,ego_is_making_progress,"
+                                            "driving_direction_compliance,ego_progress_along_expert_route,"
+                                            "time_to_collision_within_bound,speed_limit_compliance,ego_is_comfortable,"
+                                            "planner_ms_per_step,simulator_ms_per_step,error");
+    if (!o.jsonl.empty()) jsonl = hype_tools::jsonl_writer(o.jsonl);
 
     hype::sim::simulation_config sc_cfg;
     const double dt = 0.1;
@@ -271,20 +218,19 @@ int main(int argc, char** argv) try {
             continue;
         }
         if (std::abs(scenes[f].dt - dt) > 1e-9) {
-            std::fprintf(stderr, "hype_simulate: skipping %s: time step %g s, the simulation runs at 0.1 s\n", files[f].string().c_str(),
-                         scenes[f].dt);
+            fmt::print(stderr, "hype_simulate: skipping {}: time step {:g} s, the simulation runs at 0.1 s\n", files[f].string(), scenes[f].dt);
             ++skipped;
             continue;
         }
         for (const hype::sim::episode& ep : hype::sim::find_episodes(scenes[f], sc_cfg.rule)) {
-            if (index++ % o.shards == o.shard) jobs.push_back({f, ep});
+            if (o.shard.mine(index++)) jobs.push_back({f, ep});
         }
     }
     if (o.max_episodes > 0 && jobs.size() > o.max_episodes) jobs.resize(o.max_episodes);
     const bool pictures = !o.animate.empty() || !o.still.empty();
     bool pictured = false;
     if (pictures && static_cast<std::size_t>(o.animate_episode) >= jobs.size()) {
-        std::fprintf(stderr, "hype_simulate: --animate-episode %lld: only %zu episode(s) to run\n", o.animate_episode, jobs.size());
+        fmt::print(stderr, "hype_simulate: --animate-episode {}: only {} episode(s) to run\n", o.animate_episode, jobs.size());
         return 2;
     }
 
@@ -293,7 +239,7 @@ int main(int argc, char** argv) try {
     for (const job& j : jobs) ++lengths[j.ep.steps / 10];
     std::printf("hype_simulate: %zu files, %zu episodes (shard %zu/%zu; %.1f s of history, %.1f to %.1f s of episode), "
                 "%s traffic\n  episodes by length:",
-                files.size() - skipped, jobs.size(), o.shard, o.shards, o.history_s, o.min_episode_s, o.max_episode_s,
+                files.size() - skipped, jobs.size(), o.shard.index, o.shard.count, o.history_s, o.min_episode_s, o.max_episode_s,
                 o.non_reactive && o.reactive ? "non-reactive and reactive" : (o.reactive ? "reactive" : "non-reactive"));
     for (const auto& [s, n] : lengths) std::printf(" %d-%d s: %zu;", s, s + 1, n);
     std::printf("\n");
@@ -306,11 +252,12 @@ int main(int argc, char** argv) try {
     std::vector<std::string> order;
     for (const auto& m : methods) order.push_back(m->name());
     std::size_t failed_total = 0;
+    hype_tools::progress_bar bar(jobs.size(), !o.quiet);
     for (std::size_t j = 0; j < jobs.size(); ++j) {
         const job& jb = jobs[j];
         const hype::scene& sc = scenes[jb.file];
         const std::string site = hype_tools::site_of(files[jb.file]);
-        if (!o.quiet) hype_tools::progress_bar(j, jobs.size(), sc.id + " ego " + std::to_string(sc.agents[jb.ep.ego].id));
+        bar.update(j, sc.id + " ego " + std::to_string(sc.agents[jb.ep.ego].id));
         for (auto& m : methods)
           for (const hype::sim::traffic_mode mode : modes) {
             const hype::sim::episode_result r = sim.run(sc, jb.ep, *m, mode);
@@ -331,34 +278,42 @@ int main(int argc, char** argv) try {
             failed_total += r.failed ? 1 : 0;
             const auto& rep = r.report;
             const double steps = std::max<std::size_t>(1, r.history.ego.size() > 0 ? r.history.ego.size() - 1 : 0);
-            if (csv)
-                std::fprintf(csv, "%s,%s,%s,%lld,%d,%d,%s,%s,%d,%.6f,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.4f,%s\n",
-                             csv_field(files[jb.file].filename().string()).c_str(), csv_field(site).c_str(), csv_field(sc.id).c_str(), static_cast<long long>(r.ego_id),
-                             jb.ep.start_step, jb.ep.steps, r.method.c_str(), hype::sim::to_string(r.mode), r.failed ? 1 : 0,
-                             r.failed ? 0.0 : rep.score, !r.failed && rep.collisions.score < 1.0 ? 1 : 0, rep.collisions.score,
-                             rep.drivable_area.score, rep.making_progress, rep.driving_direction.score, rep.progress.ratio,
-                             rep.ttc.score, rep.speed_limit.score, rep.comfort.score, 1e3 * r.planner_s / steps,
-                             1e3 * r.simulator_s / steps, csv_field(r.error, true).c_str());
-            if (jsonl)
-                jsonl << "{\"file\":\"" << json_escape(files[jb.file].filename().string()) << "\",\"site\":\"" << json_escape(site)
-                      << "\",\"ego\":" << r.ego_id << ",\"start_step\":" << jb.ep.start_step << ",\"steps\":" << jb.ep.steps
-                      << ",\"method\":\"" << r.method << "\",\"mode\":\"" << hype::sim::to_string(r.mode)
-                      << "\",\"failed\":" << (r.failed ? "true" : "false") << ",\"score\":" << (r.failed ? 0.0 : rep.score)
-                      << ",\"at_fault_collision\":" << (!r.failed && rep.collisions.score < 1.0 ? "true" : "false")
-                      << ",\"no_ego_at_fault_collisions\":" << rep.collisions.score
-                      << ",\"drivable_area_compliance\":" << rep.drivable_area.score
-                      << ",\"ego_is_making_progress\":" << rep.making_progress
-                      << ",\"driving_direction_compliance\":" << rep.driving_direction.score
-                      << ",\"ego_progress_along_expert_route\":" << rep.progress.ratio
-                      << ",\"time_to_collision_within_bound\":" << rep.ttc.score
-                      << ",\"speed_limit_compliance\":" << rep.speed_limit.score << ",\"ego_is_comfortable\":" << rep.comfort.score
-                      << ",\"error\":\"" << json_escape(r.error) << "\"}\n";
+            using hype_tools::cell;
+            const double score = r.failed ? 0.0 : rep.score;
+            const bool at_fault = !r.failed && rep.collisions.score < 1.0;
+            csv.row(files[jb.file].filename().string(), site, sc.id, r.ego_id, jb.ep.start_step, jb.ep.steps, r.method,
+                    std::string(hype::sim::to_string(r.mode)), r.failed, cell("{:.6f}", score), at_fault, cell("{:.6f}", rep.collisions.score),
+                    cell("{:.6f}", rep.drivable_area.score), cell("{:.6f}", rep.making_progress), cell("{:.6f}", rep.driving_direction.score),
+                    cell("{:.6f}", rep.progress.ratio), cell("{:.6f}", rep.ttc.score), cell("{:.6f}", rep.speed_limit.score),
+                    cell("{:.6f}", rep.comfort.score), cell("{:.4f}", 1e3 * r.planner_s / steps), cell("{:.4f}", 1e3 * r.simulator_s / steps),
+                    hype_tools::quoted{r.error});
+            if (jsonl) {
+                auto six = [](double x) { return hype_tools::significant_digits(x, 6); };  // as an ostream prints a double
+                nlohmann::ordered_json j;
+                j["file"] = files[jb.file].filename().string();
+                j["site"] = site;
+                j["ego"] = r.ego_id;
+                j["start_step"] = jb.ep.start_step;
+                j["steps"] = jb.ep.steps;
+                j["method"] = r.method;
+                j["mode"] = hype::sim::to_string(r.mode);
+                j["failed"] = r.failed;
+                j["score"] = six(score);
+                j["at_fault_collision"] = at_fault;
+                j["no_ego_at_fault_collisions"] = six(rep.collisions.score);
+                j["drivable_area_compliance"] = six(rep.drivable_area.score);
+                j["ego_is_making_progress"] = six(rep.making_progress);
+                j["driving_direction_compliance"] = six(rep.driving_direction.score);
+                j["ego_progress_along_expert_route"] = six(rep.progress.ratio);
+                j["time_to_collision_within_bound"] = six(rep.ttc.score);
+                j["speed_limit_compliance"] = six(rep.speed_limit.score);
+                j["ego_is_comfortable"] = six(rep.comfort.score);
+                j["error"] = r.error;
+                jsonl.line(j);
+            }
         }
     }
-    if (!o.quiet) {
-        hype_tools::progress_bar(jobs.size(), jobs.size(), "done");
-        std::fprintf(stderr, "\n");
-    }
+    bar.finish();
     std::printf("\ncolumns: eps episodes, fail failed episodes, score the mean nuPlan-style score, atfault the share with an "
                 "at-fault collision;\nmultipliers (means): coll, drive (drivable area), prog> (making progress), dir (driving "
                 "direction); weighted (means): progr\n(progress along the expert route), ttc, speed (speed limit), comf "
@@ -368,11 +323,10 @@ int main(int argc, char** argv) try {
         for (const auto& [site, m] : sites) print_table(prefix + site, m, order);
         print_table(prefix + "overall", overall[md], order);
     }
-    if (csv) std::fclose(csv);
     hype_tools::report_skipped("hype_simulate", skipped, files.size());
-    if (failed_total > 0) std::fprintf(stderr, "hype_simulate: %zu episode(s) failed\n", failed_total);
+    if (failed_total > 0) fmt::print(stderr, "hype_simulate: {} episode(s) failed\n", failed_total);
     return skipped > 0 || failed_total > 0 ? 1 : 0;
 } catch (const std::exception& e) {
-    std::fprintf(stderr, "hype_simulate: %s\n", e.what());
+    fmt::print(stderr, "hype_simulate: {}\n", e.what());
     return 1;
 }
