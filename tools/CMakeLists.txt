@@ -113,6 +113,11 @@ if(HYPE_BUILD_TESTS)
             "-DARGS=${hype_good};--quiet;--history;1;--min-episode;2;--max-episode;3;--max-episodes;2;--methods;hype-oracle,hype-scored,hype-scored-oracle,pdm-closed"
             "-DEXPECT=2 episodes .shard 0/1;  hype-oracle +2 +0 ;  hype-scored +2 +0 ;  hype-scored-oracle +2 +0 ;  pdm-closed +2 +0 "
             -P ${PROJECT_SOURCE_DIR}/cmake/check_example.cmake)
+  # Faults in the closed loop (issue 32): each fault method fails its episodes at their fourth step with
+  # the reason, the other method drives on, and two shards merged hold the unsharded run's rows.
+  add_test(NAME tool.simulate_faults
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_simulate> -DMERGE=${CMAKE_CURRENT_SOURCE_DIR}/sweep/merge_shards.sh
+            -DDIR=${CMAKE_CURRENT_BINARY_DIR}/simulate_faults -DFILE=${PROJECT_SOURCE_DIR}/tests/data/commonroad/USA_Peach-4_8_T-1.xml -P ${CMAKE_CURRENT_SOURCE_DIR}/check_faults.cmake)
   add_test(NAME tool.simulate_oracle_not_reactive COMMAND hype_simulate ${hype_good} --methods hype,hype-oracle --reactive)
   set_tests_properties(tool.simulate_oracle_not_reactive PROPERTIES
     PASS_REGULAR_EXPRESSION "hype-oracle: the oracle reads the log's future, which is the truth only in non-reactive traffic")

@@ -43,6 +43,7 @@ struct options {
     hype_tools::shard_option shard;
     std::size_t max_episodes = 0;  // 0: all
     double history_s = 2.0, min_episode_s = 5.0, max_episode_s = 15.0;
+    double step_deadline_s = 0.0;  // 0: none
     std::string csv, jsonl;
     bool strict = false, quiet = false;
     std::string animate, still;  // --animate / --still: pictures of episode animate_episode, the first method
@@ -59,7 +60,9 @@ hype_tools::command_line& command() {
         "(the log's future boxes as the occupancy: non-reactive traffic only),\n"
         "hype-learned, proposal-only-learned and hype_evaluate --learned's other methods (hype-learned-M0, -M1,\n"
         "-proposals, -occupancy, -prior, -prior-M1, -prior-occupancy, -raise, -raise-occupancy, -mixed, -mixed-raise:\n"
-        "the shipped networks) (default: log-replay,constant-velocity,idm-lane-following,hype)\n\n"
+        "the shipped networks) (default: log-replay,constant-velocity,idm-lane-following,hype);\n"
+        "fault-<kind>-at-<K> (kind throw, nan, short, far or slow): constant velocity that fails so at the K-th step\n"
+        "of each episode (a check of a pipeline: the episode is marked failed with the reason and the step)\n\n"
         "A file that cannot be read is reported and skipped (exit code 1; --strict: stop at it); so is an\n"
         "episode whose planner fails (counted as failed in the tables). --max-episodes caps this shard's episodes.\n"
         "--animate FILE.svg writes an animation (SVG, plays in a browser) of episode N (--animate-episode,\n"
@@ -83,6 +86,8 @@ options parse(int argc, char** argv) {
     cl.add_number("--history", o.history_s, 0.0, 3600.0, "s of logged history before an episode (default 2)");
     cl.add_number("--min-episode", o.min_episode_s, 0.0, 3600.0, "s: the shortest episode (default 5)");
     cl.add_number("--max-episode", o.max_episode_s, 0.0, 3600.0, "s: the longest episode (default 15)");
+    cl.add_number("--step-deadline", o.step_deadline_s, 0.0, 3600.0,
+                  "s: a planner step that takes longer fails its episode (default: no deadline)");
     app.add_option("--csv", o.csv, "one line per episode and method")->type_name("FILE");
     app.add_option("--jsonl", o.jsonl, "one JSON object per episode and method")->type_name("FILE");
     app.add_option("--animate", o.animate, "an animation (SVG) of one episode driven by the first method")->type_name("FILE.svg");
@@ -197,6 +202,7 @@ int main(int argc, char** argv) try {
     sc_cfg.rule.max_steps = static_cast<int>(std::lround(o.max_episode_s / dt));
     sc_cfg.planner_history_steps = std::min(sc_cfg.planner_history_steps, sc_cfg.rule.history_steps);
     sc_cfg.record_plans = !o.animate.empty() || !o.still.empty();  // the plans only for the pictures
+    sc_cfg.step_deadline_s = o.step_deadline_s;
     hype::sim::simulator sim(sc_cfg);
 
     // The episodes of every file first (for the shard, the progress bar and the length table).

@@ -30,6 +30,7 @@
 #include "hype/eval/metrics.hpp"
 #include "hype/eval/prediction.hpp"
 #include "hype/experiments/config_fields.hpp"
+#include "hype/experiments/faults.hpp"
 #include "hype/experiments/methods.hpp"
 #include "hype/grid/box_scan.hpp"
 #include "hype/grid/grid_stack.hpp"

@@ -10,11 +10,13 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
 #include <vector>
 
+#include "hype/experiments/faults.hpp"
 #include "hype/models/constant_velocity.hpp"
 #include "hype/models/lane_following.hpp"
 #include "hype/models/oracle_occupancy.hpp"
@@ -54,7 +56,10 @@ inline constexpr std::array<std::string_view, 11> method_names{
 ///    (planner_config::paper() with cfg's seed and threads), hype-oracle (oracle_planner: the logged
 ///    future boxes as the occupancy);
 ///  - pdm-closed (sim::pdm_closed_method, tuplan_garage's constants), hype-scored and hype-scored-oracle
-///    (sim::scored_hybrid_method over hype_planner and oracle_planner).
+///    (sim::scored_hybrid_method over hype_planner and oracle_planner);
+///  - fault-<kind>-at-<K> (kind throw, nan, short, far or slow; K a whole number below 10^6): constant
+///    velocity that fails so at its K-th plan() of each episode (fault_injection_method, for testing a
+///    pipeline; hype/experiments/faults.hpp).
 /// Throws what the constructors throw (hype::invalid_argument for a bad cfg, hype::parse_error for an
 /// unreadable weight file).
 [[nodiscard]] inline std::unique_ptr<planning_method> make_method(std::string_view name, const planner_config& cfg,
@@ -245,6 +250,15 @@ inline std::unique_ptr<planning_method> make_method(std::string_view name, const
     if (!models.empty() && (name.starts_with("hype-learned") || name == "proposal-only-learned")) {
         method_set ls = method_set::learned(cfg, models, name);  // that method's networks alone
         if (!ls.methods.empty()) return std::move(ls.methods.front());
+    }
+    if (name.starts_with("fault-")) {  // fault-<kind>-at-<K>: constant velocity failing at call K
+        const std::string_view rest = name.substr(6);
+        const auto at = rest.find("-at-");
+        const std::optional<fault_kind> kind = at == std::string_view::npos ? std::nullopt : fault_kind_of(rest.substr(0, at));
+        const std::string_view k = at == std::string_view::npos ? std::string_view{} : rest.substr(at + 4);
+        if (kind && !k.empty() && k.size() <= 6 && k.find_first_not_of("0123456789") == std::string_view::npos)
+            return std::make_unique<fault_injection_method>(make_method("constant-velocity", cfg), *kind,
+                                                            static_cast<std::size_t>(std::stoul(std::string(k))));
     }
     return nullptr;
 }

@@ -12,8 +12,11 @@
 /// history up to the start followed by the simulated states, so its history is what the ego really
 /// did; the case has no logged future. The route of every step is the route through the expert's
 /// (the logged ego's) poses over the episode, as nuPlan gives its planners the mission's route.
-/// A planner that throws, or returns a plan that is short or not finite, ends the episode as failed
-/// (the reason is kept) and the caller goes on with the next.
+/// A planner that throws, returns a plan that is short, not finite or that starts away from the ego
+/// (simulation_config::max_plan_start_offset), or takes longer than the step deadline
+/// (simulation_config::step_deadline_s) ends the episode as failed at that step (the reason and the step
+/// are kept) and the caller goes on with the next. The deadline is checked when plan() returns: a planner
+/// that never returns cannot be stopped from inside the process (a sweep's shard runner can time it out).
 
 #include <algorithm>
 #include <chrono>
@@ -56,6 +59,23 @@ struct simulation_config {
     bool scale_vehicle_to_ego = true;
     /// Keep every step's plan (episode_result::plans), for pictures and animations.
     bool record_plans = false;
+    /// s: a plan() that takes longer ends the episode as failed at that step (0: no deadline, the
+    /// default, so that results never depend on the machine's speed).
+    double step_deadline_s = 0.0;
+    /// m: a plan whose first state lies farther than this from the ego's reference point ends the episode
+    /// as failed (a plan of another vehicle, or in the wrong frame). The log replay's plans start where the
+    /// log is, which the tracked ego follows within a few metres (at most 4.5 m on the bundled scenes).
+    double max_plan_start_offset = 20.0;
+
+    /// Throws hype::invalid_argument naming the first bad field.
+    void validate() const {
+        rule.validate();
+        require(planner_history_steps >= 0 && planner_history_steps <= 1000, "simulation_config.planner_history_steps must be in [0, 1000]");
+        require(std::isfinite(step_deadline_s) && step_deadline_s >= 0.0 && step_deadline_s <= 3600.0,
+                "simulation_config.step_deadline_s must be in [0, 3600] s");
+        require(std::isfinite(max_plan_start_offset) && max_plan_start_offset > 0.0,
+                "simulation_config.max_plan_start_offset must be finite and positive");
+    }
 };
 
 /// One simulated episode.
@@ -123,7 +143,7 @@ private:
 /// Runs episodes.
 class simulator {
 public:
-    explicit simulator(simulation_config cfg = {}) : cfg_(std::move(cfg)), traffic_(cfg_.traffic) { cfg_.rule.validate(); }
+    explicit simulator(simulation_config cfg = {}) : cfg_(std::move(cfg)), traffic_(cfg_.traffic) { cfg_.validate(); }
 
     [[nodiscard]] const simulation_config& config() const noexcept { return cfg_; }
 
@@ -208,10 +228,11 @@ public:
                 res.error = "step " + std::to_string(step) + ": " + e.what();
                 break;
             }
-            planner_s += std::chrono::duration<double>(clock::now() - t0).count();
-            if (!usable(plan.plan)) {
+            const double took = std::chrono::duration<double>(clock::now() - t0).count();
+            planner_s += took;
+            if (const std::string bad = unusable(plan.plan, took); !bad.empty()) {
                 res.failed = true;
-                res.error = "step " + std::to_string(step) + ": the plan has fewer than 2 states or a NaN or infinite state";
+                res.error = "step " + std::to_string(step) + ": " + bad;
                 break;
             }
             // The plan's reference for the tracker: rear-axle poses in the world, one per plan step.
@@ -234,11 +255,18 @@ public:
     }
 
 private:
-    static bool usable(const trajectory& t) {
-        if (t.states.size() < 2 || !(t.dt > 0.0) || !std::isfinite(t.dt)) return false;
+    // Why a plan that took `took` s cannot be driven, or "" when it can.
+    [[nodiscard]] std::string unusable(const trajectory& t, double took) const {
+        if (cfg_.step_deadline_s > 0.0 && took > cfg_.step_deadline_s)
+            return "the planner took " + std::to_string(took) + " s, past the step deadline of " + std::to_string(cfg_.step_deadline_s) + " s";
+        if (t.states.size() < 2 || !(t.dt > 0.0) || !std::isfinite(t.dt)) return "the plan has fewer than 2 states or a NaN or infinite state";
         for (const ego_state& s : t.states)
-            if (!s.is_finite()) return false;
-        return true;
+            if (!s.is_finite()) return "the plan has fewer than 2 states or a NaN or infinite state";
+        const double offset = std::hypot(t.states.front().x, t.states.front().y);
+        if (offset > cfg_.max_plan_start_offset)
+            return "the plan starts " + std::to_string(offset) + " m from the ego (more than " + std::to_string(cfg_.max_plan_start_offset) +
+                   " m: another vehicle's plan, or another frame)";
+        return {};
     }
 
     // The controller's state at the start: the logged ego's pose moved to its rear axle, its speed and
