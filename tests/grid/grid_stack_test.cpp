@@ -2,6 +2,8 @@
 // as written (and what does not), assign, the views' indexing, and bad ranges.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <cstddef>
 #include <numbers>
 #include <thread>
@@ -184,6 +186,22 @@ TEST(BoxScan, CoversTheCellCentersInsideTheBox) {
     });
     EXPECT_EQ(cells, 9u * 5u);
     EXPECT_THROW(hype::for_each_box_row(g, {1e300, 0.0, 0.0}, 1.0, 1.0, [](int, int, int) {}), hype::invalid_argument);
+}
+
+TEST(BoxScan, RefusesBoxesWhoseCellsWouldOverflowAnIndex) {
+    // Found by hype_fuzz_planner_case: an agent 1e137 m long made the row range overflow an int (UBSan).
+    const grid_spec g = small_grid();
+    const hype::pose2 c{g.col_center(20), g.row_center(20), 0.3};
+    const auto none = [](int, int, int) {};
+    for (const double bad : {1.78e137, -1.0, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(), 1.1e7}) {
+        EXPECT_THROW(hype::for_each_box_row(g, c, bad, 1.0, none), hype::invalid_argument) << bad;
+        EXPECT_THROW(hype::for_each_box_row(g, c, 1.0, bad, none), hype::invalid_argument) << bad;
+    }
+    EXPECT_NO_THROW(hype::for_each_box_row(g, c, 0.0, 0.0, none));
+    EXPECT_NO_THROW(hype::for_each_box_row(g, c, 1e6, 1.0, none));  // large, but its cells fit an int
+    grid_spec fine = g;
+    fine.resolution = 1e-4;  // 1e9 cells are 1e5 m: a box 2e5 m away is refused, not overflowed
+    EXPECT_THROW(hype::for_each_box_row(fine, {2e5, 0.0, 0.0}, 1.0, 1.0, none), hype::invalid_argument);
 }
 
 }  // namespace

@@ -200,6 +200,28 @@ TEST(Planner, RejectsBadInputAndPlansAnEmptyScene) {
     };
     hype::planner<nothing, hype::constant_velocity_occupancy> empty_model;
     EXPECT_THROW((void)empty_model.plan(c, route_of(c)), hype::invalid_argument);
+    // A proposal with a finite state farther than 1e6 m from the ego (near the largest double its cost was
+    // NaN, found by the Python property tests): refused, naming the state; one at 1e5 m is planned.
+    struct far_away {
+        double x;
+        std::vector<hype::proposal> propose(const hype::planning_case&, const hype::route&, std::size_t) {
+            hype::proposal p;
+            p.traj.dt = 0.1;
+            for (int t = 0; t <= 30; ++t) p.traj.states.push_back({t == 1 ? x : 1.0 * t, 0.0, 0.0, 10.0, 0.0, 0.0});
+            return {p};
+        }
+    };
+    for (const double x : {-1.7e308, 1e6, -2e6}) {
+        hype::planner<far_away, hype::constant_velocity_occupancy> far_model(hype::planner_config{}, far_away{x});
+        try {
+            (void)far_model.plan(c, route_of(c));
+            ADD_FAILURE() << x << " was planned";
+        } catch (const hype::invalid_argument& e) {
+            EXPECT_NE(std::string(e.what()).find("farther than 1e6 m from the ego"), std::string::npos) << e.what();
+        }
+    }
+    hype::planner<far_away, hype::constant_velocity_occupancy> near_model(hype::planner_config{}, far_away{1e5});
+    EXPECT_NO_THROW((void)near_model.plan(c, route_of(c)));
     // Bad configuration.
     hype::planner_config cfg;
     cfg.proposals = 0;

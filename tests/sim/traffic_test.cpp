@@ -231,6 +231,44 @@ TEST(IdmTraffic, VehiclesArrivingLaterReplayAndLeadWithTheirLoggedSpeed) {
     }
 }
 
+TEST(IdmTraffic, OnlyWhatIsInTheCorridorLeadsNotWhatIsInItsBoundingBox) {
+    // A lane along the diagonal y = x: the corridor ahead of the agent is a thin diagonal strip whose
+    // bounding box is a large square. The ego in that square but 21 m off the strip is no leader (the
+    // agent's acceleration is the free road's); on the strip ahead it is one.
+    hype::scene sc;
+    sc.id = "diagonal";
+    hype::lane l;
+    l.id = 1;
+    const double r = std::sqrt(0.5);
+    for (double s = -100.0; s <= 300.0; s += 25.0) {
+        l.left.push_back({s * r - 1.75 * r, s * r + 1.75 * r});
+        l.right.push_back({s * r + 1.75 * r, s * r - 1.75 * r});
+    }
+    l.speed_limit = 15.0;
+    sc.map.add(l);
+    sc.map.build_index();
+    hype::agent logged_ego = hype_test::constant_speed_agent(1, -200.0, -200.0, 0.0);
+    sc.agents.push_back(logged_ego);
+    hype::agent a;
+    a.id = 2;
+    a.cls = hype::agent_class::car;
+    a.length = 4.5;
+    a.width = 1.8;
+    for (int k = 0; k < 60; ++k) a.track.push_back({k, 10.0 * 0.1 * k * r, 10.0 * 0.1 * k * r, std::numbers::pi / 4, 10.0, 0.0, true});
+    sc.agents.push_back(a);
+    auto accel_with_ego_at = [&](double x, double y) {
+        hype::scene run = sc;
+        idm_traffic t;
+        const traffic_ego ego{{x, y, 0.0}, 4.5, 1.8, 0.0};
+        t.reset(run, 0, 0, ego);
+        t.step(run, 0, ego);
+        return run.agents[1].track[1].accel;
+    };
+    const double free_road = accel_with_ego_at(-20.0, 10.0);  // behind the agent, off the strip: the free road
+    EXPECT_EQ(accel_with_ego_at(40.0, 10.0), free_road);  // inside the corridor's box, off the strip
+    EXPECT_LT(accel_with_ego_at(30.0, 30.0), free_road - 0.1);  // on the strip ahead: a stopped leader
+}
+
 TEST(IdmTraffic, OffLaneOrOverlappingVehiclesReplayAndFarAgentsLeave) {
     hype::scene sc = one_lane();
     sc.agents.push_back(hype_test::constant_speed_agent(1, 0.0, 0.0, 10.0));     // the ego's vehicle

@@ -19,6 +19,9 @@ namespace hype {
 /// Largest distance (m) between a box center and the grid origin that the footprint functions accept;
 /// farther poses (or NaN) are rejected with hype::invalid_argument instead of overflowing cell indices.
 inline constexpr double max_footprint_distance = 1e7;
+/// Largest distance, in cells, between the grid's corner and a cell of a box the footprint functions
+/// accept (so that every cell index fits an int).
+inline constexpr double max_footprint_cells = 1e9;
 
 /// Calls `fn(row, col_begin, col_end)` (half-open column range, never empty) for every grid row that
 /// has cell centers inside the closed oriented box of size `length` x `width` centered at `c`.
@@ -27,7 +30,9 @@ inline constexpr double max_footprint_distance = 1e7;
 /// |v| <= width/2} where (u, v) are the center's coordinates in the box frame, up to floating-point
 /// rounding for centers lying exactly on an edge. Rows and columns are *not* clipped to the grid:
 /// they may be negative or beyond rows/cols, so that the caller decides how off-grid cells count.
-/// Throws hype::invalid_argument if the center is NaN or farther than max_footprint_distance.
+/// Throws hype::invalid_argument if the center is NaN or farther than max_footprint_distance, if the
+/// box's length or width is NaN, negative or above max_footprint_distance, or if a cell of the box would
+/// lie more than max_footprint_cells from the grid's corner.
 ///
 /// Implementation: in column units, each of the box's two slab constraints bounds a row's span by two
 /// lines in the row index, so a row costs a few multiply-adds, a min, a max and two roundings.
@@ -38,12 +43,18 @@ void for_each_box_row(const grid_spec& g, const pose2& c, double length, double 
           std::isfinite(c.heading)))
         throw invalid_argument("footprint: pose (" + std::to_string(c.x) + ", " + std::to_string(c.y) + ", " +
                                std::to_string(c.heading) + ") is NaN or too far from the grid");
+    if (!(length >= 0.0 && width >= 0.0 && length <= max_footprint_distance && width <= max_footprint_distance))
+        throw invalid_argument("footprint: box " + std::to_string(length) + " x " + std::to_string(width) +
+                               " m is NaN, negative or larger than 1e7 m");
     const double hl = 0.5 * length, hw = 0.5 * width;
     double sn, cs;
     sin_cos(c.heading, sn, cs);
     const double acs = std::abs(cs), asn = std::abs(sn);
     const double ey = hl * asn + hw * acs;  // half extent of the box along y
     const double inv_res = 1.0 / g.resolution;
+    // Cell indices must fit an int with room to spare (a grid of tiny cells far from the box).
+    if (!(std::abs(rel_y) + ey < max_footprint_cells * g.resolution && std::abs(rel_x) + hl + hw < max_footprint_cells * g.resolution))
+        throw invalid_argument("footprint: the box lies more than 1e9 cells from the grid's corner");
     // Rows whose center y_r = y_min + (r + 0.5) res lies in [c.y - ey, c.y + ey].
     const int r0 = ceil_to_int((rel_y - ey) * inv_res - 0.5);
     const int r1 = floor_to_int((rel_y + ey) * inv_res - 0.5);

@@ -50,6 +50,10 @@
 
 namespace hype {
 
+/// Largest distance (m, along x or y in the ego frame) of a proposal state the planner accepts: farther
+/// states (3 s at any speed stay far below) are refused, so that the cost never meets inf - inf.
+inline constexpr double max_proposal_distance = 1e6;
+
 /// Configuration of the planner. The defaults are hype's preset: the paper's method and values plus the
 /// named extensions that fix its failures on real traffic (docs/evaluation.md, "Why the refinement made
 /// proposals worse" and "The oracle failures one by one"): a footprint margin, braking candidates, a
@@ -360,8 +364,12 @@ public:
             if (p.traj.states.size() < cfg_.search.horizon + 1)
                 throw invalid_argument("planner: a proposal has " + std::to_string(p.traj.states.size()) +
                                        " states, the horizon needs " + std::to_string(cfg_.search.horizon + 1));
-            for (const ego_state& s : p.traj.states)
+            for (const ego_state& s : p.traj.states) {
                 if (!s.is_finite()) throw invalid_argument("planner: a proposal has a NaN or infinite state");
+                if (!(std::abs(s.x) < max_proposal_distance && std::abs(s.y) < max_proposal_distance))
+                    throw invalid_argument("planner: a proposal has a state at (" + std::to_string(s.x) + ", " + std::to_string(s.y) +
+                                           ") m in the ego frame, farther than 1e6 m from the ego");
+            }
         }
         out.timings.proposal = seconds_since(t);
         const std::size_t k = props.size();
