@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -15,6 +16,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -193,7 +195,7 @@ std::vector<proposal> call_python_proposals(const py::object& fn, const py::obje
     const std::string what = "proposal model: the trajectories";
     if (!py::isinstance<py::array>(traj)) throw invalid_argument(what + " must be a numpy array");
     const py::array a = py::reinterpret_borrow<py::array>(traj);
-    if (!a.dtype().is(py::dtype::of<double>())) throw invalid_argument(what + " must be float64, got " + std::string(py::str(a.dtype())));
+    if (!has_dtype<double>(a)) throw invalid_argument(what + " must be float64, got " + std::string(py::str(a.dtype())));
     if (a.ndim() != 3 || a.shape(0) < 1 || a.shape(0) > static_cast<py::ssize_t>(k) ||
         a.shape(1) < static_cast<py::ssize_t>(horizon + 1) || (a.shape(2) != 4 && a.shape(2) != 6))
         throw invalid_argument(what + " must have shape (K', T+1, 4 or 6) with 1 <= K' <= " + std::to_string(k) +
@@ -215,6 +217,10 @@ std::vector<proposal> call_python_proposals(const py::object& fn, const py::obje
             }
             if (f[3] < 0.0)
                 throw invalid_argument(what + ": speed (" + std::to_string(i) + ", " + std::to_string(t) + ", 3) is negative");
+            for (int j = 0; j < 2; ++j)
+                if (!(std::abs(f[j]) < max_proposal_distance))
+                    throw invalid_argument(what + ": element (" + std::to_string(i) + ", " + std::to_string(t) + ", " + std::to_string(j) +
+                                           ") lies farther than 1e6 m from the ego");
             p.traj.states.push_back({f[0], f[1], f[2], f[3], f[4], f[5]});
         }
         const ego_state& s0 = p.traj.states.front();
@@ -225,7 +231,8 @@ std::vector<proposal> call_python_proposals(const py::object& fn, const py::obje
     if (!scores.is_none()) {
         if (!py::isinstance<py::array>(scores)) throw invalid_argument("proposal model: the scores must be a numpy array");
         const py::array s = py::reinterpret_borrow<py::array>(scores);
-        if (!s.dtype().is(py::dtype::of<double>())) throw invalid_argument("proposal model: the scores must be float64");
+        if (!has_dtype<double>(s))
+            throw invalid_argument("proposal model: the scores must be float64, got " + std::string(py::str(s.dtype())));
         if (s.ndim() != 1 || s.shape(0) != a.shape(0))
             throw invalid_argument("proposal model: the scores must have shape (" + std::to_string(a.shape(0)) + ",)");
         const auto sv = s.unchecked<double, 1>();
@@ -254,7 +261,7 @@ void call_python_occupancy(const py::object& fn, const py::object& case_obj, con
     const std::string what = "occupancy model: the result";
     if (!py::isinstance<py::array>(res)) throw invalid_argument(what + " must be a numpy array");
     const py::array a = py::reinterpret_borrow<py::array>(res);
-    if (!a.dtype().is(py::dtype::of<float>()))
+    if (!has_dtype<float>(a))
         throw invalid_argument(what + " must be float32, got " + std::string(py::str(a.dtype())) + " (use .astype(numpy.float32))");
     const auto T = static_cast<py::ssize_t>(ctx.steps), H = static_cast<py::ssize_t>(ctx.grid.rows), W = static_cast<py::ssize_t>(ctx.grid.cols);
     if (a.ndim() != 3 || a.shape(0) != T || a.shape(1) != H || a.shape(2) != W)
@@ -335,10 +342,12 @@ public:
     // Plans one cycle; the GIL is released while the planner runs (Python plug-ins take it back).
     plan_result plan(const py::object& case_obj, const route& r) {
         const py_case& c = case_obj.cast<const py_case&>();
+        refuse_reentry("Planner.plan");
         plan_result res;
         {
             py::gil_scoped_release release;
             std::lock_guard<std::mutex> lock(mutex_);
+            planning_thread_ = std::this_thread::get_id();
             {
                 py::gil_scoped_acquire gil;
                 current_case_ = case_obj;
@@ -346,6 +355,7 @@ public:
             struct reset_case {
                 py_planner* self;
                 ~reset_case() {
+                    self->planning_thread_ = std::thread::id{};
                     py::gil_scoped_acquire gil;
                     self->current_case_ = py::none();
                 }
@@ -353,6 +363,14 @@ public:
             res = p_->plan(c.c, r);
         }
         return res;
+    }
+
+    /// A plug-in runs on the thread that holds the lock: calling its own planner from there would wait
+    /// for itself forever, so it is refused.
+    void refuse_reentry(const char* what) const {
+        if (planning_thread_.load() == std::this_thread::get_id())
+            throw invalid_argument(std::string(what) +
+                                   ": called from a plug-in of this planner while it plans (one plan at a time per planner)");
     }
 
     [[nodiscard]] const any_planner& inner() const { return *p_; }
@@ -363,6 +381,7 @@ public:
 private:
     std::unique_ptr<any_planner> p_;
     std::mutex mutex_;
+    std::atomic<std::thread::id> planning_thread_{};  ///< the thread in plan(), while it plans
     py::object py_proposals_, py_occupancy_;
     py::object current_case_ = py::none();
     std::string proposals_name_, occupancy_name_;
@@ -505,6 +524,7 @@ void bind_planner(py::module_& m) {
             "occupancy",
             [](py::object self, std::size_t k) {
                 py_planner& p = self.cast<py_planner&>();
+                p.refuse_reentry("Planner.occupancy");
                 const occupancy_volume* v = nullptr;
                 {
                     py::gil_scoped_release release;

@@ -211,19 +211,35 @@ void bind_scene(py::module_& m) {
             "The route of the case's planning problem: through its goal lanes where reachable, else straight on.")
         .def(
             "to_ego",
-            [](const py_case& c, const py::array_t<double, py::array::c_style | py::array::forcecast>& xy) {
-                if (xy.ndim() != 2 || xy.shape(1) != 2) throw invalid_argument("to_ego: shape must be (N, 2)");
+            [](const py_case& c, const py::object& obj) {
+                // Any real array (float or integer dtype; a list as numpy reads it), read as float64.
+                const std::string what = "to_ego: xy";
+                const py::array raw = py::array::ensure(obj);
+                if (!raw) throw invalid_argument(what + ": expected an (N, 2) array of numbers");
+                const char kind = raw.dtype().kind();
+                if (kind != 'f' && kind != 'i' && kind != 'u')
+                    throw invalid_argument(what + ": dtype must be a real number type (float or integer), got " +
+                                           std::string(py::str(raw.dtype())));
+                if (raw.ndim() != 2 || raw.shape(1) != 2)
+                    throw invalid_argument(what + ": shape must be (N, 2), got " + shape_string(raw));
+                const auto xy = py::array_t<double, py::array::forcecast>::ensure(raw);
+                if (!xy) throw invalid_argument(what + ": cannot be read as float64");
                 py::array_t<double> out({xy.shape(0), py::ssize_t{2}});
                 auto in = xy.unchecked<2>();
                 auto o = out.mutable_unchecked<2>();
                 for (py::ssize_t i = 0; i < xy.shape(0); ++i) {
+                    for (py::ssize_t j = 0; j < 2; ++j)
+                        if (!std::isfinite(in(i, j)))
+                            throw invalid_argument(what + ": element (" + std::to_string(i) + ", " + std::to_string(j) +
+                                                   ") is not finite");
                     const vec2 q = c.c.ego_frame.to_local(vec2(in(i, 0), in(i, 1)));
                     o(i, 0) = q.x();
                     o(i, 1) = q.y();
                 }
                 return out;
             },
-            py::arg("xy"), "World-frame points (N, 2) in the ego frame.")
+            py::arg("xy"),
+            "World-frame points (N, 2) in the ego frame: a float or integer array (or a list), NaN and infinity refused.")
         .def("__repr__", [](const py_case& c) {
             return "<hype.Case " + c.sc->id + " ego " + std::to_string(c.c.ego_agent().id) + " step " + std::to_string(c.c.step) + ">";
         });

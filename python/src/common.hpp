@@ -61,17 +61,30 @@ template <class T>
     return a;
 }
 
-/// The states of an (N, 7) plan array (t, x, y, heading, speed, acceleration, steering) or an (N, 3+)
-/// array of x, y, heading[, speed, acceleration, steering] (`time_column` false). Checks dtype, shape
-/// and finiteness; `what` names the argument in the error.
+/// True if `arr` holds T's dtype by numpy's equality (a float64 tagged with metadata is float64, a
+/// byte-swapped one is not), not by the identity of the dtype object.
+template <class T>
+[[nodiscard]] bool has_dtype(const py::array& arr) {
+    return arr.dtype().equal(py::dtype::of<T>());
+}
+
+/// The shape of `arr` as Python prints it: "(31, 2)", "(5,)", "()".
+[[nodiscard]] inline std::string shape_string(const py::array& arr) {
+    std::string s = "(";
+    for (py::ssize_t i = 0; i < arr.ndim(); ++i) s += (i ? ", " : "") + std::to_string(arr.shape(i));
+    return s + (arr.ndim() == 1 ? ",)" : ")");
+}
+
+/// The states of an (N, 7) plan array (t, x, y, heading, speed, acceleration, steering; the last three
+/// may be left off) or an (N, 3..6) array of x, y, heading[, speed, acceleration, steering]
+/// (`time_column` false). Checks dtype, shape and finiteness; `what` names the argument in the error.
 [[nodiscard]] inline std::vector<ego_state> states_from_array(const py::handle& obj, bool time_column, const std::string& what) {
     if (!py::isinstance<py::array>(obj)) throw invalid_argument(what + ": expected a numpy array");
     const py::array arr = py::reinterpret_borrow<py::array>(obj);
-    if (!arr.dtype().is(py::dtype::of<double>())) throw invalid_argument(what + ": dtype must be float64");
+    if (!has_dtype<double>(arr)) throw invalid_argument(what + ": dtype must be float64, got " + std::string(py::str(arr.dtype())));
     const std::size_t first = time_column ? 1 : 0;
     if (arr.ndim() != 2 || arr.shape(1) < static_cast<py::ssize_t>(first + 3) || arr.shape(1) > static_cast<py::ssize_t>(first + 6))
-        throw invalid_argument(what + ": shape must be (N, " + (time_column ? "7)" : "3..6)") + ", got ndim " +
-                               std::to_string(arr.ndim()));
+        throw invalid_argument(what + ": shape must be (N, " + (time_column ? "4..7)" : "3..6)") + ", got " + shape_string(arr));
     const auto v = arr.unchecked<double, 2>();
     std::vector<ego_state> out(static_cast<std::size_t>(arr.shape(0)));
     for (py::ssize_t i = 0; i < arr.shape(0); ++i) {
