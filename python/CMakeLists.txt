@@ -55,8 +55,32 @@ if(HYPE_BUILD_TESTS)
     if(TARGET hype_demo)
       set(hype_demo_env HYPE_DEMO=$<TARGET_FILE:hype_demo>)  # the C++ twin of the solution writer
     endif()
+    # An instrumented extension (HYPE_SANITIZE) needs the sanitizer runtimes loaded before the interpreter
+    # starts: they are preloaded, with the leak check off (the interpreter keeps its objects to the end).
+    # The runtimes are the compiler's own (GCC: libasan.so, libubsan.so; docs/testing.md).
+    set(hype_sanitizer_env)
+    if(HYPE_SANITIZE)
+      set(hype_preload)
+      foreach(pair "address=asan" "undefined=ubsan")
+        string(REPLACE "=" ";" pair "${pair}")
+        list(GET pair 0 check)
+        list(GET pair 1 lib)
+        if(HYPE_SANITIZE MATCHES "${check}")
+          execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=lib${lib}.so OUTPUT_VARIABLE path
+                          OUTPUT_STRIP_TRAILING_WHITESPACE)
+          if(NOT IS_ABSOLUTE "${path}" OR NOT EXISTS "${path}")
+            message(FATAL_ERROR "hype: HYPE_SANITIZE=${HYPE_SANITIZE} with the Python tests needs lib${lib}.so of "
+                                "${CMAKE_CXX_COMPILER}, not found (${path}); configure with -DHYPE_PYTHON=OFF")
+          endif()
+          list(APPEND hype_preload "${path}")
+        endif()
+      endforeach()
+      list(JOIN hype_preload ":" hype_preload)
+      set(hype_sanitizer_env LD_PRELOAD=${hype_preload} ASAN_OPTIONS=detect_leaks=0:abort_on_error=1
+                             UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1)
+    endif()
     add_test(NAME python.pytest
-      COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python ${hype_demo_env}
+      COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python ${hype_demo_env} ${hype_sanitizer_env}
               HYPE_PLAN_DUMP=$<TARGET_FILE:hype_plan_dump> HYPE_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data
               HYPE_SHARED_DIR=${HYPE_SHARED_DIR} HYPE_SOURCE_DIR=${PROJECT_SOURCE_DIR}
               ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/tests/python

@@ -22,51 +22,12 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "numbers.hpp"
+
 namespace hype_tools {
 
 /// The most names --methods takes, in every tool.
 inline constexpr std::size_t max_method_names = 256;
-
-/// `v` as a whole decimal number in [lo, hi] (digits only: no sign, no exponent, no spaces), or nothing.
-inline std::optional<unsigned long long> parse_whole(const std::string& v, unsigned long long lo, unsigned long long hi) {
-    if (v.empty() || v.size() > 20 || v.find_first_not_of("0123456789") != std::string::npos) return std::nullopt;
-    unsigned long long n = 0;
-    for (const char c : v) {
-        const auto d = static_cast<unsigned long long>(c - '0');
-        if (n > (std::numeric_limits<unsigned long long>::max() - d) / 10) return std::nullopt;
-        n = n * 10 + d;
-    }
-    if (n < lo || n > hi) return std::nullopt;
-    return n;
-}
-
-/// The whole of `v` as a finite decimal number, or nothing (empty, trailing characters, NaN, infinite,
-/// out of range).
-inline std::optional<double> parse_number(const std::string& v) {
-    std::size_t used = 0;
-    double x = 0.0;
-    try {
-        x = std::stod(v, &used);
-    } catch (const std::exception&) {
-        return std::nullopt;
-    }
-    if (v.empty() || used != v.size() || !std::isfinite(x)) return std::nullopt;
-    return x;
-}
-
-/// The comma-separated items of a command-line value ("a,b,c": a, b, c); an empty value has none, and an
-/// empty item (",," or a trailing comma) is kept as "" for the caller to reject.
-inline std::vector<std::string> comma_items(const std::string& v) {
-    std::vector<std::string> out;
-    if (v.empty()) return out;
-    std::size_t from = 0;
-    while (true) {
-        const auto comma = v.find(',', from);
-        out.push_back(v.substr(from, comma == std::string::npos ? std::string::npos : comma - from));
-        if (comma == std::string::npos) return out;
-        from = comma + 1;
-    }
-}
 
 /// A CLI11 check: a whole number in [lo, hi] (parse_whole).
 inline CLI::Validator whole_in(unsigned long long lo, unsigned long long hi) {
@@ -88,12 +49,6 @@ inline CLI::Validator number_above(double lo, double hi) {
         },
         "", "number");
 }
-
-/// --shard I/N: this process takes the items (cases, episodes, samples) whose index % N == I.
-struct shard_option {
-    std::size_t index = 0, count = 1;
-    [[nodiscard]] bool mine(std::size_t item) const { return item % count == index; }
-};
 
 /// One tool's command line. Build it with the shared options (add_inputs, add_shard, ...) and the
 /// tool's own (app().add_option / add_flag, checked with whole_in / number_above), then parse.
@@ -125,12 +80,9 @@ public:
         app_.add_option_function<std::string>(
                 "--shard",
                 [&s](const std::string& v) {
-                    const auto slash = v.find('/');
-                    const auto i = slash == std::string::npos ? std::nullopt : parse_whole(v.substr(0, slash), 0, 99'999);
-                    const auto n = slash == std::string::npos ? std::nullopt : parse_whole(v.substr(slash + 1), 1, 100'000);
-                    if (!i || !n || *i >= *n) throw CLI::ValidationError("--shard", "'" + v + "': takes I/N with 0 <= I < N <= 100000");
-                    s.index = static_cast<std::size_t>(*i);
-                    s.count = static_cast<std::size_t>(*n);
+                    const std::optional<shard_option> p = parse_shard(v);
+                    if (!p) throw CLI::ValidationError("--shard", "'" + v + "': takes I/N with 0 <= I < N <= 100000");
+                    s = *p;
                 },
                 "only the " + what + " whose index % N == I (split a sweep over processes)")
             ->type_name("I/N");

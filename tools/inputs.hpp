@@ -17,13 +17,13 @@
 #include <vector>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 
 #include <hype/io/commonroad.hpp>
 #include <hype/scene/resample.hpp>
 #include <hype/scene/scene.hpp>
 
 #include "site.hpp"
+#include "split.hpp"
 
 namespace hype_tools {
 
@@ -127,41 +127,30 @@ inline hype::scene read_scene(const char* tool, const std::filesystem::path& fil
 /// The site of a file: the site of its name (hype_tools::site_of_benchmark_id, tools/site.hpp).
 inline std::string site_of(const std::filesystem::path& file) { return site_of_benchmark_id(file.stem().string()); }
 
-/// The names of list `part` of a split file (JSON: {"validation": [names], "train": [names], ...}, as
-/// tools/train/split.json; read by nlohmann/json). Reports on stderr and exits with code 2 if the file is
-/// unreadable, over 1 MiB, not JSON, not an object of lists of names, or has no list `part`; every
-/// message names the file.
+/// `msg` on stderr after the tool's name, then exit code 2.
+[[noreturn]] inline void exit_with_usage_error(const char* tool, const std::string& msg) {
+    fmt::print(stderr, "{}: {}\n", tool, msg);
+    std::exit(2);
+}
+
+/// The names of list `part` of a split file (parse_split, tools/split.hpp). Reports on stderr and exits
+/// with code 2 if the file is unreadable, over 1 MiB, or not what parse_split reads; every message names
+/// the file.
 inline std::set<std::string> split_part(const std::filesystem::path& file, const std::string& part, const char* tool) {
-    auto fail = [&](const std::string& msg) {
-        fmt::print(stderr, "{}: {}\n", tool, msg);
-        std::exit(2);
-    };
+    const auto fail = [tool](const std::string& msg) { exit_with_usage_error(tool, msg); };
     std::ifstream in(file, std::ios::binary);
     if (!in) fail("cannot read the split file " + file.string());
     std::string text;
     char buf[65536];
     while (in.read(buf, sizeof buf) || in.gcount() > 0) {
         text.append(buf, static_cast<std::size_t>(in.gcount()));
-        if (text.size() > (1u << 20)) fail("the split file " + file.string() + " is over 1 MiB");
+        if (text.size() > split_file_max_bytes) fail("the split file " + file.string() + " is over 1 MiB");
     }
-    const std::string bad = file.string() + ": the split file is not valid JSON of the expected form: ";
-    nlohmann::json j;
     try {
-        // Values below the lists' names are dropped while parsing, so a deeply nested file builds nothing deep.
-        j = nlohmann::json::parse(text, [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) { return depth <= 2; });
-    } catch (const nlohmann::json::exception& e) {
-        fail(bad + e.what());
+        return parse_split(text, file.string(), part);
+    } catch (const hype::parse_error& e) {
+        exit_with_usage_error(tool, e.what());
     }
-    if (!j.is_object()) fail(bad + "not an object of lists of names");
-    const auto it = j.find(part);
-    if (it == j.end()) fail("the split file " + file.string() + " has no list '" + part + "'");
-    if (!it->is_array()) fail(bad + "'" + part + "' is not a list of names");
-    std::set<std::string> names;
-    for (std::size_t i = 0; i < it->size(); ++i) {
-        if (!(*it)[i].is_string()) fail(bad + "entry " + std::to_string(i) + " of '" + part + "' is not a name (a string)");
-        names.insert((*it)[i].get<std::string>());
-    }
-    return names;
 }
 
 /// The name under which a split's list holds a file: its stem, its file name or its scenario id

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# Runs both libFuzzer targets at once, each for SECONDS (default 60) from a scratch copy of its seed
-# corpus, with its dictionary; exits 1 if either finds anything (crash, leak, undefined behaviour, an
+# Runs every libFuzzer target at once, each for SECONDS (default 60) from a scratch copy of its seed
+# corpus, with its dictionary where it has one; exits 1 if any finds anything (crash, leak, undefined behaviour, an
 # exception other than hype's, a timeout, an allocation above the limit). docs/testing.md, "Fuzzing".
 #   usage: tests/fuzz/run_fuzzers.sh BUILD_DIR [SECONDS] [extra libFuzzer flags ...]
-# BUILD_DIR is a Clang build configured with -DHYPE_FUZZ=ON that has built hype_fuzz_commonroad and
-# hype_fuzz_safetensors. What they find is in BUILD_DIR/fuzz-run/<target>/artifacts/, their logs beside.
+# BUILD_DIR is a Clang build configured with -DHYPE_FUZZ=ON that has built the hype_fuzz_* targets
+# (tests/fuzz/CMakeLists.txt lists them). What they find is in BUILD_DIR/fuzz-run/<target>/artifacts/, their logs beside.
 set -euo pipefail
 if [ $# -lt 1 ]; then
   sed -n '2,7p' "$0" >&2
@@ -17,19 +17,22 @@ here=$(cd "$(dirname "$0")" && pwd)
 work=$build/fuzz-run
 rm -rf "$work"
 pids=()
-for t in commonroad safetensors; do
+targets=(commonroad safetensors split options score solution planner_case)
+for t in "${targets[@]}"; do
   exe=$build/tests/fuzz/hype_fuzz_$t
   [ -x "$exe" ] || { echo "run_fuzzers: $exe is not built" >&2; exit 2; }
   mkdir -p "$work/$t/corpus" "$work/$t/artifacts"
   cp "$here/corpus/$t/"* "$work/$t/corpus/"
-  "$exe" "$work/$t/corpus" -dict="$here/$t.dict" -max_total_time="$secs" -timeout=10 -malloc_limit_mb=200 \
+  dict=()
+  [ -f "$here/$t.dict" ] && dict=(-dict="$here/$t.dict")
+  "$exe" "$work/$t/corpus" "${dict[@]}" -max_total_time="$secs" -timeout=10 -malloc_limit_mb=200 \
     -rss_limit_mb=2048 -max_len=65536 -artifact_prefix="$work/$t/artifacts/" -print_final_stats=1 "$@" \
     > "$work/$t/log" 2>&1 &
   pids+=($!)
 done
 rc=0
 for i in "${!pids[@]}"; do wait "${pids[$i]}" || rc=1; done
-for t in commonroad safetensors; do
+for t in "${targets[@]}"; do
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/$t/log")
   echo "hype_fuzz_$t: ${runs:-?} inputs in $secs s"
   if [ -n "$(ls -A "$work/$t/artifacts")" ]; then
