@@ -12,7 +12,12 @@ EXAMPLES = SOURCE_DIR / "examples" / "python"
 
 
 def run(args, cwd):
+    """`args` in a fresh interpreter that has only PYTHONPATH and PATH (and, in a sanitized build, the
+    sanitizer runtimes the extension needs preloaded: python/CMakeLists.txt)."""
     env = {"PYTHONPATH": os.environ["PYTHONPATH"], "PATH": os.environ.get("PATH", "/usr/bin:/bin")}
+    for k in ("LD_PRELOAD", "ASAN_OPTIONS", "UBSAN_OPTIONS"):
+        if k in os.environ:
+            env[k] = os.environ[k]
     return subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
 
 
