@@ -176,8 +176,8 @@ int main(int argc, char** argv) {
             try {
                 hype::check_unet_config(fit, uw.config);
             } catch (const hype::invalid_argument& e) {
-                usage((std::string("the U-Net's channels do not fit the planner's layout (26 inputs, 30 ego and 30 output channels): ") +
-                       e.what()).c_str());
+                usage(std::string("the U-Net's channels do not fit the planner's layout (26 inputs, 30 ego and 30 output channels): ") +
+                      e.what());
             }
             unet.emplace(uw.config, uw.file, 1u);
             const auto& uc = unet->config();
