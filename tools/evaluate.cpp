@@ -29,6 +29,7 @@
 #include <hype/models/oracle_occupancy.hpp>
 #include <hype/experiments/config_fields.hpp>
 #include <hype/experiments/methods.hpp>
+#include <hype/experiments/open_loop_run.hpp>
 #include <hype/sim/pdm_closed.hpp>
 #include <hype/sim/scored_hybrid.hpp>
 #include <hype/viz/raster_canvas.hpp>
@@ -140,23 +141,6 @@ void apply_set(hype::planner_config& cfg, const std::string& kv) {
     }
 }
 
-struct totals {
-    hype::metric_summary metrics;
-    hype::stage_timings time;  // sums
-    std::size_t failures = 0;
-};
-
-// Collision classes of a case, e.g. "active_front;active_rear*" (* = the recording has it too).
-std::string collision_classes(const hype::open_loop_metrics& m) {
-    std::string out;
-    for (const auto& e : m.collisions) {
-        if (!out.empty()) out += ';';
-        out += hype::to_string(e.type);
-        if (e.in_recording) out += '*';
-    }
-    return out;
-}
-
 // One picture of a case: lanes, the predicted occupancy of the plan's candidate at the first charged
 // collision step, every agent's logged box at that step (the one hit outlined in red), the ego's planned
 // and logged boxes there, the proposals (purple, dashed where unrefined), the refined candidates (thin
@@ -241,38 +225,17 @@ int main(int argc, char** argv) {
         usage(std::string("--set: ") + e.what());
     }
     std::vector<std::unique_ptr<hype::planning_method>> methods;
-    {
-        hype::method_set base = hype::method_set::paper(cfg, true);
-        for (auto& m : base.methods)
-            if (opt.baselines || m->name() == "hype") methods.push_back(std::move(m));
+    try {
+        methods = hype::evaluation_methods(cfg, {opt.baselines, opt.ablations, opt.oracle_ablations, opt.learned});
+    } catch (const std::exception& e) {
+        if (opt.learned.empty()) throw;
+        fmt::print(stderr, "hype_evaluate: --learned {}: {}\n", opt.learned.string(), e.what());
+        return 2;
     }
-    // HYPE with the oracle occupancy; HYPE's candidates chosen with PDM-Closed's proposals by PDM's scorer
-    // (docs/closed-loop.md), the same with the oracle occupancy, and PDM-Closed itself (its plan's first 3 s).
-    for (const char* name : {"hype-oracle", "hype-scored", "hype-scored-oracle"}) methods.push_back(hype::make_method(name, cfg));
-    if (opt.baselines) methods.push_back(hype::make_method("pdm-closed", cfg));
-    if (opt.ablations)
-        for (auto& m : hype::method_set::ablations(cfg).methods) methods.push_back(std::move(m));
-    if (opt.oracle_ablations)
-        for (auto& m : hype::method_set::ablations(cfg, true).methods) methods.push_back(std::move(m));
-    if (!opt.learned.empty()) {
-        try {
-            hype::method_set ls = hype::method_set::learned(cfg, opt.learned);
-            if (ls.methods.empty()) usage("--learned: no trained weights in " + opt.learned.string());
-            for (auto& m : ls.methods) methods.push_back(std::move(m));
-        } catch (const std::exception& e) {
-            fmt::print(stderr, "hype_evaluate: --learned {}: {}\n", opt.learned.string(), e.what());
-            return 2;
-        }
-    }
-    if (!opt.methods.empty()) {
-        std::string known;
-        for (const auto& m : methods) known += " " + m->name();
-        for (const std::string& want : opt.methods)
-            if (std::none_of(methods.begin(), methods.end(), [&](const auto& m) { return m->name() == want; }))
-                usage("--methods: no method " + want + " in this run (it has:" + known + ")");
-        std::erase_if(methods, [&](const auto& m) {
-            return std::find(opt.methods.begin(), opt.methods.end(), m->name()) == opt.methods.end();
-        });
+    try {
+        hype::keep_methods(methods, opt.methods);
+    } catch (const hype::invalid_argument& e) {
+        usage(std::string("--methods: ") + e.what());
     }
     hype::planning_method* pictured = nullptr;
     hype::planning_method* proposal_only = nullptr;
@@ -289,13 +252,9 @@ int main(int argc, char** argv) {
 
     // Read the scenes (a bad file is reported and skipped) and enumerate the cases deterministically,
     // so that shards partition them.
-    struct case_ref {
-        std::size_t file, ego;
-        int step;
-    };
     std::vector<hype::scene> scenes;
     std::vector<std::string> sites;
-    std::vector<case_ref> cases;
+    std::vector<hype::open_loop_case_ref> cases;
     std::size_t index = 0, bad_files = 0;
     for (const auto& file : files) {
         try {
@@ -308,18 +267,10 @@ int main(int argc, char** argv) {
         sites.push_back(hype_tools::site_of(file));
         const hype::scene& sc = scenes.back();
         const std::size_t f = scenes.size() - 1;
-        // The file's cases: every vehicle that can be an ego (hype::can_be_ego: not a pedestrian, a
-        // cyclist or a static obstacle) at every stride-th step with 1 s of history and 3 s of future,
-        // at most max_cases_per_file of them spread evenly.
-        std::vector<case_ref> mine;
-        for (std::size_t e = 0; e < sc.agents.size(); ++e)
-            if (hype::can_be_ego(sc.agents[e]))
-                for (int step : hype::planning_steps(sc, e, 10, 30, opt.stride)) mine.push_back({f, e, step});
-        const std::size_t n = mine.size(), keep = opt.max_cases_per_file ? std::min(n, opt.max_cases_per_file) : n;
-        for (std::size_t k = 0; k < keep; ++k) {
-            const case_ref& c = mine[keep == n ? k : k * n / keep];
+        // The file's cases (hype::open_loop_cases: every vehicle that can be an ego at every stride-th
+        // step with 1 s of history and 3 s of future, at most max_cases_per_file of them spread evenly).
+        for (const hype::open_loop_case_ref& c : hype::open_loop_cases(sc, f, opt.stride, opt.max_cases_per_file))
             if (opt.shard.mine(index++)) cases.push_back(c);
-        }
     }
     if (opt.max_cases && cases.size() > opt.max_cases) cases.resize(opt.max_cases);
 
@@ -337,7 +288,7 @@ int main(int argc, char** argv) {
     }
 
     // Totals per group (each site, and "all") and method.
-    std::map<std::string, std::map<std::string, totals>> results;
+    std::map<std::string, std::map<std::string, hype::open_loop_totals>> results;
     std::set<std::string> site_names(sites.begin(), sites.end());
     std::vector<std::string> groups(site_names.begin(), site_names.end());
     groups.push_back("all");
@@ -346,25 +297,28 @@ int main(int argc, char** argv) {
     hype_tools::progress_bar bar(cases.size(), !opt.quiet);
     std::size_t skipped = 0, pictures = 0, failed_cases = 0;
     for (std::size_t ci = 0; ci < cases.size(); ++ci) {
-        const case_ref& cr = cases[ci];
-        const hype::scene& sc = scenes[cr.file];
-        const std::string& site = sites[cr.file];
+        const hype::open_loop_case_ref& cr = cases[ci];
+        const hype::scene& sc = scenes[cr.scene];
+        const std::string& site = sites[cr.scene];
         bar.update(ci, sc.id, 4);
         const hype::planning_case pc = hype::make_case(sc, cr.ego, cr.step);
-        const hype::route rt = hype::logged_route(pc);
-        auto record = [&](const std::string& name, const hype::open_loop_metrics& m, const hype::stage_timings& tm, double cost) {
-            for (const std::string& g : {site, std::string("all")}) {
-                totals& tot = results[g][name];
-                tot.metrics.add(m);
-                tot.time.proposal += tm.proposal;
-                tot.time.rasterization += tm.rasterization;
-                tot.time.occupancy += tm.occupancy;
-                tot.time.mcts += tm.mcts;
-                tot.time.total += tm.total;
+        const std::vector<hype::open_loop_row> rows = hype::evaluate_case(sc, cr.ego, pc, methods);
+        for (const hype::open_loop_row& row : rows) {
+            for (const std::string& g : {site, std::string("all")}) results[g][row.method].add(row);
+            if (!row.metrics) {
+                if (row.method == "hype") ++skipped;
+                ++failed_cases;
+                if (!opt.quiet)
+                    fmt::print(stderr, "{}{} ego {} step {}: {}: {}\n", bar.line_break(), sc.id, sc.agents[cr.ego].id, cr.step, row.method,
+                               row.error);
+                continue;
             }
-            const std::string classes = collision_classes(m);
+            const hype::open_loop_metrics& m = *row.metrics;
+            const hype::stage_timings& tm = row.timings;
+            const double cost = row.cost;
+            const std::string classes = hype::collision_classes(m);
             using hype_tools::cell;
-            csv.row(sc.id, site, sc.agents[cr.ego].id, cr.step, name, m.collision, m.at_fault_collision, m.recorded_collision,
+            csv.row(sc.id, site, sc.agents[cr.ego].id, cr.step, row.method, m.collision, m.at_fault_collision, m.recorded_collision,
                     m.first_collision_step, m.first_at_fault_step, classes, cell("{:.4f}", m.off_road), cell("{:.4f}", m.progress),
                     cell("{:.3f}", m.planned_progress), cell("{:.3f}", m.logged_progress), cell("{:.3f}", m.ade), cell("{:.3f}", m.fde),
                     cell("{:.5g}", cost), cell("{:.6f}", tm.proposal), cell("{:.6f}", tm.rasterization), cell("{:.6f}", tm.occupancy),
@@ -376,7 +330,7 @@ int main(int argc, char** argv) {
                 j["site"] = site;
                 j["ego"] = sc.agents[cr.ego].id;
                 j["step"] = cr.step;
-                j["method"] = name;
+                j["method"] = row.method;
                 j["collision"] = m.collision;
                 j["at_fault_collision"] = m.at_fault_collision;
                 j["recorded_collision"] = m.recorded_collision;
@@ -389,26 +343,6 @@ int main(int argc, char** argv) {
                 j["total_s"] = fixed_digits(tm.total, 6);
                 jsonl.line(j);
             }
-        };
-        // The logged future itself, for reference (its collisions are overlaps in the recording).
-        std::vector<hype::pose2> logged{pc.current().pose()};
-        for (const auto& s : pc.future) logged.push_back(s.pose());
-        record("log-replay", hype::evaluate_open_loop(pc, logged), {}, std::numeric_limits<double>::quiet_NaN());
-        std::vector<std::optional<hype::open_loop_metrics>> met(methods.size());
-        for (std::size_t mi = 0; mi < methods.size(); ++mi) {
-            hype::planning_method& m = *methods[mi];
-            try {
-                m.reset(sc, cr.ego);  // every open-loop case stands alone
-                const hype::method_output out = m.plan(pc, rt);
-                met[mi] = hype::evaluate_open_loop(pc, hype::world_poses(out.plan, pc.ego_frame));
-                record(m.name(), *met[mi], out.timings, out.cost);
-            } catch (const hype::invalid_argument& e) {
-                for (const std::string& g : {site, std::string("all")}) ++results[g][m.name()].failures;
-                if (m.name() == "hype") ++skipped;
-                ++failed_cases;
-                if (!opt.quiet)
-                    fmt::print(stderr, "{}{} ego {} step {}: {}: {}\n", bar.line_break(), sc.id, sc.agents[cr.ego].id, cr.step, m.name(), e.what());
-            }
         }
         // The gallery: a charged collision of the pictured method where the unrefined best proposal has none
         // (or every charged collision with --gallery-all).
@@ -416,8 +350,9 @@ int main(int argc, char** argv) {
             const std::optional<hype::open_loop_metrics>* mp = nullptr;
             bool proposal_charged = false;
             for (std::size_t mi = 0; mi < methods.size(); ++mi) {
-                if (methods[mi].get() == pictured) mp = &met[mi];
-                if (methods[mi].get() == proposal_only && met[mi]) proposal_charged = met[mi]->at_fault_collision;
+                const std::optional<hype::open_loop_metrics>& met = rows[mi + 1].metrics;  // rows[0]: the log
+                if (methods[mi].get() == pictured) mp = &met;
+                if (methods[mi].get() == proposal_only && met) proposal_charged = met->at_fault_collision;
             }
             if (mp && *mp && (*mp)->at_fault_collision && (opt.gallery_all || !proposal_charged)) {
                 const hype::plan_result& res = *pictured->last_result();
@@ -455,7 +390,7 @@ int main(int argc, char** argv) {
         for (const std::string& name : order) {
             auto it = tab.find(name);
             if (it == tab.end()) continue;
-            const totals& t = it->second;
+            const hype::open_loop_totals& t = it->second;
             const double n = t.metrics.cases ? static_cast<double>(t.metrics.cases) : 1.0;
             const auto& b = t.metrics.by_type;
             const std::string classes = fmt::format("{}/{}/{}/{}/{}", b[3], b[4], b[2], b[0], b[1]);
@@ -473,7 +408,7 @@ int main(int argc, char** argv) {
         for (const std::string& name : order) {
             auto it = tab.find(name);
             if (it == tab.end() || name == "log-replay") continue;
-            const totals& t = it->second;
+            const hype::open_loop_totals& t = it->second;
             const double n = t.metrics.cases ? static_cast<double>(t.metrics.cases) : 1.0;
             std::printf("%-22s %9.3f %8.3f %9.3f %8.3f %8.3f\n", name.c_str(), 1e3 * t.time.proposal / n,
                         1e3 * t.time.rasterization / n, 1e3 * t.time.occupancy / n, 1e3 * t.time.mcts / n, 1e3 * t.time.total / n);
@@ -501,7 +436,7 @@ int main(int argc, char** argv) {
             for (const std::string& name : order) {
                 auto it = results[g].find(name);
                 if (it == results[g].end()) continue;
-                const totals& t = it->second;
+                const hype::open_loop_totals& t = it->second;
                 const auto& b = t.metrics.by_type;
                 const double n = t.metrics.cases ? static_cast<double>(t.metrics.cases) : 1.0;
                 const hype::metric_summary& ms = t.metrics;

@@ -19,10 +19,10 @@
 #include <fmt/format.h>
 
 #include <hype/io/commonroad.hpp>
+#include <hype/io/scene_files.hpp>
 #include <hype/scene/resample.hpp>
 #include <hype/scene/scene.hpp>
 
-#include "site.hpp"
 #include "split.hpp"
 
 namespace hype_tools {
@@ -95,7 +95,7 @@ inline void report_traffic_only(const char* tool, const std::filesystem::path& f
     fmt::print(stderr, "{}: {}: {}: traffic only, never planned for\n", tool, file.string(), list);
 }
 
-/// Reads CommonRoad file `file` for `tool` as every tool reads one:
+/// Reads CommonRoad file `file` for `tool` as every tool reads one (hype::io::read_planning_scene):
 /// - a scene whose time step is not hype::planner_time_step (0.1 s) is resampled to it
 ///   (hype::resample_scene: within [0.01, 1] s), in one line on stderr with the steps and the tracks
 ///   dropped;
@@ -104,28 +104,17 @@ inline void report_traffic_only(const char* tool, const std::filesystem::path& f
 /// - a file hype cannot plan on throws hype::parse_error naming it, which the tools report in one line
 ///   and skip like an unreadable one: no lanelets (nothing to plan on), or no agent with a track.
 inline hype::scene read_scene(const char* tool, const std::filesystem::path& file) {
-    hype::scene sc = hype::io::read_commonroad(file);
-    if (sc.map.lanes().empty())
-        throw hype::parse_error(file.string() + ": no lanelets: hype plans along lanes and cannot plan this scene");
-    if (sc.agents.empty()) throw hype::parse_error(file.string() + ": no obstacles: there is nobody to plan for");
-    const double from = sc.dt;
-    hype::resample_result r;
-    try {
-        r = hype::resample_scene(std::move(sc), hype::planner_time_step);  // a 0.1 s scene comes back as it is
-    } catch (const hype::invalid_argument& e) {
-        throw hype::parse_error(file.string() + ": " + e.what());
-    }
+    hype::io::planning_scene_file r = hype::io::read_planning_scene(file, hype::planner_time_step);
     if (r.resampled)
         fmt::print(stderr, "{}: {}: time step {:g} s resampled to {:g} s ({} tracks too short for it dropped)\n", tool,
-                     file.string().c_str(), from, hype::planner_time_step, r.dropped_agents);
-    sc = std::move(r.sc);
-    report_speed_mismatch(tool, file, sc);
-    report_traffic_only(tool, file, sc);
-    return sc;
+                     file.string().c_str(), r.file_dt, hype::planner_time_step, r.dropped_agents);
+    report_speed_mismatch(tool, file, r.sc);
+    report_traffic_only(tool, file, r.sc);
+    return std::move(r.sc);
 }
 
-/// The site of a file: the site of its name (hype_tools::site_of_benchmark_id, tools/site.hpp).
-inline std::string site_of(const std::filesystem::path& file) { return site_of_benchmark_id(file.stem().string()); }
+/// The site of a file: the site of its name (hype::io::site_of_file).
+inline std::string site_of(const std::filesystem::path& file) { return hype::io::site_of_file(file); }
 
 /// `msg` on stderr after the tool's name, then exit code 2.
 [[noreturn]] inline void exit_with_usage_error(const char* tool, const std::string& msg) {

@@ -23,6 +23,7 @@
 
 #include <hype/eval/closed_loop.hpp>
 #include <hype/io/commonroad.hpp>
+#include <hype/experiments/closed_loop_run.hpp>
 #include <hype/experiments/methods.hpp>
 #include <hype/sim/episode.hpp>
 #include <hype/sim/pdm_closed.hpp>
@@ -144,13 +145,8 @@ void write_pictures(const options& o, const hype::scene& sc, const hype::sim::ep
     }
 }
 
-// Per method and site: the reports and the failures.
-struct tally {
-    std::vector<hype::closed_loop_report> reports;
-    std::size_t failed = 0;
-    double planner_s = 0.0, simulator_s = 0.0;
-    std::size_t steps = 0;
-};
+// Per method and site: the reports and the failures (hype::closed_loop_totals).
+using tally = hype::closed_loop_totals;
 
 void print_table(const std::string& title, const std::map<std::string, tally>& by_method, const std::vector<std::string>& order) {
     std::printf("\n%s\n", title.c_str());
@@ -165,14 +161,9 @@ void print_table(const std::string& title, const std::map<std::string, tally>& b
             continue;
         }
         const hype::closed_loop_summary s = hype::summarize_closed_loop(t.reports);
-        double at_fault = 0.0;
-        for (const auto& r : t.reports) at_fault += r.collisions.score < 1.0 ? 1.0 : 0.0;
-        const double n = static_cast<double>(t.reports.size());
-        const double steps = t.steps ? static_cast<double>(t.steps) : 1.0;
         std::printf("  %-20s %5zu %5zu %6.3f %7.3f | %6.3f %6.3f %6.3f %6.3f | %6.3f %6.3f %6.3f %6.3f | %8.2f %8.3f\n", m.c_str(),
-                    t.reports.size() + t.failed, t.failed, s.score, at_fault / n, s.collisions, s.drivable_area, s.making_progress,
-                    s.driving_direction, s.progress, s.ttc, s.speed_limit, s.comfort, 1e3 * t.planner_s / steps,
-                    1e3 * t.simulator_s / steps);
+                    t.episodes(), t.failed, s.score, t.at_fault_share(), s.collisions, s.drivable_area, s.making_progress,
+                    s.driving_direction, s.progress, s.ttc, s.speed_limit, s.comfort, t.planner_ms_per_step(), t.simulator_ms_per_step());
     }
 }
 
@@ -195,14 +186,14 @@ int main(int argc, char** argv) try {
                                             "planner_ms_per_step,simulator_ms_per_step,error");
     if (!o.jsonl.empty()) jsonl = hype_tools::jsonl_writer(o.jsonl);
 
-    hype::sim::simulation_config sc_cfg;
-    const double dt = 0.1;
-    sc_cfg.rule.history_steps = static_cast<int>(std::lround(o.history_s / dt));
-    sc_cfg.rule.min_steps = static_cast<int>(std::lround(o.min_episode_s / dt));
-    sc_cfg.rule.max_steps = static_cast<int>(std::lround(o.max_episode_s / dt));
-    sc_cfg.planner_history_steps = std::min(sc_cfg.planner_history_steps, sc_cfg.rule.history_steps);
-    sc_cfg.record_plans = !o.animate.empty() || !o.still.empty();  // the plans only for the pictures
-    sc_cfg.step_deadline_s = o.step_deadline_s;
+    const double dt = hype::planner_time_step;
+    hype::closed_loop_run_options run;
+    run.history_s = o.history_s;
+    run.min_episode_s = o.min_episode_s;
+    run.max_episode_s = o.max_episode_s;
+    run.step_deadline_s = o.step_deadline_s;
+    run.record_plans = !o.animate.empty() || !o.still.empty();  // the plans only for the pictures
+    const hype::sim::simulation_config sc_cfg = hype::closed_loop_setup(run, dt);
     hype::sim::simulator sim(sc_cfg);
 
     // The episodes of every file first (for the shard, the progress bar and the length table).
@@ -272,21 +263,13 @@ int main(int argc, char** argv) try {
                 pictured = true;
             }
             const std::string md = hype::sim::to_string(mode);
-            for (tally* t : {&by_site[md][site][r.method], &overall[md][r.method]}) {
-                if (r.failed)
-                    ++t->failed;
-                else
-                    t->reports.push_back(r.report);
-                t->planner_s += r.planner_s;
-                t->simulator_s += r.simulator_s;
-                t->steps += static_cast<std::size_t>(r.history.ego.size() > 0 ? r.history.ego.size() - 1 : 0);
-            }
+            for (tally* t : {&by_site[md][site][r.method], &overall[md][r.method]}) t->add(r);
             failed_total += r.failed ? 1 : 0;
             const auto& rep = r.report;
-            const double steps = std::max<std::size_t>(1, r.history.ego.size() > 0 ? r.history.ego.size() - 1 : 0);
+            const double steps = static_cast<double>(std::max<std::size_t>(1, hype::simulated_steps(r)));
             using hype_tools::cell;
-            const double score = r.failed ? 0.0 : rep.score;
-            const bool at_fault = !r.failed && rep.collisions.score < 1.0;
+            const double score = hype::episode_score(r);
+            const bool at_fault = hype::episode_at_fault(r);
             csv.row(files[jb.file].filename().string(), site, sc.id, r.ego_id, jb.ep.start_step, jb.ep.steps, r.method,
                     std::string(hype::sim::to_string(r.mode)), r.failed, cell("{:.6f}", score), at_fault, cell("{:.6f}", rep.collisions.score),
                     cell("{:.6f}", rep.drivable_area.score), cell("{:.6f}", rep.making_progress), cell("{:.6f}", rep.driving_direction.score),
