@@ -26,7 +26,7 @@ endif()
 message(STATUS "hype: Python module for ${Python_EXECUTABLE} (pybind11 ${pybind11_VERSION})")
 
 set(HYPE_PYTHON_PACKAGE_DIR ${PROJECT_BINARY_DIR}/python/hype)
-pybind11_add_module(hype_python MODULE NO_EXTRAS src/module.cpp src/bind_scene.cpp src/bind_planner.cpp)
+pybind11_add_module(hype_python MODULE NO_EXTRAS src/module.cpp src/bind_scene.cpp src/bind_planner.cpp src/bind_runs.cpp)
 set_target_properties(hype_python PROPERTIES OUTPUT_NAME _hype LIBRARY_OUTPUT_DIRECTORY ${HYPE_PYTHON_PACKAGE_DIR})
 target_link_libraries(hype_python PRIVATE hype::hype hype::io)
 target_compile_definitions(hype_python PRIVATE HYPE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models"
@@ -55,6 +55,12 @@ if(HYPE_BUILD_TESTS)
     if(TARGET hype_demo)
       set(hype_demo_env HYPE_DEMO=$<TARGET_FILE:hype_demo>)  # the C++ twin of the solution writer
     endif()
+    foreach(t IN ITEMS evaluate simulate)  # the tools whose CSVs hype.evaluate and hype.simulate reproduce
+      if(TARGET hype_${t})
+        string(TOUPPER ${t} T)
+        list(APPEND hype_demo_env HYPE_${T}=$<TARGET_FILE:hype_${t}>)
+      endif()
+    endforeach()
     # An instrumented extension (HYPE_SANITIZE) needs the sanitizer runtimes loaded before the interpreter
     # starts: they are preloaded, with the leak check off (the interpreter keeps its objects to the end).
     # The runtimes are the compiler's own (GCC: libasan.so, libubsan.so; docs/testing.md).
@@ -85,5 +91,18 @@ if(HYPE_BUILD_TESTS)
               HYPE_SHARED_DIR=${HYPE_SHARED_DIR} HYPE_SOURCE_DIR=${PROJECT_SOURCE_DIR}
               ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/tests/python
       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+    # The package as a user installs it (tests/python/check_wheel.py): the wheel built by setup.py (with this
+    # build's extension), installed into a fresh venv, used from outside the tree with no PYTHONPATH.
+    execute_process(COMMAND ${Python_EXECUTABLE} -c "import build, ensurepip, setuptools, wheel" RESULT_VARIABLE hype_no_wheel
+                    OUTPUT_QUIET ERROR_QUIET)
+    if(hype_no_wheel)
+      message(STATUS "hype: ${Python_EXECUTABLE} cannot build and install a wheel (Debian: python3-build python3-venv "
+                     "python3-setuptools python3-wheel); the test python.wheel is not registered")
+    else()
+      add_test(NAME python.wheel
+        COMMAND ${CMAKE_COMMAND} -E env ${hype_sanitizer_env} ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/python/check_wheel.py
+                ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/wheel_check)
+      set_tests_properties(python.wheel PROPERTIES TIMEOUT 1200)
+    endif()
   endif()
 endif()

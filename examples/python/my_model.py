@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Plug your own occupancy model, written in Python, into hype's search.
 
-    PYTHONPATH=build/python /usr/bin/python3 examples/python/my_model.py [FILE.xml]
+    python3 examples/python/my_model.py [FILE.xml]       (the package installed, or PYTHONPATH=build/python)
 
 The model here is a few lines of numpy: every other road user drives on at its current speed and
 heading, drawn as a disc of its half-length on the ego-centric grid, step by step. A PyTorch network
@@ -18,7 +18,7 @@ import numpy as np
 
 import hype
 
-DEFAULT_SCENE = pathlib.Path(__file__).resolve().parents[2] / "tests" / "data" / "commonroad" / "USA_Lanker-1_1_T-1.xml"
+DEFAULT_SCENE = pathlib.Path(hype.bundled_scenes_dir) / "USA_Lanker-1_1_T-1.xml"  # the bundled scene
 
 
 class DiscOccupancy:

@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
 """Plan one HYPE cycle on a CommonRoad file from Python, print the plan and save a picture.
 
-    PYTHONPATH=build/python /usr/bin/python3 examples/python/plan_scene.py [FILE.xml] [--step N]
-        [--learned] [--out plan.svg]
+    python3 examples/python/plan_scene.py [FILE.xml] [--step N] [--learned] [--out plan.svg]
 
-FILE defaults to the bundled NGSIM scene tests/data/commonroad/USA_Lanker-1_1_T-1.xml. The ego is the
+(with the package installed: pip install --no-build-isolation .; or from a build tree with
+PYTHONPATH=build/python /usr/bin/python3 ...). FILE defaults to the bundled NGSIM scene
+USA_Lanker-1_1_T-1.xml (hype.bundled_scenes_dir: tests/data/commonroad, or its copy in the package). The ego is the
 agent that travels farthest over the scene; the route follows its logged lanes. --learned plans with the
 shipped networks (models/ngsim-realtime) instead of the rule-based plug-ins.
 """
@@ -17,8 +18,7 @@ import numpy as np
 
 import hype
 
-HERE = pathlib.Path(__file__).resolve().parent
-DEFAULT_SCENE = HERE.parent.parent / "tests" / "data" / "commonroad" / "USA_Lanker-1_1_T-1.xml"
+DEFAULT_SCENE = pathlib.Path(hype.bundled_scenes_dir) / "USA_Lanker-1_1_T-1.xml"
 
 
 def box(x, y, heading, length, width):

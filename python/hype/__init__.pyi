@@ -11,6 +11,7 @@ F32 = npt.NDArray[np.float32]
 PathLike = Union[str, os.PathLike[str]]
 
 default_models_dir: os.PathLike[str]
+bundled_scenes_dir: os.PathLike[str]
 
 class ParseError(ValueError):
     """A file or document could not be read; the message names the file and element."""
@@ -252,3 +253,24 @@ def write_commonroad_solution(
     date: Optional[str] = None,
     processor_name: Optional[str] = None,
 ) -> None: ...
+
+# --- the tools' runs ------------------------------------------------------------------------------
+
+Columns = Dict[str, np.ndarray]
+Progress = Union[bool, None, Callable[[int, int, str], Any]]
+
+def evaluate(paths: Union[PathLike, List[PathLike], None] = None, methods: Optional[List[str]] = None, *,
+             config: Optional[PlannerConfig] = None, paper: bool = False, seed: Optional[int] = None,
+             threads: Optional[int] = None, stride: int = 10, max_cases: int = 0, max_cases_per_file: int = 0,
+             baselines: bool = True, ablations: bool = False, oracle_ablations: bool = False,
+             learned: Union[bool, PathLike, None] = None, strict: bool = False,
+             progress: Progress = True) -> Dict[str, Any]:
+    """hype_evaluate's open loop: {"cases": Columns, "failures": Columns, "summary": Columns, "skipped": list}."""
+
+def simulate(paths: Union[PathLike, List[PathLike], None] = None,
+             methods: Union[str, List[str], Tuple[str, ...]] = ("log-replay", "constant-velocity", "idm-lane-following", "hype"), *,
+             modes: Union[str, List[str], Tuple[str, ...]] = ("non-reactive",), config: Optional[PlannerConfig] = None,
+             history_s: float = 2.0, min_episode_s: float = 5.0, max_episode_s: float = 15.0,
+             step_deadline_s: float = 0.0, max_episodes: int = 0, models_dir: Optional[PathLike] = None,
+             strict: bool = False, progress: Progress = True) -> Dict[str, Any]:
+    """hype_simulate's closed loop: {"episodes": Columns, "summary": Columns, "skipped": list}."""

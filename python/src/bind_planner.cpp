@@ -144,7 +144,7 @@ struct any_occupancy {
 
 using any_planner = planner<any_proposals, any_occupancy, fast_grid_cost>;
 
-std::filesystem::path default_models_dir() { return std::filesystem::path(HYPE_MODELS_DIR) / network_files::shipped_folder; }
+std::filesystem::path default_models_dir() { return package_data().models; }
 
 py::dict grid_dict(const grid_spec& g) {
     py::dict d;
@@ -552,7 +552,6 @@ void bind_planner(py::module_& m) {
         py::arg("case"), py::arg("plan"),
         "The open-loop metrics of a plan (a PlanResult, or an (N, 7) ego-frame array as PlanResult.plan) against the "
         "case's logged future: collisions with their classes, off-road share, progress, ADE, FDE.");
-    m.attr("default_models_dir") = default_models_dir();
 
     m.def(
         "commonroad_bicycle",

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
@@ -14,6 +15,7 @@
 
 #include <hype/core/error.hpp>
 #include <hype/core/types.hpp>
+#include <hype/planner/network_planner.hpp>
 #include <hype/scene/route.hpp>
 #include <hype/scene/scene.hpp>
 
@@ -100,7 +102,20 @@ template <class T>
     return out;
 }
 
+/// The folders of the shipped weights and the bundled scenes: those of the source tree the module was
+/// built from (HYPE_MODELS_DIR, HYPE_DATA_DIR), or, once the package says so (_use_package_data), those
+/// installed inside the package.
+struct data_dirs {
+    std::filesystem::path models = std::filesystem::path(HYPE_MODELS_DIR) / network_files::shipped_folder;
+    std::filesystem::path scenes = std::filesystem::path(HYPE_DATA_DIR) / "commonroad";
+};
+inline data_dirs& package_data() {
+    static data_dirs d;
+    return d;
+}
+
 void bind_scene(py::module_& m);
 void bind_planner(py::module_& m);
+void bind_runs(py::module_& m);
 
 }  // namespace hype::python

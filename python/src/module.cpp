@@ -2,6 +2,9 @@
 // docs/python.md is the user's guide; python/hype/__init__.pyi has the typed API.
 
 #include <pybind11/pybind11.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <filesystem>
 
 #include <hype/core/error.hpp>
 
@@ -27,4 +30,15 @@ PYBIND11_MODULE(_hype, m) {
 
     hype::python::bind_scene(m);
     hype::python::bind_planner(m);
+    hype::python::bind_runs(m);
+
+    // The data folders (docs/python.md): the package points them at its own copies when it has them.
+    m.def(
+        "_use_package_data",
+        [](const std::filesystem::path& models, const std::filesystem::path& scenes) {
+            hype::python::package_data() = {models, scenes};
+        },
+        py::arg("models"), py::arg("scenes"), "Use these folders of weights and scenes (the installed package's).");
+    m.def("_models_dir", [] { return hype::python::package_data().models; }, "The folder of the shipped weights.");
+    m.def("_scenes_dir", [] { return hype::python::package_data().scenes; }, "The folder of the bundled scenes.");
 }

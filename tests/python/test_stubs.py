@@ -38,7 +38,7 @@ def test_every_declared_name_exists():
 
 
 def test_every_public_name_is_declared():
-    names = set(declared()) | {"default_models_dir", "ParseError"}
+    names = set(declared()) | {"default_models_dir", "bundled_scenes_dir", "ParseError"}
     assert set(hype.__all__) <= names, set(hype.__all__) - names
     for cls in ("Planner", "PlannerConfig", "Scene", "Case", "PlanResult"):
         public = {m for m in dir(getattr(hype, cls)) if not m.startswith("_")}
