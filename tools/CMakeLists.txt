@@ -3,10 +3,17 @@ if(NOT TARGET hype::io)
   message(STATUS "hype: tools skipped (they need hype::io)")
   return()
 endif()
+# The commit the tools were configured at, for their reports (--report): git's HEAD, "unknown" outside a
+# git checkout. It is read when CMake configures, so a commit made since then shows after the next configure.
+execute_process(COMMAND git -C ${PROJECT_SOURCE_DIR} rev-parse --short=12 HEAD OUTPUT_VARIABLE hype_git_commit
+                OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE hype_git_failed)
+if(hype_git_failed OR NOT hype_git_commit)
+  set(hype_git_commit unknown)
+endif()
 add_executable(hype_evaluate evaluate.cpp)
 target_link_libraries(hype_evaluate PRIVATE hype::hype hype::io hype_tool_libs)
 target_compile_definitions(hype_evaluate PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
-                          HYPE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+                          HYPE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models" HYPE_GIT_COMMIT="${hype_git_commit}")
 hype_target_defaults(hype_evaluate)
 add_executable(hype_predict predict.cpp)
 target_link_libraries(hype_predict PRIVATE hype::hype hype::io hype_tool_libs)
@@ -19,9 +26,26 @@ hype_target_defaults(hype_export)
 add_executable(hype_simulate simulate.cpp)
 target_link_libraries(hype_simulate PRIVATE hype::hype hype::io hype_tool_libs)
 target_compile_definitions(hype_simulate PRIVATE HYPE_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
-  HYPE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+  HYPE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models" HYPE_GIT_COMMIT="${hype_git_commit}")
 hype_target_defaults(hype_simulate)
 if(HYPE_BUILD_TESTS)
+  # The report pages (--report DIR): written on the bundled scenes, parsed, their links followed and the
+  # page rendered in headless Chromium by tools/check_report.py (Debian's python3; not registered without
+  # it, skipped without Chromium).
+  find_program(hype_report_python NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  if(hype_report_python)
+    add_test(NAME tool.evaluate_report
+      COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_evaluate> -DDIR=${CMAKE_CURRENT_BINARY_DIR}/evaluate_report
+              "-DARGS=--methods;hype,proposal-only,idm-lane-following,pdm-closed;--max-cases-per-file;6"
+              "-DFILES=index.html" "-DPICTURES=cases/*.svg" -DMIN_PICTURES=12 -DPYTHON=${hype_report_python} -DCHECK=${CMAKE_CURRENT_SOURCE_DIR}/check_report.py
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/check_report.cmake)
+    add_test(NAME tool.simulate_report
+      COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:hype_simulate> -DDIR=${CMAKE_CURRENT_BINARY_DIR}/simulate_report
+              "-DARGS=--methods;log-replay,idm-lane-following,hype,pdm-closed;--non-reactive;--reactive;--history;1;--min-episode;2;--max-episode;3;--max-episodes;12"
+              "-DFILES=index.html" "-DPICTURES=episodes/*_still.svg" -DMIN_PICTURES=24 -DPYTHON=${hype_report_python} -DCHECK=${CMAKE_CURRENT_SOURCE_DIR}/check_report.py
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/check_report.cmake)
+    set_tests_properties(tool.evaluate_report tool.simulate_report PROPERTIES SKIP_REGULAR_EXPRESSION "check_report: SKIP")
+  endif()
   # Smoke test: a few cases of the bundled scenes, every method with the ablations, each planning every
   # case (hype_evaluate exits 1 when a plan fails; check_evaluate_smoke.cmake reads the CSVs).
   set(hype_smoke_methods hype proposal-only tree-search constant-velocity idm-lane-following hype-oracle hype-paper

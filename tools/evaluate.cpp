@@ -12,6 +12,7 @@
 //
 // The options and what they do: hype_evaluate --help (built in parse() below; docs/evaluation.md).
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -38,6 +39,7 @@
 #include "cli.hpp"
 #include "inputs.hpp"
 #include "progress.hpp"
+#include "report.hpp"
 #include "text.hpp"
 
 namespace {
@@ -59,6 +61,7 @@ struct options {
     std::uint64_t seed = 0;
     unsigned threads = 1;
     bool strict = false;  ///< stop at the first file that cannot be read
+    std::string report;   ///< --report DIR: DIR/index.html
 };
 
 hype_tools::command_line& command() {
@@ -111,6 +114,10 @@ options parse(int argc, char** argv) {
     app.add_option("--gallery-method", o.gallery_method, "the method pictured (default hype)")->type_name("M");
     cl.add_whole("--gallery-max", o.gallery_max, 0, 100'000, "at most N pictures (default 50)");
     app.add_flag("--gallery-all", o.gallery_all, "picture every charged collision of the gallery method");
+    app.add_option("--report", o.report,
+                   "a page DIR/index.html: the run, the tables per site with the best values marked, bar charts, and the "
+                   "worst cases of each method with their pictures (DIR/cases)")
+        ->type_name("DIR");
     app.add_option("--set", o.sets,
                    "change a field of the planner configuration (HYPE's methods and tree search; after --paper), e.g. --set "
                    "vehicle.max_jerk=20 --set brake_offsets=-2,-4,-6 (keys: see --set x=1)")
@@ -144,10 +151,11 @@ void apply_set(hype::planner_config& cfg, const std::string& kv) {
 // One picture of a case: lanes, the predicted occupancy of the plan's candidate at the first charged
 // collision step, every agent's logged box at that step (the one hit outlined in red), the ego's planned
 // and logged boxes there, the proposals (purple, dashed where unrefined), the refined candidates (thin
-// orange), the plan (red) and the logged ego future (black).
+// orange), the plan (red) and the logged ego future (black). `plan` is the method's plan (ego frame);
+// `res` what a planner saw and chose (null for the methods without candidates).
 template <class Canvas>
-void draw_case(Canvas& canvas, const hype::planning_case& pc, const hype::plan_result& res, const hype::occupancy_volume* occ,
-               const hype::open_loop_metrics& m, const std::string& title) {
+void draw_case(Canvas& canvas, const hype::planning_case& pc, const std::vector<hype::ego_state>& plan, const hype::plan_result* res,
+               const hype::occupancy_volume* occ, const hype::open_loop_metrics& m, const std::string& title) {
     namespace viz = hype::viz;
     const hype::scene& sc = *pc.source;
     const int t = m.first_at_fault_step > 0 ? m.first_at_fault_step : std::max(1, m.first_collision_step);
@@ -169,24 +177,26 @@ void draw_case(Canvas& canvas, const hype::planning_case& pc, const hype::plan_r
     canvas.box({0.0, 0.0, 0.0}, ego.length, ego.width, {"#f2c230", "#8a6a00", 1.5, 1.0, ""});
     // (Drawn by position only: the speeds do not matter.)
     const std::vector<hype::ego_state> logged = hype::logged_future_trajectory(pc, {pc.future.size(), 0.1, false}).states;
-    for (std::size_t k = 0; k < res.candidates.size(); ++k) {
-        viz::draw_trajectory(canvas, res.candidates[k].prop.traj.states, "#9467bd", 1.5);
-        viz::draw_trajectory(canvas, res.candidates[k].refined.states, "#ff7f0e", 1.0);
+    const std::vector<hype::plan_candidate> none;
+    const std::vector<hype::plan_candidate>& candidates = res ? res->candidates : none;
+    for (const hype::plan_candidate& c : candidates) {
+        viz::draw_trajectory(canvas, c.prop.traj.states, "#9467bd", 1.5);
+        viz::draw_trajectory(canvas, c.refined.states, "#ff7f0e", 1.0);
     }
     viz::draw_trajectory(canvas, logged, "#000000", 1.5);
-    viz::draw_trajectory(canvas, res.plan.states, "#d62728", 3.0);
-    const auto& ps = res.plan.states[std::min<std::size_t>(static_cast<std::size_t>(t), res.plan.states.size() - 1)];
+    viz::draw_trajectory(canvas, plan, "#d62728", 3.0);
+    const auto& ps = plan[std::min<std::size_t>(static_cast<std::size_t>(t), plan.size() - 1)];
     canvas.box(ps.pose(), ego.length, ego.width, {"none", "#d62728", 2.0, 1.0, "4,3"});
     const auto& ls = logged[std::min<std::size_t>(static_cast<std::size_t>(t), logged.size() - 1)];
     canvas.box(ls.pose(), ego.length, ego.width, {"none", "#000000", 1.5, 1.0, "4,3"});
     const hype::aabb& v = canvas.view();
     double y = v.max.y() - 2.0;
     canvas.text({v.min.x() + 1.0, y}, title, 13.0);
-    for (std::size_t k = 0; k < res.candidates.size(); ++k) {
+    for (std::size_t k = 0; k < candidates.size(); ++k) {
         y -= 2.0;
-        const auto& cand = res.candidates[k];
+        const auto& cand = candidates[k];
         canvas.text({v.min.x() + 1.0, y},
-                    fmt::format("{}{} {}: score {:.2f}, nominal cost {:.3f}, refined cost {:.3f}", k == res.best ? "* " : "  ", k,
+                    fmt::format("{}{} {}: score {:.2f}, nominal cost {:.3f}, refined cost {:.3f}", k == res->best ? "* " : "  ", k,
                                 cand.prop.label, cand.prop.score, cand.refined.nominal_cost, cand.refined.cost),
                     11.0);
     }
@@ -196,21 +206,176 @@ void draw_case(Canvas& canvas, const hype::planning_case& pc, const hype::plan_r
 }
 
 // The view of a picture: the part of the grid the plan, the log and the hit agent span, with a margin.
-hype::aabb picture_view(const hype::planning_case& pc, const hype::plan_result& res, const hype::grid_spec& g) {
+hype::aabb picture_view(const hype::planning_case& pc, const std::vector<hype::ego_state>& plan, const hype::plan_result* res,
+                        const hype::grid_spec& g) {
     hype::aabb b;
     b.extend({-15.0, -15.0});
     b.extend({15.0, 15.0});
-    for (const auto& c : res.candidates)
-        for (const auto& s : c.prop.traj.states) b.extend({s.x, s.y});
+    if (res)
+        for (const auto& c : res->candidates)
+            for (const auto& s : c.prop.traj.states) b.extend({s.x, s.y});
+    else
+        for (const auto& s : plan) b.extend({s.x, s.y});
     for (const auto& s : pc.future) b.extend(pc.ego_frame.to_local(hype::vec2{s.x, s.y}));
     b.min = (b.min - hype::vec2{10.0, 10.0}).cwiseMax(hype::vec2{g.x_min, g.y_min});
     b.max = (b.max + hype::vec2{10.0, 10.0}).cwiseMin(hype::vec2{g.x_max(), g.y_max()});
     return b;
 }
 
+// How bad a case went for a method, for the report's worst cases: a charged collision first (the
+// earlier the worse), then any collision, then the least progress.
+struct case_badness {
+    int severity = 0;  // 2 charged collision, 1 collision, 0 none
+    int step = 0;      // the collision's step (earlier is worse)
+    double progress = 1.0;
+    std::size_t case_index = 0;
+    [[nodiscard]] bool worse_than(const case_badness& o) const {
+        if (severity != o.severity) return severity > o.severity;
+        if (step != o.step) return step < o.step;
+        if (progress != o.progress) return progress < o.progress;
+        return case_index < o.case_index;
+    }
+};
+
+case_badness badness_of(const hype::open_loop_metrics& m, std::size_t ci) {
+    case_badness b;
+    b.severity = m.at_fault_collision ? 2 : (m.collision ? 1 : 0);
+    b.step = m.at_fault_collision ? m.first_at_fault_step : (m.collision ? m.first_collision_step : 0);
+    b.progress = m.progress;
+    b.case_index = ci;
+    return b;
+}
+
+// What the report needs of a run.
+struct evaluation_run {
+    const options& opt;
+    const std::string& command;
+    const std::vector<std::filesystem::path>& files;
+    std::size_t bad_files;
+    const std::vector<hype::scene>& scenes;
+    const std::vector<std::string>& sites;
+    const std::vector<hype::open_loop_case_ref>& cases;
+    std::vector<std::unique_ptr<hype::planning_method>>& methods;
+    const std::vector<std::string>& groups;
+    const std::vector<std::string>& order;
+    std::map<std::string, std::map<std::string, hype::open_loop_totals>>& results;
+    const std::map<std::string, std::vector<case_badness>>& worst;  // method -> its cases, worst first
+    const hype::grid_spec& grid;
+};
+
+// --report DIR: DIR/index.html with the tables, the charts and the worst cases' pictures (DIR/cases/).
+void write_evaluation_report(const evaluation_run& run) {
+    namespace fs = std::filesystem;
+    using hype_tools::report_best;
+    const fs::path dir = run.opt.report;
+    std::error_code ec;
+    fs::create_directories(dir / "cases", ec);
+    if (ec) throw hype::invalid_argument("cannot create " + (dir / "cases").string() + ": " + ec.message());
+    hype_tools::html_report page("hype_evaluate: open-loop evaluation");
+    page.run_info({{"command", run.command},
+                   {"commit", HYPE_GIT_COMMIT},
+                   {"date", hype_tools::utc_now_iso8601()},
+                   {"files", fmt::format("{} read, {} unreadable", run.files.size() - run.bad_files, run.bad_files)},
+                   {"cases", fmt::format("{} (stride {} steps, 1 s of history, 3 s horizon)", run.cases.size(), run.opt.stride)}});
+    page.paragraph("collision: any overlap with a logged box; at-fault: nuPlan's at-fault classes, less the collisions the recording "
+                   "has too (recorded). Best values are marked in each column (log-replay, in italics, is the reference); a method's "
+                   "name links to its worst cases.");
+    const std::vector<hype_tools::report_column> cols{
+        {"cases", "cases planned", 0, report_best::none},
+        {"collision", "share of cases with any collision", 4, report_best::low},
+        {"at-fault", "share of cases with a charged (at-fault) collision", 4, report_best::low},
+        {"recorded", "share of cases with a collision the recording has too", 4, report_best::none},
+        {"off-road", "mean share of the plan off the lanes", 4, report_best::low},
+        {"progress", "mean progress against the log", 4, report_best::high},
+        {"ADE m", "average displacement from the log", 2, report_best::low},
+        {"FDE m", "final displacement from the log", 2, report_best::low},
+        {"total ms", "planning time per case", 2, report_best::low},
+        {"failed", "cases the method could not plan", 0, report_best::low}};
+    for (const std::string& g : run.groups) {
+        auto& tab = run.results[g];
+        const std::size_t n_cases = tab.count("log-replay") ? tab["log-replay"].metrics.cases : 0;
+        page.heading(fmt::format("{} ({} cases)", g, n_cases), "group-" + hype_tools::report_id(g));
+        hype_tools::report_table t;
+        t.columns = cols;
+        for (const std::string& name : run.order) {
+            auto it = tab.find(name);
+            if (it == tab.end()) continue;
+            const hype::open_loop_totals& x = it->second;
+            const hype::metric_summary& ms = x.metrics;
+            t.rows.push_back({name, run.worst.count(name) ? "#worst-" + hype_tools::report_id(name) : std::string(),
+                              {static_cast<double>(ms.cases), ms.collision_rate(), ms.at_fault_rate(), ms.recorded_rate(), ms.mean_off_road(),
+                               ms.mean_progress(), ms.mean_ade(), ms.mean_fde(), x.mean_total_ms(), static_cast<double>(x.failures)}});
+            t.rows.back().reference = name == "log-replay";  // the logged future: no error by construction
+        }
+        page.table(t);
+    }
+    // The charts: the first methods of the run (the paper's comparison and its variants come first).
+    std::vector<std::string> charted;
+    for (const std::string& name : run.order)
+        if (name != "log-replay" && charted.size() < 10) charted.push_back(name);
+    auto chart = [&](const std::string& title, auto value) {
+        hype_tools::report_bars b;
+        b.title = title;
+        b.groups = run.groups;
+        b.series = charted;
+        b.digits = 3;
+        for (const std::string& name : charted) {
+            std::vector<double> v;
+            for (const std::string& g : run.groups) {
+                auto it = run.results[g].find(name);
+                v.push_back(it == run.results[g].end() || it->second.metrics.cases == 0 ? std::numeric_limits<double>::quiet_NaN()
+                                                                                        : value(it->second));
+            }
+            b.values.push_back(std::move(v));
+        }
+        page.bars(b);
+    };
+    page.heading("Charts", "charts");
+    if (charted.size() < run.order.size() - 1) page.paragraph(fmt::format("The first {} methods of the run.", charted.size()));
+    chart("At-fault collision rate by site", [](const hype::open_loop_totals& t) { return t.metrics.at_fault_rate(); });
+    chart("Progress against the log by site", [](const hype::open_loop_totals& t) { return t.metrics.mean_progress(); });
+
+    // The worst cases of each method, planned again (a case's plan depends on the case and the seed
+    // alone) and pictured as the gallery pictures them.
+    page.heading("Worst cases of each method", "worst");
+    page.paragraph("Per method, its worst cases: charged collisions first (the earliest first), then any collision, then the "
+                   "least progress. Red: the plan; black: the logged future; purple and orange: proposals and refined "
+                   "candidates; boxes at the collision step.");
+    for (auto& mp : run.methods) {
+        hype::planning_method& m = *mp;
+        auto it = run.worst.find(m.name());
+        if (it == run.worst.end()) continue;
+        page.heading(m.name(), "worst-" + hype_tools::report_id(m.name()));
+        std::vector<hype_tools::report_figure> figs;
+        for (std::size_t k = 0; k < std::min<std::size_t>(3, it->second.size()); ++k) {
+            const hype::open_loop_case_ref& cr = run.cases[it->second[k].case_index];
+            const hype::scene& sc = run.scenes[cr.scene];
+            const hype::planning_case pc = hype::make_case(sc, cr.ego, cr.step);
+            m.reset(sc, cr.ego);
+            const hype::method_output out = m.plan(pc, hype::logged_route(pc));
+            const hype::open_loop_metrics met = hype::evaluate_open_loop(pc, hype::world_poses(out.plan, pc.ego_frame));
+            const hype::plan_result* res = m.last_result();
+            const hype::occupancy_volume* occ = res ? m.last_occupancy(res->best) : nullptr;
+            const std::string name = fmt::format("{}_ego{}_step{}_{}", sc.id, sc.agents[cr.ego].id, cr.step, m.name());
+            const hype::aabb view = picture_view(pc, out.plan.states, res, run.grid);
+            hype::viz::svg_canvas svg(view, 8.0);
+            draw_case(svg, pc, out.plan.states, res, occ, met, name + " (" + run.sites[cr.scene] + ")");
+            svg.save(dir / "cases" / (name + ".svg"));
+            const std::string classes = hype::collision_classes(met);
+            figs.push_back({fmt::format("{} ego {} step {}: {}, progress {:.2f}", sc.id, sc.agents[cr.ego].id, cr.step,
+                                        met.at_fault_collision ? "at fault (" + classes + ")" : (met.collision ? "collision (" + classes + ")" : "no collision"),
+                                        met.progress),
+                            "cases/" + name + ".svg", {}});
+        }
+        page.figures(figs);
+    }
+    page.write(dir);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+    const auto started = std::chrono::steady_clock::now();
     const options opt = parse(argc, argv);
     const auto files = hype_tools::files_of(opt.inputs, "hype_evaluate");
 
@@ -296,6 +461,7 @@ int main(int argc, char** argv) {
     for (const auto& m : methods) order.push_back(m->name());
     hype_tools::progress_bar bar(cases.size(), !opt.quiet);
     std::size_t skipped = 0, pictures = 0, failed_cases = 0;
+    std::map<std::string, std::vector<case_badness>> worst;  // --report: per method, its cases
     for (std::size_t ci = 0; ci < cases.size(); ++ci) {
         const hype::open_loop_case_ref& cr = cases[ci];
         const hype::scene& sc = scenes[cr.scene];
@@ -314,6 +480,7 @@ int main(int argc, char** argv) {
                 continue;
             }
             const hype::open_loop_metrics& m = *row.metrics;
+            if (!opt.report.empty() && row.method != "log-replay") worst[row.method].push_back(badness_of(m, ci));
             const hype::stage_timings& tm = row.timings;
             const double cost = row.cost;
             const std::string classes = hype::collision_classes(m);
@@ -359,13 +526,13 @@ int main(int argc, char** argv) {
                 const hype::occupancy_volume* occ = pictured->last_occupancy(res.best);
                 const std::string name = fmt::format("{}_ego{}_step{}_{}", sc.id, sc.agents[cr.ego].id, cr.step, pictured->name());
                 const std::string title = name + " (" + site + ")";
-                const hype::aabb view = picture_view(pc, res, cfg.layout.grid);
+                const hype::aabb view = picture_view(pc, res.plan.states, &res, cfg.layout.grid);
                 try {
                     hype::viz::svg_canvas svg(view, 8.0);
-                    draw_case(svg, pc, res, occ, **mp, title);
+                    draw_case(svg, pc, res.plan.states, &res, occ, **mp, title);
                     svg.save(std::filesystem::path(opt.gallery) / (name + ".svg"));
                     hype::viz::raster_canvas png(view, 8.0);
-                    draw_case(png, pc, res, occ, **mp, title);
+                    draw_case(png, pc, res.plan.states, &res, occ, **mp, title);
                     png.save(std::filesystem::path(opt.gallery) / (name + ".png"));
                     ++pictures;
                 } catch (const hype::invalid_argument& e) {
@@ -470,6 +637,23 @@ int main(int argc, char** argv) {
     };
     if (!opt.summary_csv.empty()) write_summary(opt.summary_csv, false);
     if (!opt.summary_jsonl.empty()) write_summary(opt.summary_jsonl, true);
+    if (!opt.report.empty()) {
+        const auto report_start = std::chrono::steady_clock::now();
+        for (auto& [name, list] : worst) {
+            const std::size_t keep = std::min<std::size_t>(3, list.size());
+            std::partial_sort(list.begin(), list.begin() + static_cast<std::ptrdiff_t>(keep), list.end(),
+                              [](const case_badness& a, const case_badness& b) { return a.worse_than(b); });
+            list.resize(keep);
+        }
+        try {
+            write_evaluation_report({opt, hype_tools::shell_command_line(argc, argv), files, bad_files, scenes, sites, cases, methods,
+                                     groups, order, results, worst, cfg.layout.grid});
+        } catch (const std::exception& e) {
+            fmt::print(stderr, "hype_evaluate: --report {}: {}\n", opt.report, e.what());
+            return 1;
+        }
+        hype_tools::print_report_written(opt.report, started, report_start);
+    }
     hype_tools::report_skipped("hype_evaluate", bad_files, files.size());
     if (failed_cases > 0) {
         // Which methods failed how often (the tables' "(n failed)"), so that a sweep's failure is never silent.

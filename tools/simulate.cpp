@@ -9,6 +9,7 @@
 // Prints per method the mean score, the at-fault collision rate and each metric, per site and overall,
 // and writes a row per episode and method (--csv / --jsonl).
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -34,6 +35,7 @@
 #include "cli.hpp"
 #include "inputs.hpp"
 #include "progress.hpp"
+#include "report.hpp"
 #include "text.hpp"
 
 namespace {
@@ -50,6 +52,7 @@ struct options {
     std::string animate, still;  // --animate / --still: pictures of episode animate_episode, the first method
     long long animate_episode = 0, still_step = -1;  // still_step -1: the episode's middle step
     bool non_reactive = false, reactive = false;  // neither given: non-reactive only
+    std::string report;  // --report DIR: DIR/index.html
 };
 
 hype_tools::command_line& command() {
@@ -94,6 +97,10 @@ options parse(int argc, char** argv) {
     app.add_option("--animate", o.animate, "an animation (SVG) of one episode driven by the first method")->type_name("FILE.svg");
     cl.add_whole("--animate-episode", o.animate_episode, 0, 100'000'000, "the episode pictured (default 0: the first run)");
     app.add_option("--still", o.still, "a still (SVG) of that episode")->type_name("FILE.svg");
+    app.add_option("--report", o.report,
+                   "a page DIR/index.html: the run, the tables per mode and site with the best values marked, bar charts, and "
+                   "the worst episodes of each method with their stills and animations (DIR/episodes)")
+        ->type_name("DIR");
     cl.add_whole("--still-step", o.still_step, 0, 100'000'000, "the step of the still (default: the middle step)");
     cl.add_strict_quiet(o.strict, o.quiet);
     cl.parse(argc, argv);
@@ -167,9 +174,171 @@ void print_table(const std::string& title, const std::map<std::string, tally>& b
     }
 }
 
+// An episode of the run for the report's worst episodes: failed ones first, then the lowest score.
+struct episode_rank {
+    bool failed = false;
+    double score = 0.0;
+    std::size_t job = 0;
+    [[nodiscard]] bool worse_than(const episode_rank& o) const {
+        if (failed != o.failed) return failed;
+        if (score != o.score) return score < o.score;
+        return job < o.job;
+    }
+};
+
+// The mode's heading in the tables and the report.
+std::string mode_title(const std::string& md) { return md == "r" ? "CL-R (reactive)" : "CL-NR (non-reactive)"; }
+
+// --report DIR: DIR/index.html with the tables and charts per mode, and the worst episodes of each
+// method and mode simulated again (the simulation is deterministic) with their stills and animations
+// (DIR/episodes/).
+template <class Jobs>
+void write_simulation_report(const options& o, const std::string& command, std::size_t n_files, const std::vector<hype::scene>& scenes,
+                             const std::vector<std::filesystem::path>& files, const Jobs& jobs,
+                             std::vector<std::unique_ptr<hype::planning_method>>& methods, const std::vector<std::string>& order,
+                             std::map<std::string, std::map<std::string, std::map<std::string, tally>>>& by_site,
+                             std::map<std::string, std::map<std::string, tally>>& overall,
+                             std::map<std::string, std::map<std::string, std::vector<episode_rank>>>& ranks,  // mode -> method
+                             hype::sim::simulation_config cfg) {
+    namespace fs = std::filesystem;
+    using hype_tools::report_best;
+    const fs::path dir = o.report;
+    std::error_code ec;
+    fs::create_directories(dir / "episodes", ec);
+    if (ec) throw hype::invalid_argument("cannot create " + (dir / "episodes").string() + ": " + ec.message());
+    hype_tools::html_report page("hype_simulate: closed-loop simulation");
+    page.run_info({{"command", command},
+                   {"commit", HYPE_GIT_COMMIT},
+                   {"date", hype_tools::utc_now_iso8601()},
+                   {"files", std::to_string(n_files)},
+                   {"episodes", fmt::format("{} ({:.1f} s of history, {:.1f} to {:.1f} s of episode)", jobs.size(), o.history_s,
+                                            o.min_episode_s, o.max_episode_s)}});
+    page.paragraph("score: the mean nuPlan-style score of the episodes that ran to the end; at-fault: their share with an at-fault "
+                   "collision; then the multipliers' and the weighted metrics' means. Best values are marked in each column; a "
+                   "method's name links to its worst episodes.");
+    const std::vector<hype_tools::report_column> cols{
+        {"episodes", "episodes run, failed ones included", 0, report_best::none},
+        {"failed", "episodes whose planner failed", 0, report_best::low},
+        {"score", "mean episode score", 3, report_best::high},
+        {"at-fault", "share with an at-fault collision", 3, report_best::low},
+        {"coll", "no at-fault collisions (multiplier)", 3, report_best::high},
+        {"drive", "drivable area compliance (multiplier)", 3, report_best::high},
+        {"prog>", "ego is making progress (multiplier)", 3, report_best::high},
+        {"dir", "driving direction compliance (multiplier)", 3, report_best::high},
+        {"progress", "progress along the expert route (weighted)", 3, report_best::high},
+        {"ttc", "time to collision within bound (weighted)", 3, report_best::high},
+        {"speed", "speed limit compliance (weighted)", 3, report_best::high},
+        {"comfort", "ego is comfortable (weighted)", 3, report_best::high},
+        {"plan ms", "planner time per step", 2, report_best::low}};
+    auto row_of = [&](const std::string& md, const std::string& m, const tally& t) {
+        hype_tools::report_row r{m, "#worst-" + md + "-" + hype_tools::report_id(m), {}};
+        r.values = {static_cast<double>(t.episodes()), static_cast<double>(t.failed)};
+        if (t.reports.empty()) {
+            r.values.resize(cols.size() - 1);
+        } else {
+            const hype::closed_loop_summary s = hype::summarize_closed_loop(t.reports);
+            for (double v : {s.score, t.at_fault_share(), s.collisions, s.drivable_area, s.making_progress, s.driving_direction,
+                             s.progress, s.ttc, s.speed_limit, s.comfort})
+                r.values.push_back(v);
+        }
+        r.values.push_back(t.planner_ms_per_step());
+        return r;
+    };
+    for (auto& [md, sites] : by_site) {
+        page.heading(mode_title(md), "mode-" + md);
+        std::vector<std::string> groups;
+        for (auto& [site, m] : sites) groups.push_back(site);
+        groups.push_back("all");
+        for (const std::string& g : groups) {
+            std::map<std::string, tally>& tab = g == "all" ? overall[md] : sites[g];
+            hype_tools::report_table t;
+            t.caption = mode_title(md) + ", " + g;
+            t.columns = cols;
+            for (const std::string& m : order)
+                if (auto it = tab.find(m); it != tab.end()) t.rows.push_back(row_of(md, m, it->second));
+            page.table(t, "table-" + md + "-" + hype_tools::report_id(g));
+        }
+        auto chart = [&](const std::string& title, bool score) {
+            hype_tools::report_bars b;
+            b.title = mode_title(md) + ": " + title;
+            b.groups = groups;
+            b.series = order;
+            b.lo = 0.0;
+            b.hi = score ? 1.0 : 0.0;  // the score on its whole range; the at-fault share from 0 to its largest value
+            for (const std::string& m : order) {
+                std::vector<double> v;
+                for (const std::string& g : groups) {
+                    const std::map<std::string, tally>& tab = g == "all" ? overall[md] : sites[g];
+                    auto it = tab.find(m);
+                    if (it == tab.end() || it->second.reports.empty())
+                        v.push_back(std::numeric_limits<double>::quiet_NaN());
+                    else
+                        v.push_back(score ? hype::summarize_closed_loop(it->second.reports).score : it->second.at_fault_share());
+                }
+                b.values.push_back(std::move(v));
+            }
+            page.bars(b);
+        };
+        chart("score by site", true);
+        chart("at-fault share by site", false);
+    }
+
+    // The worst episodes, simulated again with their plans recorded for the pictures.
+    cfg.record_plans = true;
+    hype::sim::simulator sim(cfg);
+    page.heading("Worst episodes of each method", "worst");
+    page.paragraph("Per mode and method, its three worst episodes: failed ones first, then the lowest score. Each picture is the "
+                   "episode at its first collision (else its middle step); it links to the animation of the whole episode, "
+                   "which plays in the browser.");
+    for (auto& [md, per_method] : ranks) {
+        const hype::sim::traffic_mode mode = md == "r" ? hype::sim::traffic_mode::reactive : hype::sim::traffic_mode::non_reactive;
+        for (auto& mp : methods) {
+            auto it = per_method.find(mp->name());
+            if (it == per_method.end()) continue;
+            std::vector<episode_rank>& list = it->second;
+            const std::size_t keep = std::min<std::size_t>(3, list.size());
+            std::partial_sort(list.begin(), list.begin() + static_cast<std::ptrdiff_t>(keep), list.end(),
+                              [](const episode_rank& a, const episode_rank& b) { return a.worse_than(b); });
+            page.heading(mode_title(md) + ": " + mp->name(), "worst-" + md + "-" + hype_tools::report_id(mp->name()));
+            std::vector<hype_tools::report_figure> figs;
+            for (std::size_t k = 0; k < keep; ++k) {
+                const auto& jb = jobs[list[k].job];
+                const hype::scene& sc = scenes[jb.file];
+                const hype::sim::episode_result r = sim.run(sc, jb.ep, *mp, mode);
+                const std::string name = fmt::format("{}_ego{}_{}_{}", sc.id, r.ego_id, md, hype_tools::report_id(mp->name()));
+                std::string caption = fmt::format("{} ego {} ({}): ", sc.id, r.ego_id, files[jb.file].filename().string());
+                caption += r.failed ? "failed: " + r.error : fmt::format("score {:.3f}", r.report.score);
+                hype::sim::animation_options ao;
+                ao.scene = sc.id;
+                try {
+                    const int n = static_cast<int>(r.history.ego.size());
+                    int step = std::max(0, (n - 1) / 2);
+                    if (r.failed) step = std::max(0, n - 1);
+                    if (!r.report.collisions.collisions.empty())
+                        step = std::min(n - 1, static_cast<int>(r.report.collisions.collisions.front().step));
+                    for (const auto& [file, still] : {std::pair{name + ".svg", false}, std::pair{name + "_still.svg", true}}) {
+                        std::ofstream f(dir / "episodes" / file);
+                        if (still)
+                            hype::sim::write_episode_still(f, sc.map, r, step, ao);
+                        else
+                            hype::sim::write_episode_animation(f, sc.map, r, ao);
+                        if (!f) throw hype::invalid_argument("cannot write " + (dir / "episodes" / file).string());
+                    }
+                    figs.push_back({caption + fmt::format(" (step {})", step), "episodes/" + name + "_still.svg", "episodes/" + name + ".svg"});
+                } catch (const hype::invalid_argument& e) {
+                    figs.push_back({caption + " (no picture: " + e.what() + ")", {}, {}});
+                }
+            }
+            page.figures(figs);
+        }
+    }
+    page.write(dir);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) try {
+    const auto started = std::chrono::steady_clock::now();
     const options o = parse(argc, argv);
     hype::planner_config cfg;
     std::vector<std::unique_ptr<hype::planning_method>> methods;
@@ -249,6 +418,7 @@ int main(int argc, char** argv) try {
     std::vector<std::string> order;
     for (const auto& m : methods) order.push_back(m->name());
     std::size_t failed_total = 0;
+    std::map<std::string, std::map<std::string, std::vector<episode_rank>>> ranks;  // --report: mode -> method -> episodes
     hype_tools::progress_bar bar(jobs.size(), !o.quiet);
     for (std::size_t j = 0; j < jobs.size(); ++j) {
         const job& jb = jobs[j];
@@ -265,6 +435,7 @@ int main(int argc, char** argv) try {
             const std::string md = hype::sim::to_string(mode);
             for (tally* t : {&by_site[md][site][r.method], &overall[md][r.method]}) t->add(r);
             failed_total += r.failed ? 1 : 0;
+            if (!o.report.empty()) ranks[md][r.method].push_back({r.failed, hype::episode_score(r), j});
             const auto& rep = r.report;
             const double steps = static_cast<double>(std::max<std::size_t>(1, hype::simulated_steps(r)));
             using hype_tools::cell;
@@ -308,9 +479,15 @@ int main(int argc, char** argv) try {
                 "direction); weighted (means): progr\n(progress along the expert route), ttc, speed (speed limit), comf "
                 "(comfort); plan ms / sim ms: per step, planner and the rest\n");
     for (const auto& [md, sites] : by_site) {
-        const std::string prefix = md == "r" ? "CL-R (reactive), " : "CL-NR (non-reactive), ";
+        const std::string prefix = mode_title(md) + ", ";
         for (const auto& [site, m] : sites) print_table(prefix + site, m, order);
         print_table(prefix + "overall", overall[md], order);
+    }
+    if (!o.report.empty()) {
+        const auto report_start = std::chrono::steady_clock::now();
+        write_simulation_report(o, hype_tools::shell_command_line(argc, argv), files.size() - skipped, scenes, files, jobs, methods, order,
+                                by_site, overall, ranks, sc_cfg);
+        hype_tools::print_report_written(o.report, started, report_start);
     }
     hype_tools::report_skipped("hype_simulate", skipped, files.size());
     if (failed_total > 0) fmt::print(stderr, "hype_simulate: {} episode(s) failed\n", failed_total);
