@@ -83,7 +83,7 @@ if(HYPE_BUILD_TESTS)
       endforeach()
       list(JOIN hype_preload ":" hype_preload)
       set(hype_sanitizer_env LD_PRELOAD=${hype_preload} ASAN_OPTIONS=detect_leaks=0:abort_on_error=1
-                             UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1)
+                             UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 HYPE_SANITIZED=1)
     endif()
     add_test(NAME python.pytest
       COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python ${hype_demo_env} ${hype_sanitizer_env}

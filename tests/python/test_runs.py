@@ -1,7 +1,9 @@
 """hype.evaluate and hype.simulate against the tools: the same rows and tables to the last printed digit.
 
 ctest sets HYPE_EVALUATE and HYPE_SIMULATE to the tools' binaries (python/CMakeLists.txt); without them
-the comparisons skip. The timing columns are the only ones left out (they are the machine's).
+the comparisons skip. The timing columns are the only ones left out (they are the machine's). Under the
+sanitizers (HYPE_SANITIZED, the instrumented build's python.pytest) the comparisons take the first 30
+cases and 12 episodes: the whole bundled set is compared in the Release run.
 """
 
 import csv
@@ -29,6 +31,8 @@ TIMING = {"proposal_s", "rasterization_s", "occupancy_s", "mcts_s", "total_s", "
 EVAL_METHODS = ["hype", "proposal-only", "idm-lane-following", "pdm-closed", "hype-scored", "hype-oracle"]
 SIM_METHODS = ["log-replay", "idm-lane-following", "hype"]
 SIM_LENGTHS = dict(history_s=1.0, min_episode_s=1.0, max_episode_s=1.0)  # short episodes: 60 on the bundled scenes
+SANITIZED = bool(os.environ.get("HYPE_SANITIZED"))
+MAX_CASES, MAX_EPISODES = (30, 12) if SANITIZED else (0, 0)  # 0: all
 
 
 def tool(name):
@@ -70,13 +74,14 @@ def assert_same_table(csv_path, columns, formats):
 
 @pytest.fixture(scope="module")
 def evaluated():
-    return hype.evaluate(methods=EVAL_METHODS, progress=False)
+    return hype.evaluate(methods=EVAL_METHODS, max_cases=MAX_CASES, progress=False)
 
 
 def test_evaluate_matches_hype_evaluate(evaluated, tmp_path):
     exe = tool("HYPE_EVALUATE")
     out_csv, summary_csv = tmp_path / "cases.csv", tmp_path / "summary.csv"
-    subprocess.run([exe, "--methods", ",".join(EVAL_METHODS), "--csv", out_csv, "--summary-csv", summary_csv, "--quiet"],
+    cap = ["--max-cases", str(MAX_CASES)] if MAX_CASES else []
+    subprocess.run([exe, "--methods", ",".join(EVAL_METHODS), *cap, "--csv", out_csv, "--summary-csv", summary_csv, "--quiet"],
                    check=True, stdout=subprocess.DEVNULL)
     assert_same_table(out_csv, evaluated["cases"], EVALUATE_FORMATS)
     assert_same_table(summary_csv, evaluated["summary"], SUMMARY_FORMATS)
@@ -91,9 +96,10 @@ def test_evaluate_returns_the_cases_and_tables(evaluated):
     # The log first in each case, then the methods asked for in the run's order (hype_evaluate's).
     assert list(cases["method"][: len(EVAL_METHODS) + 1]) == [
         "log-replay", "hype", "proposal-only", "idm-lane-following", "hype-oracle", "hype-scored", "pdm-closed"]
-    assert set(summary["group"]) == {"USA_Lanker", "USA_Peach", "USA_US101", "all"}
     every = summary["group"] == "all"
-    assert int(summary["cases"][every & (summary["method"] == "hype")][0]) == 101
+    assert int(summary["cases"][every & (summary["method"] == "hype")][0]) == (MAX_CASES or 101)
+    if not SANITIZED:
+        assert set(summary["group"]) == {"USA_Lanker", "USA_Peach", "USA_US101", "all"}
     assert evaluated["skipped"] == [] and len(evaluated["failures"]) == 0
 
 
@@ -127,11 +133,15 @@ def test_simulate_matches_hype_simulate(tmp_path):
     exe = tool("HYPE_SIMULATE")
     out_csv = tmp_path / "episodes.csv"
     subprocess.run([exe, "--methods", ",".join(SIM_METHODS), "--non-reactive", "--reactive", "--history", "1",
-                    "--min-episode", "1", "--max-episode", "1", "--csv", out_csv, "--quiet"], check=True, stdout=subprocess.DEVNULL)
-    out = hype.simulate(methods=SIM_METHODS, modes=("non-reactive", "reactive"), progress=False, **SIM_LENGTHS)
+                    "--min-episode", "1", "--max-episode", "1", "--max-episodes", str(MAX_EPISODES), "--csv", out_csv, "--quiet"],
+                   check=True, stdout=subprocess.DEVNULL)
+    out = hype.simulate(methods=SIM_METHODS, modes=("non-reactive", "reactive"), max_episodes=MAX_EPISODES, progress=False,
+                        **SIM_LENGTHS)
     assert_same_table(out_csv, out["episodes"], {})
     ep, summary = out["episodes"], out["summary"]
-    assert len(ep["method"]) == 60 * len(SIM_METHODS) * 2 and set(ep["file"]) == {p.name for p in BUNDLED.glob("*.xml")}
+    assert len(ep["method"]) == (MAX_EPISODES or 60) * len(SIM_METHODS) * 2
+    if not SANITIZED:
+        assert set(ep["file"]) == {p.name for p in BUNDLED.glob("*.xml")}
     # The tables: the mean score over the episodes that ran to the end, per mode, group and method.
     for mode in ("nr", "r"):
         for method in SIM_METHODS:
