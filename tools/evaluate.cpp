@@ -278,8 +278,9 @@ void write_evaluation_report(const evaluation_run& run) {
                    {"files", fmt::format("{} read, {} unreadable", run.files.size() - run.bad_files, run.bad_files)},
                    {"cases", fmt::format("{} (stride {} steps, 1 s of history, 3 s horizon)", run.cases.size(), run.opt.stride)}});
     page.paragraph("collision: any overlap with a logged box; at-fault: nuPlan's at-fault classes, less the collisions the recording "
-                   "has too (recorded). Best values are marked in each column (log-replay, in italics, is the reference); a method's "
-                   "name links to its worst cases.");
+                   "has too (recorded). Best values are marked in each column among the methods that plan without the log; the "
+                   "references in italics (log-replay and the oracles, which read the logged future) take no part. A method's name "
+                   "links to its worst cases.");
     const std::vector<hype_tools::report_column> cols{
         {"cases", "cases planned", 0, report_best::none},
         {"collision", "share of cases with any collision", 4, report_best::low},
@@ -305,7 +306,9 @@ void write_evaluation_report(const evaluation_run& run) {
             t.rows.push_back({name, run.worst.count(name) ? "#worst-" + hype_tools::report_id(name) : std::string(),
                               {static_cast<double>(ms.cases), ms.collision_rate(), ms.at_fault_rate(), ms.recorded_rate(), ms.mean_off_road(),
                                ms.mean_progress(), ms.mean_ade(), ms.mean_fde(), x.mean_total_ms(), static_cast<double>(x.failures)}});
-            t.rows.back().reference = name == "log-replay";  // the logged future: no error by construction
+            // References, not contenders: the logged future (no error by construction) and the oracles (they
+            // read the log's future boxes).
+            t.rows.back().reference = name == "log-replay" || name.find("oracle") != std::string::npos;
         }
         page.table(t);
     }

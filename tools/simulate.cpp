@@ -214,8 +214,9 @@ void write_simulation_report(const options& o, const std::string& command, std::
                    {"episodes", fmt::format("{} ({:.1f} s of history, {:.1f} to {:.1f} s of episode)", jobs.size(), o.history_s,
                                             o.min_episode_s, o.max_episode_s)}});
     page.paragraph("score: the mean nuPlan-style score of the episodes that ran to the end; at-fault: their share with an at-fault "
-                   "collision; then the multipliers' and the weighted metrics' means. Best values are marked in each column; a "
-                   "method's name links to its worst episodes.");
+                   "collision; then the multipliers' and the weighted metrics' means. Best values are marked in each column among the "
+                   "planners; the references in italics (log-replay, the expert, and the oracles, which read the logged future) take "
+                   "no part. A method's name links to its worst episodes.");
     const std::vector<hype_tools::report_column> cols{
         {"episodes", "episodes run, failed ones included", 0, report_best::none},
         {"failed", "episodes whose planner failed", 0, report_best::low},
@@ -232,6 +233,7 @@ void write_simulation_report(const options& o, const std::string& command, std::
         {"plan ms", "planner time per step", 2, report_best::low}};
     auto row_of = [&](const std::string& md, const std::string& m, const tally& t) {
         hype_tools::report_row r{m, "#worst-" + md + "-" + hype_tools::report_id(m), {}};
+        r.reference = m == "log-replay" || m.find("oracle") != std::string::npos;  // the expert and the oracles: references
         r.values = {static_cast<double>(t.episodes()), static_cast<double>(t.failed)};
         if (t.reports.empty()) {
             r.values.resize(cols.size() - 1);

@@ -5,6 +5,7 @@
 /// Not included: hype/io/commonroad.hpp (hype::io, pugixml)
 /// Not included: hype/io/commonroad_values.hpp (hype::io, pugixml)
 /// Not included: hype/io/commonroad_solution.hpp (hype::io, pugixml)
+/// Not included: hype/io/scene_files.hpp (hype::io, pugixml)
 
 #include "hype/core/concepts.hpp"
 #include "hype/core/eigen.hpp"
@@ -29,9 +30,11 @@
 #include "hype/eval/comfort.hpp"
 #include "hype/eval/metrics.hpp"
 #include "hype/eval/prediction.hpp"
+#include "hype/experiments/closed_loop_run.hpp"
 #include "hype/experiments/config_fields.hpp"
 #include "hype/experiments/faults.hpp"
 #include "hype/experiments/methods.hpp"
+#include "hype/experiments/open_loop_run.hpp"
 #include "hype/grid/box_scan.hpp"
 #include "hype/grid/grid_stack.hpp"
 #include "hype/grid/occupancy.hpp"
