@@ -8,6 +8,7 @@
 #include <numbers>
 #include <thread>
 #include <utility>
+#include <array>
 #include <vector>
 
 #include "hype/grid/box_scan.hpp"
@@ -186,6 +187,31 @@ TEST(BoxScan, CoversTheCellCentersInsideTheBox) {
     });
     EXPECT_EQ(cells, 9u * 5u);
     EXPECT_THROW(hype::for_each_box_row(g, {1e300, 0.0, 0.0}, 1.0, 1.0, [](int, int, int) {}), hype::invalid_argument);
+}
+
+TEST(BoxScan, ARowRangeVisitsThoseRowsWithTheSameSpans) {
+    const grid_spec g = small_grid();
+    for (const double heading : {0.0, 0.3, 1.2, -2.5}) {
+        const hype::pose2 c{g.col_center(20) + 0.1, g.row_center(20) - 0.07, heading};
+        std::vector<std::array<int, 3>> all, some;
+        hype::for_each_box_row(g, c, 6.3, 2.1, [&](int r, int c0, int c1) { all.push_back({r, c0, c1}); });
+        hype::for_each_box_row(g, c, 6.3, 2.1, 19, 23, [&](int r, int c0, int c1) { some.push_back({r, c0, c1}); });
+        std::vector<std::array<int, 3>> want;
+        for (const auto& s : all)
+            if (s[0] >= 19 && s[0] < 23) want.push_back(s);
+        EXPECT_EQ(some, want) << heading;
+        EXPECT_FALSE(want.empty());
+    }
+    // A box a million metres long across the grid (found by hype_fuzz_planner_case: 24 s of rows off the
+    // grid): clipped to the grid's rows, the scan visits at most those.
+    const hype::pose2 across{g.col_center(20), g.row_center(20), 1.5707963};
+    std::size_t rows = 0;
+    hype::for_each_box_row(g, across, 1e6, 2.0, 0, g.rows, [&](int r, int, int) {
+        EXPECT_GE(r, 0);
+        EXPECT_LT(r, g.rows);
+        ++rows;
+    });
+    EXPECT_EQ(rows, static_cast<std::size_t>(g.rows));
 }
 
 TEST(BoxScan, RefusesBoxesWhoseCellsWouldOverflowAnIndex) {

@@ -222,6 +222,29 @@ TEST(Planner, RejectsBadInputAndPlansAnEmptyScene) {
     }
     hype::planner<far_away, hype::constant_velocity_occupancy> near_model(hype::planner_config{}, far_away{1e5});
     EXPECT_NO_THROW((void)near_model.plan(c, route_of(c)));
+    // An ego box no vehicle has (found by hype_fuzz_planner_case: a 1e6 m long ego made every footprint
+    // cover the grid many times over, 24 s for one plan): refused, naming the agent; 100 m is planned.
+    for (const double side : {1e6, 100.5, 0.0, -1.0, std::numeric_limits<double>::quiet_NaN()}) {
+        for (const bool length : {true, false}) {
+            hype::scene big = road();
+            big.agents.push_back(mover(7, 0.0, 0.0, 10.0));
+            (length ? big.agents[0].length : big.agents[0].width) = side;
+            const auto cbig = hype::make_case(big, 0, 10);
+            try {
+                (void)planner.plan(cbig, route_of(cbig));
+                ADD_FAILURE() << side << " was planned";
+            } catch (const hype::invalid_argument& e) {
+                EXPECT_NE(std::string(e.what()).find("the ego's box (agent 7"), std::string::npos) << e.what();
+            }
+        }
+    }
+    {
+        hype::scene bus = road();
+        bus.agents.push_back(mover(7, 0.0, 0.0, 10.0));
+        bus.agents[0].length = 100.0;
+        const auto cbus = hype::make_case(bus, 0, 10);
+        EXPECT_NO_THROW((void)planner.plan(cbus, route_of(cbus)));
+    }
     // Bad configuration.
     hype::planner_config cfg;
     cfg.proposals = 0;

@@ -6,7 +6,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
+#include <utility>
 
 #include "hype/core/error.hpp"
 #include "hype/core/grid.hpp"
@@ -36,8 +38,12 @@ inline constexpr double max_footprint_cells = 1e9;
 ///
 /// Implementation: in column units, each of the box's two slab constraints bounds a row's span by two
 /// lines in the row index, so a row costs a few multiply-adds, a min, a max and two roundings.
+///
+/// The overload with `row_begin` and `row_end` visits only the rows in [row_begin, row_end) (the same
+/// spans for them, to the bit), so a caller that keeps grid rows only pays for those: a box far longer
+/// than the grid costs the grid's rows, not its own.
 template <class Fn>
-void for_each_box_row(const grid_spec& g, const pose2& c, double length, double width, Fn&& fn) {
+void for_each_box_row(const grid_spec& g, const pose2& c, double length, double width, int row_begin, int row_end, Fn&& fn) {
     const double rel_x = c.x - g.x_min, rel_y = c.y - g.y_min;
     if (!(std::abs(rel_x) < max_footprint_distance && std::abs(rel_y) < max_footprint_distance &&
           std::isfinite(c.heading)))
@@ -80,7 +86,8 @@ void for_each_box_row(const grid_spec& g, const pose2& c, double length, double 
         hi2 = col0 + std::max(a, b);
         s2 = cs / sn;
     }
-    for (int r = r0; r <= r1; ++r) {
+    const int first = std::max(r0, row_begin), last = std::min(r1, row_end - 1);
+    for (int r = first; r <= last; ++r) {
         const double k = static_cast<double>(r - r0);
         if (!use1 && std::abs((dy0 + k * g.resolution) * sn) > hl) continue;
         if (!use2 && std::abs((dy0 + k * g.resolution) * cs) > hw) continue;
@@ -91,6 +98,12 @@ void for_each_box_row(const grid_spec& g, const pose2& c, double length, double 
         const int c1 = floor_to_int(std::min(hi, big));
         if (c1 >= c0) fn(r, c0, c1 + 1);
     }
+}
+
+/// for_each_box_row over every row of the box (none clipped).
+template <class Fn>
+void for_each_box_row(const grid_spec& g, const pose2& c, double length, double width, Fn&& fn) {
+    for_each_box_row(g, c, length, width, std::numeric_limits<int>::min(), std::numeric_limits<int>::max(), std::forward<Fn>(fn));
 }
 
 }  // namespace hype

@@ -321,8 +321,7 @@ private:
         for (std::size_t k = 1; k <= steps_; ++k) {
             const spread_box b = box_at(t, prof, k);
             cell_rect& out = rects[k - 1];
-            for_each_box_row(g, b.center, t.length + 2.0 * b.rl, t.width + 2.0 * b.rw, [&](int r, int c0, int c1) {
-                if (r < 0 || r >= g.rows) return;
+            for_each_box_row(g, b.center, t.length + 2.0 * b.rl, t.width + 2.0 * b.rw, 0, g.rows, [&](int r, int c0, int c1) {
                 const int lo = std::max(c0, 0), hi = std::min(c1, g.cols);
                 if (hi <= lo) return;
                 if (out.r0 >= out.r1) {
@@ -371,8 +370,7 @@ private:
             const float fhl = static_cast<float>(hl), fhw = static_cast<float>(hw);
             const float finv_l = static_cast<float>(inv_l), finv_w = static_cast<float>(inv_w);
             const float du = static_cast<float>(cs * g.resolution), dv = static_cast<float>(-sn * g.resolution);
-            for_each_box_row(g, c, t.length + 2.0 * rl, t.width + 2.0 * rw, [&](int r, int c0, int c1) {
-                if (r < rect.r0 || r >= rect.r1) return;
+            for_each_box_row(g, c, t.length + 2.0 * rl, t.width + 2.0 * rw, rect.r0, rect.r1, [&](int r, int c0, int c1) {
                 // (u0, v0) at the first grid column of the box's span, whatever the clip, so that each
                 // cell's value is the same with and without one.
                 const int lo = std::max(c0, 0), hi = std::min(c1, g.cols);

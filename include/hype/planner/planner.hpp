@@ -378,6 +378,7 @@ public:
         // 3. Raster inputs: X once, E per proposal.
         t = clock::now();
         const agent& ego_agent = c.ego_agent();
+        if (cfg_.use_ego_size) require_vehicle_box(ego_agent);  // the footprint is its box
         // The off-road term reads the drivable channel of S, so it needs the static world even when the
         // occupancy model reads no rasters.
         const bool off_road = cfg_.cost.off_road_weight > 0.0;

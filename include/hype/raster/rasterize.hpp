@@ -434,8 +434,7 @@ void for_each_box_span(const grid_spec& g, const pose2& center, double length, d
     if (center.x + rad < g.x_min || center.x - rad > g.x_max() || center.y + rad < g.y_min ||
         center.y - rad > g.y_max())
         return;
-    for_each_box_row(g, center, length, width, [&](int r, int c0, int c1) {
-        if (r < 0 || r >= g.rows) return;
+    for_each_box_row(g, center, length, width, 0, g.rows, [&](int r, int c0, int c1) {  // the grid's rows only
         c0 = std::max(c0, 0);
         c1 = std::min(c1, g.cols);
         if (c0 < c1) fn(r, c0, c1);

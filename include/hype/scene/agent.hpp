@@ -90,6 +90,20 @@ struct agent {
 /// track that is not a static obstacle.
 [[nodiscard]] inline bool can_be_ego(const agent& a) noexcept { return is_vehicle(a.cls) && !a.is_static && !a.empty(); }
 
+/// Largest length and width (m) of a box the planner takes as its ego's footprint: a road vehicle's,
+/// with room to spare (an articulated bus is 18 m long, a road train 53 m).
+inline constexpr double max_vehicle_box = 100.0;
+
+/// Throws hype::invalid_argument, naming the agent, unless its box is a vehicle's: length and width in
+/// (0, max_vehicle_box] m. The planner's footprint is the ego's box, and a box far larger than the grid
+/// would make every cost evaluation pay for it (found by hype_fuzz_planner_case: 24 s for one plan of a
+/// 10^6 m ego).
+inline void require_vehicle_box(const agent& a) {
+    if (!(a.length > 0.0 && a.length <= max_vehicle_box && a.width > 0.0 && a.width <= max_vehicle_box))
+        throw invalid_argument("planner: the ego's box (agent " + std::to_string(a.id) + ", " + std::to_string(a.length) + " x " +
+                               std::to_string(a.width) + " m) is not a vehicle's: each side must be in (0, 100] m");
+}
+
 /// Which recent states recent_motion_of measures the heading change and the distance over.
 struct recent_motion_options {
     /// Steps back from the current state (the window has window_steps + 1 states); clipped to the states
