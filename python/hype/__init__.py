@@ -47,6 +47,7 @@ from ._hype import (  # noqa: F401
     evaluate_open_loop,
     parse_commonroad,
     read_commonroad,
+    read_scene,
     write_commonroad_solution,
 )
 from . import _hype
@@ -164,6 +165,6 @@ __all__ = [
     "Agent", "Candidate", "Case", "CostConfig", "Footprint", "GridSpec", "InputLayout", "ParseError",
     "PlanningProblem", "PlanResult", "Planner", "PlannerConfig", "RolloutNoise", "Route", "Scene",
     "SearchConfig", "VehicleConfig", "commonroad_bicycle", "commonroad_solution_xml", "default_models_dir",
-    "evaluate_open_loop", "parse_commonroad", "read_commonroad", "write_commonroad_solution",
+    "evaluate_open_loop", "parse_commonroad", "read_commonroad", "read_scene", "write_commonroad_solution",
     "bundled_scenes_dir", "evaluate", "simulate",
 ]

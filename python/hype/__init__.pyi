@@ -22,6 +22,9 @@ class Agent:
     """A road user of a scene (read-only view that keeps its scene alive)."""
     id: int
     cls: str
+    type: str
+    is_static: bool
+    can_be_ego: bool
     length: float
     width: float
     first_step: int
@@ -52,6 +55,9 @@ class Scene:
     def choose_ego(self) -> int: ...
     def planning_steps(self, ego: int, history: int = 10, future: int = 30, stride: int = 10) -> List[int]: ...
     def make_case(self, ego: int, step: int, history: int = 10, future: int = 30) -> Case: ...
+
+def read_scene(path: PathLike, dt: float = 0.1) -> Scene:
+    """The file as the tools read it: refused without lanelets or obstacles, resampled to dt."""
 
 def read_commonroad(path: PathLike) -> Scene:
     """Reads a CommonRoad scenario (2018b or 2020a); raises ParseError."""

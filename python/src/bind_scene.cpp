@@ -13,6 +13,7 @@
 
 #include <hype/io/commonroad.hpp>
 #include <hype/io/commonroad_solution.hpp>
+#include <hype/io/scene_files.hpp>
 #include <hype/scene/agent.hpp>
 #include <hype/scene/problem.hpp>
 #include <hype/scene/route.hpp>
@@ -61,6 +62,10 @@ void bind_scene(py::module_& m) {
         .def_readonly("id", &agent::id)
         .def_property_readonly("cls", [](const agent& a) { return std::string(to_string(a.cls)); },
                                "The class: 'car', 'truck', 'bus', 'motorcycle', 'bicycle', 'pedestrian', 'other' or 'unknown'.")
+        .def_readonly("type", &agent::type, "The file's own type name ('car', 'parkedVehicle', 'pedestrian', ...).")
+        .def_readonly("is_static", &agent::is_static, "A static obstacle of the file (never driven, never an ego).")
+        .def_property_readonly("can_be_ego", [](const agent& a) { return can_be_ego(a); },
+                               "Whether the tools plan for it: a vehicle that is not static and has a track.")
         .def_readonly("length", &agent::length, "m, along the heading")
         .def_readonly("width", &agent::width, "m")
         .def_property_readonly("first_step", &agent::first_step)
@@ -148,6 +153,16 @@ void bind_scene(py::module_& m) {
         },
         py::arg("path"),
         "Reads a CommonRoad scenario file (2018b or 2020a). Raises hype.ParseError naming the file and element.");
+    m.def(
+        "read_scene",
+        [](const std::filesystem::path& file, double dt) {
+            py::gil_scoped_release release;
+            return std::make_shared<scene>(io::read_planning_scene(file, dt).sc);
+        },
+        py::arg("path"), py::arg("dt") = planner_time_step,
+        "Reads a CommonRoad file as the tools read it: a file without lanelets or obstacles is refused, and a scene at "
+        "another time step is resampled to dt (0.1 s, the planner's; steps from 0.01 to 1 s). Raises hype.ParseError "
+        "naming the file.");
     m.def(
         "parse_commonroad",
         [](const std::string& xml, const std::string& name) { return std::make_shared<scene>(io::parse_commonroad(xml, name)); },

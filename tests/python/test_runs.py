@@ -151,6 +151,17 @@ def test_simulate_matches_hype_simulate(tmp_path):
             assert summary["at_fault"][row][0] == pytest.approx(ep["at_fault_collision"][keep].mean(), abs=1e-12)
 
 
+def test_simulate_with_the_defaults_is_hype_simulate_with_its_defaults(tmp_path):
+    # As a user runs both: no argument but the CSV (the bundled scenes, 2 s of history, 5 to 15 s episodes,
+    # log-replay, constant-velocity, idm-lane-following and hype, non-reactive traffic).
+    exe = tool("HYPE_SIMULATE")
+    out_csv = tmp_path / "episodes.csv"
+    subprocess.run([exe, "--csv", out_csv, "--quiet"], check=True, stdout=subprocess.DEVNULL)
+    out = hype.simulate(progress=False)
+    assert_same_table(out_csv, out["episodes"], {})
+    assert len(out["episodes"]["method"]) == 8 * 4
+
+
 def test_simulate_refuses_what_hype_simulate_refuses():
     with pytest.raises(ValueError, match="unknown method"):
         hype.simulate(methods=["nope"], progress=False, **SIM_LENGTHS)
@@ -198,6 +209,13 @@ def test_progress_is_reported_case_by_case_and_the_gil_is_released():
     t.join()
     assert len(result["out"]["episodes"]["method"]) == 32
     assert spins > 0.2 * alone * elapsed, f"{spins} loops in {elapsed:.2f} s, {alone:.0f}/s alone: is the GIL released?"
+
+
+def test_progress_bar_with_tqdm(capsys):
+    pytest.importorskip("tqdm")
+    hype.evaluate(methods=["hype"], max_cases=3, progress=True)
+    err = capsys.readouterr().err
+    assert "3/3" in err and "cases" in err
 
 
 def test_progress_line_without_tqdm(capsys, monkeypatch):
