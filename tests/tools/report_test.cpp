@@ -3,6 +3,7 @@
 // DIR for tools/check_report.py.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <ctime>
@@ -11,7 +12,6 @@
 #include <iterator>
 #include <limits>
 #include <optional>
-#include <regex>
 #include <string>
 #include <vector>
 
@@ -82,21 +82,38 @@ std::vector<bool> report_best_rows(std::vector<std::optional<double>> values, re
 }
 
 // Whether `text` names no NaN or infinity the way a number formatter writes them (nan, -nan, inf, ...).
+// (Plain scanning: GCC 12's <regex> trips -Wmaybe-uninitialized in the instrumented -O1 -Werror build.)
 bool report_free_of_nan_inf(const std::string& text) {
-    static const std::regex bad("(^|[^a-z])(nan|inf|infinity)([^a-z]|$)", std::regex::icase);
-    return !std::regex_search(text, bad);
+    std::string low = text;
+    for (char& ch : low) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    const auto letter = [&](std::size_t i) { return i < low.size() && low[i] >= 'a' && low[i] <= 'z'; };
+    for (const std::string word : {"nan", "inf", "infinity"})
+        for (std::size_t at = low.find(word); at != std::string::npos; at = low.find(word, at + 1))
+            if ((at == 0 || !letter(at - 1)) && !letter(at + word.size())) return false;
+    return true;
+}
+
+// The values of the attributes `name`="..." in `text`, in order.
+std::vector<std::string> report_attribute_values(const std::string& text, const std::string& name) {
+    std::vector<std::string> out;
+    const std::string key = " " + name + "=\"";
+    for (std::size_t at = text.find(key); at != std::string::npos; at = text.find(key, at + 1)) {
+        const std::size_t from = at + key.size(), to = text.find('"', from);
+        if (to == std::string::npos) break;
+        out.push_back(text.substr(from, to - from));
+    }
+    return out;
 }
 
 // Every number in the attributes of `svg`'s elements parses as a finite number.
 bool report_svg_numbers_finite(const std::string& svg) {
-    static const std::regex attribute(R"re( (x|y|x1|x2|y1|y2|width|height|font-size)="([^"]*)")re");
-    for (auto it = std::sregex_iterator(svg.begin(), svg.end(), attribute); it != std::sregex_iterator(); ++it) {
-        const std::string v = (*it)[2];
-        if (v.empty() || v.back() == '%') continue;
-        char* end = nullptr;
-        const double x = std::strtod(v.c_str(), &end);
-        if (*end != '\0' || !std::isfinite(x)) return false;
-    }
+    for (const char* name : {"x", "y", "x1", "x2", "y1", "y2", "width", "height", "font-size"})
+        for (const std::string& v : report_attribute_values(svg, name)) {
+            if (v.empty() || v.back() == '%') continue;
+            char* end = nullptr;
+            const double x = std::strtod(v.c_str(), &end);
+            if (*end != '\0' || !std::isfinite(x)) return false;
+        }
     return true;
 }
 
@@ -371,8 +388,11 @@ TEST(ToolsReport, TheValueAxisHasFiveTicks) {
         auto_axis.values = std::move(values);
         const std::string chart = hype_tools::report_bars_svg(auto_axis).text;
         std::vector<std::string> ticks;
-        static const std::regex tick(R"re(text-anchor="end" fill="#4b5563">([^<]*)</text>)re");
-        for (auto it = std::sregex_iterator(chart.begin(), chart.end(), tick); it != std::sregex_iterator(); ++it) ticks.push_back((*it)[1]);
+        const std::string tick = "text-anchor=\"end\" fill=\"#4b5563\">";
+        for (std::size_t at = chart.find(tick); at != std::string::npos; at = chart.find(tick, at + 1)) {
+            const std::size_t from = at + tick.size();
+            ticks.push_back(chart.substr(from, chart.find('<', from) - from));
+        }
         return ticks;
     };
     EXPECT_EQ(ticks_of({{0.928}, {0.2}}), (std::vector<std::string>{"0.00", "0.25", "0.50", "0.75", "1.00"}));
@@ -544,7 +564,14 @@ TEST(ToolsReport, TimesAreUtcIso8601) {
     const std::time_t before = std::time(nullptr);
     const std::string now = hype_tools::utc_now_iso8601();
     const std::time_t after = std::time(nullptr);
-    EXPECT_TRUE(std::regex_match(now, std::regex(R"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ)"))) << now;
+    ASSERT_EQ(now.size(), 20u) << now;
+    for (std::size_t i = 0; i < now.size(); ++i) {
+        const char want = i == 4 || i == 7 ? '-' : i == 10 ? 'T' : i == 13 || i == 16 ? ':' : i == 19 ? 'Z' : '0';
+        if (want == '0')
+            EXPECT_TRUE(std::isdigit(static_cast<unsigned char>(now[i]))) << now;
+        else
+            EXPECT_EQ(now[i], want) << now;
+    }
     EXPECT_TRUE(now == hype_tools::utc_iso8601(before) || now == hype_tools::utc_iso8601(after)) << now;
 }
 
